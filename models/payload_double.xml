@@ -1,0 +1,52 @@
+<!--
+  The buoyant payload with two lifting points (the paper's Fig. 7b): vehicles
+  uuv_1 and uuv_2 hold hook_a (at +x), uuv_3 and uuv_4 hold hook_b (at -x). No world here: the scene builder attaches it with a
+  free joint.
+
+  Body frame: z up, origin at the centre of mass. Hull: ellipsoid 0.6 x 0.4 x
+  0.3 m, 30 kg. Like the vehicles, the body's own weight is cancelled by the
+  scene builder and the jointless child "buoyancy" 0.06 m above the centre of
+  mass carries the buoyant lift, so the payload rights itself. The lift is set
+  from the scenario so that the payload is slightly heavier than water
+  (payload.net_weight_n, default 20 N): four taut cables share that weight.
+
+  Sites: "hook_a", "hook_b" (the lifting points, 0.5 m apart), "node" (the
+  formation's payload node, the hooks' midpoint).
+-->
+<mujoco model="payload_double">
+  <compiler angle="radian" autolimits="true"/>
+
+  <default>
+    <default class="payload">
+      <default class="visual">
+        <geom contype="0" conaffinity="0" group="2" density="0"/>
+      </default>
+      <default class="collision">
+        <geom contype="2" conaffinity="3" group="3" density="0"/>
+      </default>
+      <site group="4" size="0.025"/>
+    </default>
+  </default>
+
+  <asset>
+    <material name="payload" rgba="0.85 0.25 0.2 1"/>
+    <material name="hook" rgba="0.3 0.3 0.3 1"/>
+  </asset>
+
+  <worldbody>
+    <body name="payload" childclass="payload" gravcomp="1">
+      <inertial pos="0 0 0" mass="30" diaginertia="0.78 1.08 1.56"/>
+      <geom name="hull" class="collision" type="ellipsoid" size="0.30 0.20 0.15" fluidshape="ellipsoid"/>
+      <geom name="hull_visual" class="visual" type="ellipsoid" size="0.30 0.20 0.15" material="payload"/>
+      <geom name="hook_post_a" class="visual" type="capsule" fromto="0.25 0 0.06 0.25 0 0.2" size="0.012" material="hook"/>
+      <geom name="hook_post_b" class="visual" type="capsule" fromto="-0.25 0 0.06 -0.25 0 0.2" size="0.012" material="hook"/>
+      <geom name="spreader" class="visual" type="capsule" fromto="-0.25 0 0.2 0.25 0 0.2" size="0.01" material="hook"/>
+      <site name="hook_a" pos="0.25 0 0.2"/>
+      <site name="hook_b" pos="-0.25 0 0.2"/>
+      <site name="node" pos="0 0 0.2"/>
+      <body name="buoyancy" pos="0 0 0.06" gravcomp="1">
+        <inertial pos="0 0 0" mass="0.001" diaginertia="1e-7 1e-7 1e-7"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>

@@ -1,0 +1,81 @@
+<!--
+  One UUV of the paper's kind (Drones 2025, 9, 465, Sec. 2.2): a slender hull with
+  surge thrust and pitch/yaw torques, no heave or sway thruster. No world here: the
+  scene builder attaches four copies (prefixed uuv_1/ .. uuv_4/) with a free joint.
+
+  Body frame: x forward, z up, origin at the centre of mass.
+  Hull: ellipsoid 0.8 m long (semi-axes 0.40, 0.08, 0.08 m), 10 kg.
+  Hydrodynamics: MuJoCo's ellipsoid fluid model on the hull geom (drag, lift,
+  angular drag). Added mass is absent in MuJoCo (mujoco-notes.md); the design
+  model of the controller does not rely on it.
+
+  Buoyancy lives in the model (gravcomp). The hull body carries gravcomp 1, so
+  its weight is cancelled at the centre of mass; the jointless child body
+  "buoyancy" 0.05 m above the centre of mass carries the net buoyancy (set by
+  the scene builder from the scenario: vehicle.net_buoyancy_n) and the righting
+  moment. The righting lever acts on the full hull weight: the child's
+  gravcomp is chosen so that it lifts m g + net buoyancy, while the hull's own
+  gravcomp is 0 (see scene.py). The values below are placeholders that make
+  MuJoCo allocate gravcomp (the gotcha in mujoco-notes.md).
+
+  Sites: "hand" is the paper's hand point H, L = 0.5 m ahead of the centre of
+  mass; "tow" is where the cable attaches, on a short bow boom at the hand
+  point itself, so a taut cable's length is exactly the hand point's distance
+  to its lifting point (the formation's vehicle-payload edge).
+-->
+<mujoco model="uuv">
+  <compiler angle="radian" autolimits="true"/>
+
+  <default>
+    <default class="uuv">
+      <default class="visual">
+        <geom contype="0" conaffinity="0" group="2" density="0"/>
+      </default>
+      <default class="collision">
+        <geom contype="2" conaffinity="3" group="3" density="0"/>
+      </default>
+      <site group="4" size="0.02"/>
+      <!-- Limits: surge 40 N, pitch and yaw 6 N·m (see README, "Vehicle"). -->
+      <default class="surge">
+        <general ctrlrange="-40 40" gear="1 0 0 0 0 0"/>
+      </default>
+      <default class="pitch">
+        <!-- pitch about the body -y axis is nose up for positive torque -->
+        <general ctrlrange="-6 6" gear="0 0 0 0 -1 0"/>
+      </default>
+      <default class="yaw">
+        <general ctrlrange="-6 6" gear="0 0 0 0 0 1"/>
+      </default>
+    </default>
+  </default>
+
+  <asset>
+    <material name="hull" rgba="0.95 0.75 0.1 1"/>
+    <material name="fin" rgba="0.2 0.2 0.2 1"/>
+  </asset>
+
+  <worldbody>
+    <body name="uuv" childclass="uuv" gravcomp="1">
+      <inertial pos="0 0 0" mass="10" diaginertia="0.032 0.33 0.33"/>
+      <geom name="hull" class="collision" type="ellipsoid" size="0.40 0.08 0.08"
+            fluidshape="ellipsoid"/>
+      <geom name="hull_visual" class="visual" type="ellipsoid" size="0.40 0.08 0.08" material="hull"/>
+      <geom name="fin_vertical" class="visual" type="box" size="0.05 0.004 0.07" pos="-0.34 0 0" material="fin"/>
+      <geom name="fin_horizontal" class="visual" type="box" size="0.05 0.07 0.004" pos="-0.34 0 0" material="fin"/>
+      <geom name="boom" class="visual" type="capsule" fromto="0.38 0 0 0.5 0 0" size="0.008" material="fin"/>
+      <site name="hand" pos="0.5 0 0"/>
+      <site name="tow" pos="0.5 0 0"/>
+      <site name="thruster" pos="-0.40 0 0"/>
+      <site name="center" pos="0 0 0"/>
+      <body name="buoyancy" pos="0 0 0.05" gravcomp="1">
+        <inertial pos="0 0 0" mass="0.001" diaginertia="1e-7 1e-7 1e-7"/>
+      </body>
+    </body>
+  </worldbody>
+
+  <actuator>
+    <general name="surge" class="surge" site="center"/>
+    <general name="pitch" class="pitch" site="center"/>
+    <general name="yaw" class="yaw" site="center"/>
+  </actuator>
+</mujoco>

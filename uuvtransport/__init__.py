@@ -1,0 +1,7 @@
+"""uuvtransport: four UUVs towing a buoyant payload on cables, in MuJoCo."""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+__all__ = ["__version__"]

@@ -1,0 +1,136 @@
+"""The command line: a thin shell over the package's public functions.
+
+Exit status: 0 when the command did its job; 2 for invalid input or
+arguments, with one line on stderr naming the file, the key and what was
+expected; 1 for anything else, with a message.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+from typing import NoReturn
+
+from .config import ScenarioError, load_scenario
+
+__all__ = ["main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        # one line, no usage dump: bad arguments are bad input like any other
+        self.exit(2, f"uuvtransport: error: {message}\n")
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    sc = load_scenario(args.scenario)
+    if args.duration is not None and not (args.duration > 0 and args.duration < float("inf")):
+        raise ScenarioError("--duration", "", f"expected a positive number of seconds, got {args.duration}")
+    if args.seed is not None and args.seed < 0:
+        raise ScenarioError("--seed", "", f"expected a seed ≥ 0, got {args.seed}")
+    from .sim import run
+
+    result = run(
+        sc,
+        args.out,
+        seed=args.seed,
+        duration=args.duration,
+        progress=True,
+        command_line=shlex.join(["uuvtransport", *sys.argv[1:]]),
+    )
+    s = result.summary
+    rows = [
+        ("status", s["status"]),
+        ("reason", s["reason"]),
+        ("sim time", f"{s['sim_time_s']:.1f} s"),
+        ("wall time", f"{s['wall_time_s']:.2f} s ({s['realtime_factor']:.0f}× real time)"),
+        ("settling time", _fmt(s["settling_time_s"], "s")),
+        ("max |e| after settling", _fmt(s["max_abs_edge_error_after_settling_m"], "m")),
+        ("rms edge error", _fmt(s["rms_edge_error_m"], "m")),
+        ("goal distance", _fmt(s["final_goal_distance_m"], "m")),
+        ("min clearance", _fmt(s["min_obstacle_clearance_m"], "m")),
+        ("collisions", str(s["collisions"])),
+        ("max cable tension", _fmt(s["max_cable_tension_n"], "N")),
+        ("slack events", str(s["slack_events"])),
+        ("max payload swing", _fmt(s["max_payload_swing_deg"], "deg")),
+    ]
+    width = max(len(k) for k, _ in rows)
+    for k, v in rows:
+        print(f"  {k:<{width}}  {v}")
+    print(f"  {'wrote':<{width}}  {result.mcap_path}, {result.summary_path}")
+    return 0
+
+
+def _fmt(x: float | None, unit: str) -> str:
+    return "n/a" if x is None else f"{x:.3f} {unit}"
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    for path in args.scenarios:
+        sc = load_scenario(path)
+        print(
+            f"{path}: ok ({sc.name}: {len(sc.obstacles)} obstacles, {len(sc.events)} events, "
+            f"controller {sc.controller.kind})"
+        )
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    sc = load_scenario(args.scenario)
+    import numpy as np
+
+    from .scene import build_spec
+    from .sim import initial_state
+
+    spec = build_spec(sc, initial_state(sc, np.random.default_rng(sc.seed)))
+    spec.compile()
+    out = Path(args.output)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp")
+    tmp.write_text(spec.to_xml())
+    tmp.replace(out)
+    print(f"wrote {out}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `uuvtransport` console script."""
+    parser = _Parser(prog="uuvtransport", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("run", help="run a scenario headless; writes DIR/run.mcap and DIR/summary.json")
+    p.add_argument(
+        "scenario", nargs="?", default="single_lift", help="file or shipped name (default single_lift)"
+    )
+    p.add_argument("--out", default="runs/latest", help="output folder (default runs/latest)")
+    p.add_argument("--seed", type=int, default=None, help="overrides the scenario's seed")
+    p.add_argument("--duration", type=float, default=None, help="overrides the scenario's duration, s")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("check", help="validate scenario files")
+    p.add_argument("scenarios", nargs="+")
+    p.set_defaults(func=_cmd_check)
+
+    p = sub.add_parser("export-model", help="write the compiled scene as MJCF")
+    p.add_argument("scenario")
+    p.add_argument("-o", "--output", required=True)
+    p.set_defaults(func=_cmd_export)
+
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except ScenarioError as exc:
+        print(f"uuvtransport: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("uuvtransport: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - the contract: exit 1 with a message
+        print(f"uuvtransport: {exc.__class__.__name__}: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,684 @@
+"""Scenario files: TOML validated into frozen configuration objects; unknown keys are errors.
+
+Every field carries its unit, default, range and meaning in its dataclass
+metadata; `docs/scenario-reference.md` is generated from them
+(`python -m uuvtransport.config`), so the reference cannot drift from the
+code (a test checks it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "ScenarioError",
+    "Sim",
+    "Water",
+    "Vehicle",
+    "Payload",
+    "Cable",
+    "Formation",
+    "Planner",
+    "Controller",
+    "Disturbance",
+    "Obstacle",
+    "Event",
+    "Scenario",
+    "load_scenario",
+    "parse_scenario",
+    "scenario_to_toml",
+    "reference_markdown",
+]
+
+Vec3 = tuple[float, float, float]
+
+
+class ScenarioError(ValueError):
+    """Bad scenario input: names the file, the key and what was expected."""
+
+    def __init__(self, file: str | Path, key: str, expected: str) -> None:
+        self.file, self.key, self.expected = str(file), key, expected
+        super().__init__(f"{file}: {key}: {expected}" if key else f"{file}: {expected}")
+
+
+def _f(
+    default: Any,
+    unit: str,
+    doc: str,
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+    choices: tuple[str, ...] | None = None,
+) -> Any:
+    """A documented field: unit, meaning, and the range the loader enforces."""
+    meta = {"unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open, "choices": choices}
+    if isinstance(default, list | dict):
+        return field(default_factory=lambda: default, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class Sim:
+    """Time stepping and logging."""
+
+    timestep_s: float = _f(0.005, "s", "Physics timestep (integrator implicitfast).", lo=1e-4, hi=0.02)
+    control_rate_hz: float = _f(
+        20.0,
+        "Hz",
+        "Control rate; 1 / (timestep_s × control_rate_hz) must be whole (substeps).",
+        lo=1.0,
+        hi=1000.0,
+    )
+    log_rate_hz: float = _f(
+        10.0, "Hz", "Rate of the MCAP state topics; must divide the control rate.", lo=0.1, hi=1000.0
+    )
+    cable_timeconst_s: float = _f(
+        0.02,
+        "s",
+        "Time constant of the cables' limit constraint (solreflimit); ≥ 2 timesteps.",
+        lo=1e-3,
+        hi=1.0,
+    )
+
+
+@dataclass(frozen=True)
+class Water:
+    """The medium."""
+
+    density_kg_m3: float = _f(1000.0, "kg/m³", "Water density (MuJoCo option density).", lo=0.0, hi=2000.0)
+    viscosity_pa_s: float = _f(0.0009, "Pa·s", "Dynamic viscosity (MuJoCo option viscosity).", lo=0.0, hi=1.0)
+    current_m_s: Vec3 = _f((0.0, 0.0, 0.0), "m/s", "Uniform current velocity (MuJoCo option wind).")
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """The four UUVs (models/uuv.xml) and the controller's design model of them (method.md §1)."""
+
+    net_buoyancy_n: float = _f(
+        5.0,
+        "N",
+        "Upward force beyond each vehicle's weight; 4 × this should carry payload.net_weight_n.",
+        lo=-50.0,
+        hi=50.0,
+    )
+    hand_offset_m: float = _f(0.5, "m", "L: hand point distance ahead of the mass centre.", lo=0.05, hi=2.0)
+    max_surge_n: float = _f(
+        40.0, "N", "Surge force limit (actuator ctrlrange).", lo=0.0, lo_open=True, hi=1000.0
+    )
+    max_pitch_nm: float = _f(6.0, "N·m", "Pitch torque limit.", lo=0.0, lo_open=True, hi=500.0)
+    max_yaw_nm: float = _f(6.0, "N·m", "Yaw torque limit.", lo=0.0, lo_open=True, hi=500.0)
+    max_pitch_deg: float = _f(
+        60.0, "deg", "Pitch the controllers keep away from (J singular at 90°).", lo=5.0, hi=85.0
+    )
+    design_mass_kg: float = _f(10.0, "kg", "Design model m (paper Sec. 5).", lo=0.0, lo_open=True, hi=1e4)
+    design_inertia_pitch_kgm2: float = _f(0.8, "kg·m²", "Design model I1.", lo=0.0, lo_open=True, hi=1e4)
+    design_inertia_yaw_kgm2: float = _f(0.03, "kg·m²", "Design model I2.", lo=0.0, lo_open=True, hi=1e4)
+    design_damping: Vec3 = _f((0.5, 0.05, 0.8), "N·s/m, N·m·s/rad", "Design model diag(D̄).")
+    initial_offset_m: float = _f(
+        0.5, "m", "Initial hand points: desired plus U[-x, x]³ (paper Sec. 5).", lo=0.0, hi=5.0
+    )
+    initial_speed_m_s: float = _f(0.0, "m/s", "Initial surge speed of each vehicle.", lo=-5.0, hi=5.0)
+    random_heading_deg: float = _f(
+        30.0, "deg", "Initial headings: towards the goal plus U[-x, x] (paper: random).", lo=0.0, hi=180.0
+    )
+
+
+@dataclass(frozen=True)
+class Payload:
+    """The towed payload (models/payload_*.xml)."""
+
+    variant: str = _f(
+        "single",
+        "",
+        "Lifting points: 'single' (one hook) or 'double' (two hooks).",
+        choices=("single", "double"),
+    )
+    net_weight_n: float = _f(
+        20.0, "N", "Weight minus buoyancy (positive: sinks); shared by the cables.", lo=-500.0, hi=500.0
+    )
+
+
+@dataclass(frozen=True)
+class Cable:
+    """The four cables: straight, massless, one-sided tendons (slack or taut)."""
+
+    length_m: float = _f(2.5, "m", "Cable length from tow point to hook.", lo=0.1, hi=50.0)
+    breaking_strength_n: float = _f(
+        2000.0, "N", "Tension above which a cable counts as overloaded.", lo=0.0, lo_open=True, hi=1e7
+    )
+
+
+@dataclass(frozen=True)
+class Formation:
+    """The desired shape (method.md §2, §6)."""
+
+    side_m: float = _f(2.0, "m", "Side of the vehicles' square (hand points).", lo=0.2, hi=50.0)
+    scale_min: float = _f(
+        0.5, "", "Smallest scale s of the square when passing narrow gaps.", lo=0.05, hi=1.0
+    )
+    scale_rate_max: float = _f(0.1, "1/s", "Largest |ṡ| of the scale.", lo=0.0, lo_open=True, hi=10.0)
+    tolerance_m: float = _f(
+        0.1, "m", "Edge-error tolerance for settling (|e_ij| below this).", lo=0.0, lo_open=True, hi=10.0
+    )
+
+
+@dataclass(frozen=True)
+class Planner:
+    """The IFF planner (method.md §5)."""
+
+    start_m: Vec3 = _f((0.0, 0.0, 0.0), "m", "Payload node's start.")
+    goal_m: Vec3 = _f((50.0, 50.0, 30.0), "m", "Payload node's goal.")
+    speed_m_s: float = _f(0.45, "m/s", "C0: sink-flow speed.", lo=0.0, lo_open=True, hi=10.0)
+    goal_tolerance_m: float = _f(
+        1.0,
+        "m",
+        "The run reaches its goal when the payload node is this close.",
+        lo=0.0,
+        lo_open=True,
+        hi=100.0,
+    )
+    margin_m: float = _f(
+        0.5, "m", "Clearance added to the formation's radius when inflating obstacles.", lo=0.0, hi=50.0
+    )
+    rho0: float = _f(
+        1.0, "", "Default ρ0 for obstacles that do not set their own.", lo=0.0, lo_open=True, hi=100.0
+    )
+    sigma0: float = _f(1.0, "", "Default σ0.", lo=0.0, lo_open=True, hi=100.0)
+    reaction_lambda: float = _f(
+        1.0, "", "Default λ (moving obstacles, eq. 26-27).", lo=0.0, lo_open=True, hi=100.0
+    )
+    lag_ref_m: float = _f(
+        1.0,
+        "m",
+        "Waypoint waits for the payload: progress slows as the lag nears this.",
+        lo=0.0,
+        lo_open=True,
+        hi=100.0,
+    )
+
+
+@dataclass(frozen=True)
+class Controller:
+    """Formation controller selection and gains (method.md §3, §4; paper Sec. 5)."""
+
+    kind: str = _f(
+        "baseline",
+        "",
+        "'paper', 'baseline' (PD), 'paper_no_nn', 'paper_no_adapt'.",
+        choices=("paper", "baseline", "paper_no_nn", "paper_no_adapt"),
+    )
+    k_a: float = _f(5.0, "", "k_a of eq. 46.", lo=0.0, hi=1e4)
+    k_v: float = _f(1.0, "", "k_v of eq. 47.", lo=0.0, hi=1e4)
+    k_m: float = _f(0.5, "", "k_m of eq. 48.", lo=0.0, hi=1e4)
+    k_c: float = _f(1.0, "", "k_c of eq. 50.", lo=0.0, hi=1e4)
+    adapt_gain: float = _f(10.0, "", "Λ = this × I (eq. 49).", lo=0.0, hi=1e6)
+    nn_gain: float = _f(1.0, "", "S⁻¹ = this × I, the NN learning rate (eq. 50).", lo=0.0, hi=1e6)
+    baseline_kp: float = _f(8.0, "N/m", "Baseline PD proportional gain.", lo=0.0, hi=1e4)
+    baseline_kd: float = _f(12.0, "N·s/m", "Baseline PD derivative gain.", lo=0.0, hi=1e4)
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """Random bounded disturbances on the vehicles (paper Sec. 5.3), seeded by the scenario's seed."""
+
+    amplitude_n: float = _f(0.0, "N", "Bound of each force component (0 = off).", lo=0.0, hi=1000.0)
+    period_s: float = _f(
+        2.0, "s", "A new random value is drawn this often (held, smoothly blended).", lo=0.01, hi=1000.0
+    )
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """One obstacle (method.md §5, eq. 12-13): Γ(p) = |Δx/a|^2α + |Δy/b|^2β + |Δz/c|^2γ."""
+
+    name: str = _f("", "", "Unique name (required).")
+    shape: str = _f(
+        "sphere",
+        "",
+        "'sphere', 'cylinder', 'cone', 'box' (default exponents) or 'custom'.",
+        choices=("sphere", "cylinder", "cone", "box", "custom"),
+    )
+    center_m: Vec3 = _f((0.0, 0.0, 0.0), "m", "Centre at t = 0.")
+    size_m: Vec3 = _f((1.0, 1.0, 1.0), "m", "Semi-axes a, b, c.")
+    exponents: Vec3 | None = _f(
+        None, "", "α, β, γ; default by shape: sphere 1,1,1; cylinder 1,1,4; cone 1,1,0.5; box 4,4,4."
+    )
+    rho0: float | None = _f(None, "", "ρ0 (default: planner.rho0).", lo=0.0, lo_open=True, hi=100.0)
+    sigma0: float | None = _f(None, "", "σ0 (default: planner.sigma0).", lo=0.0, lo_open=True, hi=100.0)
+    reaction_lambda: float | None = _f(
+        None, "", "λ (default: planner.reaction_lambda).", lo=0.0, lo_open=True, hi=100.0
+    )
+    motion: str = _f(
+        "static",
+        "",
+        "'static', 'linear', 'circular' or 'path'.",
+        choices=("static", "linear", "circular", "path"),
+    )
+    velocity_m_s: Vec3 = _f((0.0, 0.0, 0.0), "m/s", "Velocity for motion = 'linear'.")
+    orbit_center_m: Vec3 = _f(
+        (0.0, 0.0, 0.0), "m", "Orbit centre for motion = 'circular' (horizontal circle)."
+    )
+    angular_rate_rad_s: float = _f(0.0, "rad/s", "Orbit rate for motion = 'circular'.", lo=-10.0, hi=10.0)
+    path_times_s: tuple[float, ...] = _f((), "s", "Increasing times for motion = 'path'.")
+    path_points_m: tuple[Vec3, ...] = _f((), "m", "Positions at path_times_s (held after the last).")
+
+
+@dataclass(frozen=True)
+class Event:
+    """A timed event (fault or change); see the events section of the reference."""
+
+    type: str = _f(
+        "",
+        "",
+        "Event type (required).",
+        choices=(
+            "payload_mass_step",
+            "current_change",
+            "cable_length_change",
+            "cable_break",
+            "thruster_gain",
+        ),
+    )
+    time_s: float = _f(0.0, "s", "When it fires.", lo=0.0, hi=1e7)
+    vehicle: int = _f(0, "", "Vehicle or cable index, 1-4 (cable and thruster events).", lo=0, hi=4)
+    value: float = _f(
+        0.0, "N | m | gain", "Weight change (N), cable length change (m) or thruster gain.", lo=-1e4, hi=1e4
+    )
+    vector: Vec3 = _f((0.0, 0.0, 0.0), "m/s", "New current for current_change.")
+    ramp_s: float = _f(0.0, "s", "Ramp time (current change, cable length change).", lo=0.0, hi=1e5)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole runnable case."""
+
+    name: str = _f("", "", "Name (default: the file's stem).")
+    description: str = _f("", "", "What the case shows.")
+    seed: int = _f(
+        0,
+        "",
+        "Seed of every random draw (initial offsets, headings, disturbances, NN weights).",
+        lo=0,
+        hi=2**32 - 1,
+    )
+    duration_s: float = _f(200.0, "s", "Longest simulated time.", lo=0.0, lo_open=True, hi=1e6)
+    sim: Sim = field(default_factory=Sim)
+    water: Water = field(default_factory=Water)
+    vehicle: Vehicle = field(default_factory=Vehicle)
+    payload: Payload = field(default_factory=Payload)
+    cable: Cable = field(default_factory=Cable)
+    formation: Formation = field(default_factory=Formation)
+    planner: Planner = field(default_factory=Planner)
+    controller: Controller = field(default_factory=Controller)
+    disturbance: Disturbance = field(default_factory=Disturbance)
+    obstacles: tuple[Obstacle, ...] = ()
+    events: tuple[Event, ...] = ()
+    source: str = field(default="", compare=False, metadata={"internal": True})
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control tick."""
+        return round(1.0 / (self.sim.timestep_s * self.sim.control_rate_hz))
+
+    @property
+    def log_every(self) -> int:
+        """Control ticks per logged state."""
+        return round(self.sim.control_rate_hz / self.sim.log_rate_hz)
+
+
+_DEFAULT_EXPONENTS = {
+    "sphere": (1.0, 1.0, 1.0),
+    "cylinder": (1.0, 1.0, 4.0),
+    "cone": (1.0, 1.0, 0.5),
+    "box": (4.0, 4.0, 4.0),
+}
+
+
+def _typename(tp: Any) -> str:
+    if tp is float:
+        return "a number"
+    if tp is int:
+        return "an integer"
+    if tp is str:
+        return "a string"
+    if tp is bool:
+        return "true or false"
+    if tp == Vec3:
+        return "an array of 3 numbers"
+    return str(tp)
+
+
+def _number(value: Any, file: str, key: str, integer: bool = False) -> float | int:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ScenarioError(file, key, f"expected {'an integer' if integer else 'a number'}, got {value!r}")
+    if integer and not isinstance(value, int):
+        raise ScenarioError(file, key, f"expected an integer, got {value!r}")
+    if not math.isfinite(value):
+        raise ScenarioError(file, key, f"expected a finite number, got {value!r}")
+    return int(value) if integer else float(value)
+
+
+def _convert(tp: Any, value: Any, file: str, key: str) -> Any:
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        return _convert(args[0], value, file, key)
+    if tp is float:
+        return _number(value, file, key)
+    if tp is int:
+        return _number(value, file, key, integer=True)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ScenarioError(file, key, f"expected a string, got {value!r}")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(file, key, f"expected true or false, got {value!r}")
+        return value
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, list | tuple):
+            raise ScenarioError(file, key, f"expected an array, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(args[0], v, file, f"{key}[{i}]") for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise ScenarioError(file, key, f"expected an array of {len(args)} numbers, got {value!r}")
+        return tuple(
+            _convert(a, v, file, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True))
+        )
+    if dataclasses.is_dataclass(tp):
+        return _build(tp, value, file, key)
+    raise TypeError(f"unsupported field type {tp!r}")  # a programming error, not bad input
+
+
+def _check_range(f: dataclasses.Field, value: Any, file: str, key: str) -> None:
+    m = f.metadata
+    if m.get("choices") and value not in m["choices"]:
+        raise ScenarioError(file, key, f"expected one of {', '.join(m['choices'])}; got {value!r}")
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        lo, hi = m.get("lo"), m.get("hi")
+        if lo is not None and (value <= lo if m.get("lo_open") else value < lo):
+            raise ScenarioError(
+                file, key, f"expected a value {'>' if m.get('lo_open') else '≥'} {lo}, got {value}"
+            )
+        if hi is not None and value > hi:
+            raise ScenarioError(file, key, f"expected a value ≤ {hi}, got {value}")
+
+
+def _build(cls: type, table: Any, file: str, prefix: str) -> Any:
+    if not isinstance(table, dict):
+        raise ScenarioError(file, prefix, f"expected a table, got {table!r}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if not f.metadata.get("internal")}
+    kwargs: dict[str, Any] = {}
+    for k, v in table.items():
+        key = f"{prefix}.{k}" if prefix else k
+        if k not in fields:
+            raise ScenarioError(file, key, f"unknown key (expected one of: {', '.join(fields)})")
+        f = fields[k]
+        tp = hints[k]
+        if typing.get_origin(tp) is tuple and dataclasses.is_dataclass(typing.get_args(tp)[0]):
+            item = typing.get_args(tp)[0]
+            if not isinstance(v, list):
+                raise ScenarioError(file, key, f"expected an array of tables ([[{k}]]), got {v!r}")
+            kwargs[k] = tuple(_build(item, t, file, f"{key}[{i}]") for i, t in enumerate(v))
+            continue
+        val = _convert(tp, v, file, key)
+        _check_range(f, val, file, key)
+        kwargs[k] = val
+    return cls(**kwargs)
+
+
+def _validate(sc: Scenario, file: str) -> Scenario:
+    """Checks that span several fields."""
+    steps = 1.0 / (sc.sim.timestep_s * sc.sim.control_rate_hz)
+    if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
+        raise ScenarioError(
+            file,
+            "sim.control_rate_hz",
+            f"expected a rate whose period is a whole number of timesteps "
+            f"({sc.sim.timestep_s} s), got {sc.sim.control_rate_hz} Hz ({steps:.4g} steps)",
+        )
+    ratio = sc.sim.control_rate_hz / sc.sim.log_rate_hz
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise ScenarioError(
+            file,
+            "sim.log_rate_hz",
+            f"expected a rate dividing control_rate_hz "
+            f"({sc.sim.control_rate_hz} Hz), got {sc.sim.log_rate_hz} Hz",
+        )
+    if sc.sim.cable_timeconst_s < 2 * sc.sim.timestep_s:
+        raise ScenarioError(
+            file,
+            "sim.cable_timeconst_s",
+            f"expected at least 2 timesteps ({2 * sc.sim.timestep_s} s), got {sc.sim.cable_timeconst_s}",
+        )
+    half = sc.formation.side_m * 2**-0.5
+    hook = 0.25 if sc.payload.variant == "double" else 0.0
+    if sc.cable.length_m <= half + hook + 0.05:
+        raise ScenarioError(
+            file,
+            "cable.length_m",
+            f"expected a cable longer than the distance from a vehicle to "
+            f"its hook in plan view ({half + hook:.3f} m), got {sc.cable.length_m}",
+        )
+    names: set[str] = set()
+    obstacles = []
+    for i, o in enumerate(sc.obstacles):
+        key = f"obstacles[{i}]"
+        if not o.name:
+            raise ScenarioError(file, f"{key}.name", "expected a non-empty name")
+        if o.name in names:
+            raise ScenarioError(file, f"{key}.name", f"expected a unique name, got a second {o.name!r}")
+        names.add(o.name)
+        if any(s <= 0 for s in o.size_m):
+            raise ScenarioError(file, f"{key}.size_m", f"expected three sizes > 0, got {list(o.size_m)}")
+        exps = o.exponents
+        if exps is None:
+            if o.shape == "custom":
+                raise ScenarioError(file, f"{key}.exponents", "expected exponents for shape 'custom'")
+            exps = _DEFAULT_EXPONENTS[o.shape]
+        if any(e <= 0 for e in exps):
+            raise ScenarioError(file, f"{key}.exponents", f"expected three exponents > 0, got {list(exps)}")
+        a, b, _ = o.size_m
+        al, be, ga = exps
+        rules = {
+            "sphere": (al == be == ga == 1 and a == b == o.size_m[2], "α=β=γ=1 and a=b=c"),
+            "cylinder": (al == be == 1 and ga > 1 and a == b, "α=β=1, γ>1 and a=b"),
+            "cone": (al == be == 1 and 0 < ga < 1 and a == b, "α=β=1, 0<γ<1 and a=b"),
+            "box": (al > 1 and be > 1 and ga > 1, "α, β, γ > 1"),
+            "custom": (True, ""),
+        }
+        ok, rule = rules[o.shape]
+        if not ok:
+            raise ScenarioError(
+                file,
+                key,
+                f"expected a {o.shape} to have {rule} (eq. 13), got size "
+                f"{list(o.size_m)} and exponents {list(exps)}",
+            )
+        if o.motion == "path":
+            t, pts = o.path_times_s, o.path_points_m
+            if len(t) < 2 or len(t) != len(pts):
+                raise ScenarioError(
+                    file,
+                    f"{key}.path_points_m",
+                    "expected at least two points, one per "
+                    f"path_times_s entry; got {len(pts)} points and {len(t)} times",
+                )
+            if any(t1 <= t0 for t0, t1 in zip(t, t[1:], strict=False)):
+                raise ScenarioError(file, f"{key}.path_times_s", f"expected increasing times, got {list(t)}")
+        if o.motion == "circular" and o.angular_rate_rad_s == 0:
+            raise ScenarioError(
+                file, f"{key}.angular_rate_rad_s", "expected a nonzero rate for motion 'circular'"
+            )
+        obstacles.append(
+            dataclasses.replace(
+                o,
+                exponents=tuple(exps),
+                rho0=o.rho0 if o.rho0 is not None else sc.planner.rho0,
+                sigma0=o.sigma0 if o.sigma0 is not None else sc.planner.sigma0,
+                reaction_lambda=o.reaction_lambda
+                if o.reaction_lambda is not None
+                else sc.planner.reaction_lambda,
+            )
+        )
+    last = -1.0
+    for i, e in enumerate(sc.events):
+        key = f"events[{i}]"
+        if not e.type:
+            raise ScenarioError(file, f"{key}.type", "expected an event type")
+        if e.time_s < last:
+            raise ScenarioError(
+                file, f"{key}.time_s", f"expected events in time order, got {e.time_s} after {last}"
+            )
+        if e.time_s > sc.duration_s:
+            raise ScenarioError(
+                file, f"{key}.time_s", f"expected a time within the run ({sc.duration_s} s), got {e.time_s}"
+            )
+        last = e.time_s
+        if e.type in ("cable_length_change", "cable_break", "thruster_gain") and not 1 <= e.vehicle <= 4:
+            raise ScenarioError(
+                file, f"{key}.vehicle", f"expected a cable/vehicle number 1-4, got {e.vehicle}"
+            )
+        if e.type == "thruster_gain" and not 0 <= e.value <= 1:
+            raise ScenarioError(file, f"{key}.value", f"expected a thruster gain in [0, 1], got {e.value}")
+    return dataclasses.replace(sc, obstacles=tuple(obstacles))
+
+
+def parse_scenario(data: dict[str, Any], file: str | Path = "<scenario>") -> Scenario:
+    """Validate a parsed TOML table into a `Scenario`.
+
+    Raises:
+        ScenarioError: naming the file, the key and what was expected.
+    """
+    sc = _build(Scenario, data, str(file), "")
+    if not sc.name:
+        sc = dataclasses.replace(sc, name=Path(str(file)).stem)
+    return dataclasses.replace(_validate(sc, str(file)), source=str(file))
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file (a path, or a shipped scenario's name such as 'single_lift').
+
+    Raises:
+        ScenarioError: for a missing or unreadable file, bad TOML, or any invalid field.
+    """
+    from .paths import scenario_path
+
+    p = scenario_path(path)
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(
+            path, "", "no such scenario file (expected a path or a shipped scenario name)"
+        ) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(
+            path, "", f"cannot read the file as UTF-8 text ({exc.__class__.__name__})"
+        ) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(p, "", f"expected valid TOML ({exc})") from None
+    return parse_scenario(data, p)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, tuple | list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return repr(v)
+
+
+def scenario_to_toml(sc: Scenario) -> str:
+    """The resolved scenario (defaults filled in) as TOML; `parse_scenario` reads it back to an equal object."""
+    top, tables, arrays = [], [], []
+    for f in dataclasses.fields(sc):
+        if f.metadata.get("internal"):
+            continue
+        v = getattr(sc, f.name)
+        if dataclasses.is_dataclass(v):
+            body = [
+                f"{g.name} = {_toml_value(getattr(v, g.name))}"
+                for g in dataclasses.fields(v)
+                if getattr(v, g.name) is not None
+            ]
+            tables.append(f"[{f.name}]\n" + "\n".join(body))
+        elif isinstance(v, tuple) and f.name in ("obstacles", "events"):
+            for item in v:
+                body = [
+                    f"{g.name} = {_toml_value(getattr(item, g.name))}"
+                    for g in dataclasses.fields(item)
+                    if getattr(item, g.name) is not None
+                ]
+                arrays.append(f"[[{f.name}]]\n" + "\n".join(body))
+        else:
+            top.append(f"{f.name} = {_toml_value(v)}")
+    return "\n".join(top) + "\n\n" + "\n\n".join(tables + arrays) + "\n"
+
+
+def reference_markdown() -> str:
+    """The scenario reference page (docs/scenario-reference.md), generated from the dataclasses."""
+    lines = [
+        "# Scenario file reference",
+        "",
+        "Generated by `python -m uuvtransport.config > docs/scenario-reference.md`; do not edit by hand.",
+        "Scenario files are TOML. Units are SI. Unknown keys are errors; so are wrong types, NaN or",
+        "infinite numbers and values out of range. `uuvtransport check FILE` validates a file.",
+        "",
+    ]
+
+    def table(cls: type, title: str) -> None:
+        lines.extend(
+            [
+                f"## {title}",
+                "",
+                (cls.__doc__ or "").strip(),
+                "",
+                "| key | default | unit | range | meaning |",
+                "|---|---|---|---|---|",
+            ]
+        )
+        for f in dataclasses.fields(cls):
+            if f.metadata.get("internal") or "unit" not in f.metadata:
+                continue
+            m = f.metadata
+            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+            rng = ""
+            if m.get("choices"):
+                rng = " \\| ".join(m["choices"])
+            elif m.get("lo") is not None or m.get("hi") is not None:
+                lo = "" if m.get("lo") is None else f"{'>' if m.get('lo_open') else '≥'} {m['lo']}"
+                hi = "" if m.get("hi") is None else f"≤ {m['hi']}"
+                rng = ", ".join(x for x in (lo, hi) if x)
+            lines.append(
+                f"| `{f.name}` | `{_toml_value(default) if default is not None else '(see meaning)'}` "
+                f"| {m['unit']} | {rng} | {m['doc']} |"
+            )
+        lines.append("")
+
+    table(Scenario, "Top level")
+    for f in dataclasses.fields(Scenario):
+        if f.name in ("obstacles", "events") or f.metadata.get("internal") or "unit" in f.metadata:
+            continue
+        cls = typing.get_type_hints(Scenario)[f.name]
+        table(cls, f"[{f.name}]")
+    table(Obstacle, "[[obstacles]] (one table per obstacle)")
+    table(Event, "[[events]] (one table per event, in time order)")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(reference_markdown())

@@ -1,0 +1,360 @@
+"""The run log: MCAP with self-describing protobuf channels (the only module that touches MCAP).
+
+Each channel carries its schema as a protobuf FileDescriptorSet, so the
+`mcap` package's standard protobuf decoder reads every message with no
+project code. `/tf` is `foxglove.FrameTransforms` and `/uuvtransport/events`
+is `foxglove.Log`, which Foxglove and Rerun understand; the project's own
+messages are defined here, in code, as a FileDescriptorProto (no protoc
+step). Log time is simulation time in nanoseconds.
+
+Writer choice: the plain `mcap` writer with protobuf messages built by
+upb (protobuf's C backend). Measured on the 2-core reference machine it
+writes ~100k small messages per second, which keeps logging at 10 Hz a few
+per cent of the loop; see benchmarks/bench_loop.py.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+from foxglove_schemas_protobuf.Log_pb2 import Log
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from google.protobuf.descriptor import FileDescriptor
+from mcap.writer import CompressionType, Writer
+
+__all__ = [
+    "TOPICS",
+    "MESSAGES",
+    "RunLog",
+    "LOG_LEVEL",
+]
+
+_PACKAGE = "uuvtransport"
+_F = descriptor_pb2.FieldDescriptorProto
+
+# message name -> [(field name, type, label, message type name or "")]
+_SCHEMA: dict[str, list[tuple[str, int, int, str]]] = {
+    "Vector3": [
+        ("x", _F.TYPE_DOUBLE, _F.LABEL_OPTIONAL, ""),
+        ("y", _F.TYPE_DOUBLE, _F.LABEL_OPTIONAL, ""),
+        ("z", _F.TYPE_DOUBLE, _F.LABEL_OPTIONAL, ""),
+    ],
+    "Edge": [("i", _F.TYPE_UINT32, _F.LABEL_OPTIONAL, ""), ("j", _F.TYPE_UINT32, _F.LABEL_OPTIONAL, "")],
+    "Values": [("values", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, "")],
+    "State": [
+        ("t", _F.TYPE_DOUBLE, _F.LABEL_OPTIONAL, ""),
+        ("hand", _F.TYPE_MESSAGE, _F.LABEL_REPEATED, "Vector3"),
+        ("body", _F.TYPE_MESSAGE, _F.LABEL_REPEATED, "Vector3"),
+        ("payload", _F.TYPE_MESSAGE, _F.LABEL_OPTIONAL, "Vector3"),
+        ("payload_velocity", _F.TYPE_MESSAGE, _F.LABEL_OPTIONAL, "Vector3"),
+        ("waypoint", _F.TYPE_MESSAGE, _F.LABEL_OPTIONAL, "Vector3"),
+        ("waypoint_velocity", _F.TYPE_MESSAGE, _F.LABEL_OPTIONAL, "Vector3"),
+        ("hand_velocity", _F.TYPE_MESSAGE, _F.LABEL_REPEATED, "Vector3"),
+        ("pitch", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),
+        ("heading", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),
+        ("roll", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),
+        ("payload_swing_deg", _F.TYPE_DOUBLE, _F.LABEL_OPTIONAL, ""),
+        ("current", _F.TYPE_MESSAGE, _F.LABEL_OPTIONAL, "Vector3"),
+    ],
+    "Formation": [
+        ("t", _F.TYPE_DOUBLE, _F.LABEL_OPTIONAL, ""),
+        ("edges", _F.TYPE_MESSAGE, _F.LABEL_REPEATED, "Edge"),
+        ("desired", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),
+        ("actual", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),
+        ("error", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),
+        ("scale", _F.TYPE_DOUBLE, _F.LABEL_OPTIONAL, ""),
+    ],
+    "Cables": [
+        ("t", _F.TYPE_DOUBLE, _F.LABEL_OPTIONAL, ""),
+        ("tension", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),
+        ("length", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),
+        ("taut", _F.TYPE_BOOL, _F.LABEL_REPEATED, ""),
+        ("broken", _F.TYPE_BOOL, _F.LABEL_REPEATED, ""),
+        ("rest_length", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),
+    ],
+    "Control": [
+        ("t", _F.TYPE_DOUBLE, _F.LABEL_OPTIONAL, ""),
+        ("tau_bar", _F.TYPE_MESSAGE, _F.LABEL_REPEATED, "Vector3"),
+        ("tau_hand", _F.TYPE_MESSAGE, _F.LABEL_REPEATED, "Vector3"),
+        ("phi_hat", _F.TYPE_MESSAGE, _F.LABEL_REPEATED, "Values"),
+        ("w_hat_norm", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),
+        ("disturbance_estimate", _F.TYPE_MESSAGE, _F.LABEL_REPEATED, "Vector3"),
+        ("disturbance_true", _F.TYPE_MESSAGE, _F.LABEL_REPEATED, "Vector3"),
+    ],
+    "ObstacleState": [
+        ("name", _F.TYPE_STRING, _F.LABEL_OPTIONAL, ""),
+        ("center", _F.TYPE_MESSAGE, _F.LABEL_OPTIONAL, "Vector3"),
+        ("size", _F.TYPE_MESSAGE, _F.LABEL_OPTIONAL, "Vector3"),
+        ("exponents", _F.TYPE_MESSAGE, _F.LABEL_OPTIONAL, "Vector3"),
+        ("velocity", _F.TYPE_MESSAGE, _F.LABEL_OPTIONAL, "Vector3"),
+    ],
+    "Obstacles": [
+        ("t", _F.TYPE_DOUBLE, _F.LABEL_OPTIONAL, ""),
+        ("obstacles", _F.TYPE_MESSAGE, _F.LABEL_REPEATED, "ObstacleState"),
+    ],
+}
+
+
+def _build_file() -> FileDescriptor:
+    fdp = descriptor_pb2.FileDescriptorProto(name="uuvtransport.proto", package=_PACKAGE, syntax="proto3")
+    for msg_name, fields in _SCHEMA.items():
+        m = fdp.message_type.add(name=msg_name)
+        for num, (fname, ftype, label, tname) in enumerate(fields, start=1):
+            f = m.field.add(name=fname, number=num, type=ftype, label=label)
+            if tname:
+                f.type_name = f".{_PACKAGE}.{tname}"
+    pool = descriptor_pool.DescriptorPool()
+    return pool.Add(fdp) and pool.FindFileByName("uuvtransport.proto")
+
+
+_FILE = _build_file()
+MESSAGES: dict[str, Any] = {
+    name: message_factory.GetMessageClass(_FILE.message_types_by_name[name]) for name in _SCHEMA
+}
+
+TOPICS: dict[str, Any] = {
+    "/tf": FrameTransforms,
+    "/uuvtransport/state": MESSAGES["State"],
+    "/uuvtransport/formation": MESSAGES["Formation"],
+    "/uuvtransport/cables": MESSAGES["Cables"],
+    "/uuvtransport/control": MESSAGES["Control"],
+    "/uuvtransport/obstacles": MESSAGES["Obstacles"],
+    "/uuvtransport/events": Log,
+}
+
+LOG_LEVEL = {"info": Log.Level.INFO, "warning": Log.Level.WARNING, "error": Log.Level.ERROR}
+
+
+def _descriptor_set(fd: FileDescriptor) -> bytes:
+    """The FileDescriptorSet of `fd` and its dependencies, dependencies first."""
+    out = descriptor_pb2.FileDescriptorSet()
+    seen: set[str] = set()
+
+    def add(f: FileDescriptor) -> None:
+        if f.name in seen:
+            return
+        seen.add(f.name)
+        for dep in f.dependencies:
+            add(dep)
+        f.CopyToProto(out.file.add())
+
+    add(fd)
+    return out.SerializeToString()
+
+
+def _fill_vectors(field: Any, arr: np.ndarray) -> None:
+    for x, y, z in arr.tolist():
+        field.add(x=x, y=y, z=z)
+
+
+def _set_vec(msg: Any, arr: np.ndarray) -> None:
+    msg.x, msg.y, msg.z = arr.tolist()
+
+
+class RunLog:
+    """Writes one run's MCAP. A context manager: closing writes the summary and index.
+
+    Args:
+        path: the .mcap file to create.
+        run_meta: the `run` metadata record (string values).
+        scenario_toml: the resolved scenario, stored as the `scenario` metadata record.
+        frames: child frame names of `/tf` (uuv_1..uuv_4, payload, waypoint).
+    """
+
+    def __init__(
+        self, path: str | Path, run_meta: dict[str, str], scenario_toml: str, frames: Sequence[str]
+    ) -> None:
+        self.path = Path(path)
+        self._stream: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 - closed in close()
+        self._writer = Writer(self._stream, compression=CompressionType.ZSTD, chunk_size=1 << 20)
+        self._writer.start(profile="", library=f"uuvtransport {run_meta.get('package_version', '')}")
+        self._channels: dict[str, int] = {}
+        self._counts: dict[str, int] = {}
+        for topic, cls in TOPICS.items():
+            fd = cls.DESCRIPTOR.file
+            sid = self._writer.register_schema(
+                name=cls.DESCRIPTOR.full_name, encoding="protobuf", data=_descriptor_set(fd)
+            )
+            self._channels[topic] = self._writer.register_channel(
+                topic=topic, message_encoding="protobuf", schema_id=sid
+            )
+            self._counts[topic] = 0
+        self._writer.add_metadata("run", {k: str(v) for k, v in run_meta.items()})
+        self._writer.add_metadata("scenario", {"toml": scenario_toml})
+        self._frames = list(frames)
+        self._closed = False
+        # Reused message objects: filling a cleared message is cheaper than building a new one.
+        self._tf = FrameTransforms()
+        for name in self._frames:
+            tr = self._tf.transforms.add()
+            tr.parent_frame_id, tr.child_frame_id = "world", name
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Messages written per topic."""
+        return dict(self._counts)
+
+    def _write(self, topic: str, t: float, msg: Any) -> None:
+        ns = int(round(t * 1e9))
+        self._writer.add_message(
+            self._channels[topic], log_time=ns, data=msg.SerializeToString(), publish_time=ns
+        )
+        self._counts[topic] += 1
+
+    def tf(self, t: float, pos: np.ndarray, quat: np.ndarray) -> None:
+        """`/tf`: (k, 3) positions, m, and (k, 4) quaternions (w, x, y, z) of the frames, in order."""
+        sec, nsec = divmod(int(round(t * 1e9)), 1_000_000_000)
+        for tr, p, q in zip(self._tf.transforms, pos.tolist(), quat.tolist(), strict=True):
+            tr.timestamp.seconds, tr.timestamp.nanos = sec, nsec
+            tr.translation.x, tr.translation.y, tr.translation.z = p
+            tr.rotation.w, tr.rotation.x, tr.rotation.y, tr.rotation.z = q
+        self._write("/tf", t, self._tf)
+
+    def state(
+        self,
+        t: float,
+        *,
+        hand: np.ndarray,
+        body: np.ndarray,
+        payload: np.ndarray,
+        payload_velocity: np.ndarray,
+        waypoint: np.ndarray,
+        waypoint_velocity: np.ndarray,
+        hand_velocity: np.ndarray,
+        pitch: np.ndarray,
+        heading: np.ndarray,
+        roll: np.ndarray,
+        payload_swing_deg: float,
+        current: np.ndarray,
+    ) -> None:
+        """`/uuvtransport/state`: positions m, velocities m/s, angles rad (swing in degrees)."""
+        m = MESSAGES["State"](
+            t=t,
+            pitch=pitch.tolist(),
+            heading=heading.tolist(),
+            roll=roll.tolist(),
+            payload_swing_deg=payload_swing_deg,
+        )
+        _fill_vectors(m.hand, hand)
+        _fill_vectors(m.body, body)
+        _fill_vectors(m.hand_velocity, hand_velocity)
+        _set_vec(m.payload, payload)
+        _set_vec(m.payload_velocity, payload_velocity)
+        _set_vec(m.waypoint, waypoint)
+        _set_vec(m.waypoint_velocity, waypoint_velocity)
+        _set_vec(m.current, current)
+        self._write("/uuvtransport/state", t, m)
+
+    def formation(
+        self, t: float, *, edges: np.ndarray, desired: np.ndarray, actual: np.ndarray, scale: float
+    ) -> None:
+        """`/uuvtransport/formation`: per edge desired and actual length and error, m."""
+        m = MESSAGES["Formation"](
+            t=t,
+            desired=desired.tolist(),
+            actual=actual.tolist(),
+            error=(actual - desired).tolist(),
+            scale=scale,
+        )
+        for i, j in edges.tolist():
+            m.edges.add(i=i, j=j)
+        self._write("/uuvtransport/formation", t, m)
+
+    def cables(
+        self,
+        t: float,
+        *,
+        tension: np.ndarray,
+        length: np.ndarray,
+        taut: np.ndarray,
+        broken: np.ndarray,
+        rest_length: np.ndarray,
+    ) -> None:
+        """`/uuvtransport/cables`: tension N, length m, per cable."""
+        m = MESSAGES["Cables"](
+            t=t,
+            tension=tension.tolist(),
+            length=length.tolist(),
+            taut=taut.tolist(),
+            broken=broken.tolist(),
+            rest_length=rest_length.tolist(),
+        )
+        self._write("/uuvtransport/cables", t, m)
+
+    def control(
+        self,
+        t: float,
+        *,
+        tau_bar: np.ndarray,
+        tau_hand: np.ndarray,
+        phi_hat: np.ndarray | None,
+        w_hat_norm: np.ndarray | None,
+        disturbance_estimate: np.ndarray | None,
+        disturbance_true: np.ndarray | None,
+    ) -> None:
+        """`/uuvtransport/control`: τ̄ (N, N·m, N·m) as x, y, z; hand forces N; ϕ̂ 12 per UUV."""
+        m = MESSAGES["Control"](t=t)
+        _fill_vectors(m.tau_bar, tau_bar)
+        _fill_vectors(m.tau_hand, tau_hand)
+        if phi_hat is not None:
+            for row in phi_hat.tolist():
+                m.phi_hat.add(values=row)
+        if w_hat_norm is not None:
+            m.w_hat_norm.extend(w_hat_norm.tolist())
+        if disturbance_estimate is not None:
+            _fill_vectors(m.disturbance_estimate, disturbance_estimate)
+        if disturbance_true is not None:
+            _fill_vectors(m.disturbance_true, disturbance_true)
+        self._write("/uuvtransport/control", t, m)
+
+    def obstacles(
+        self,
+        t: float,
+        *,
+        names: Sequence[str],
+        center: np.ndarray,
+        size: np.ndarray,
+        exponents: np.ndarray,
+        velocity: np.ndarray,
+    ) -> None:
+        """`/uuvtransport/obstacles`: per obstacle centre m, sizes m, exponents, velocity m/s."""
+        m = MESSAGES["Obstacles"](t=t)
+        for n, c, s, e, v in zip(
+            names, center.tolist(), size.tolist(), exponents.tolist(), velocity.tolist(), strict=True
+        ):
+            o = m.obstacles.add(name=n)
+            o.center.x, o.center.y, o.center.z = c
+            o.size.x, o.size.y, o.size.z = s
+            o.exponents.x, o.exponents.y, o.exponents.z = e
+            o.velocity.x, o.velocity.y, o.velocity.z = v
+        self._write("/uuvtransport/obstacles", t, m)
+
+    def event(self, t: float, message: str, level: str = "info", name: str = "uuvtransport") -> None:
+        """`/uuvtransport/events`: a `foxglove.Log` line."""
+        sec, nsec = divmod(int(round(t * 1e9)), 1_000_000_000)
+        m = Log(level=LOG_LEVEL[level], message=message, name=name)
+        m.timestamp.seconds, m.timestamp.nanos = sec, nsec
+        self._write("/uuvtransport/events", t, m)
+
+    def close(self, summary: dict[str, Any] | None = None) -> None:
+        """Write the `summary` metadata record, the index and the footer; idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            if summary is not None:
+                self._writer.add_metadata("summary", {"json": json.dumps(summary, default=float)})
+            self._writer.finish()
+        finally:
+            self._stream.close()
+
+    def __enter__(self) -> RunLog:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

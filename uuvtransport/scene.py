@@ -1,0 +1,301 @@
+"""The scene builder: four UUVs, the payload, four tendon cables, obstacles and water, from a scenario.
+
+Only this module and the sim loop touch MuJoCo. All passive physics
+(buoyancy through gravcomp, ellipsoid fluid drag, current, cables) lives in
+the compiled model, so the exported scene simulated by plain MuJoCo behaves
+the same as a run's physics.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from . import names
+from .config import Obstacle, Scenario
+from .paths import resource_path
+
+__all__ = [
+    "GRAVITY",
+    "InitialState",
+    "Scene",
+    "build_spec",
+    "build_scene",
+    "superquadric_mesh",
+    "yaw_pitch_quat",
+]
+
+GRAVITY = 9.81
+_CHILD_MASS = 0.001  # kg; the jointless buoyancy body of models/*.xml
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """Where everything starts.
+
+    Attributes:
+        hand: (4, 3) hand-point positions, m.
+        heading: (4,) headings φ, rad.
+        speed: (4,) surge speeds, m/s.
+        payload_node: (3,) payload node position, m.
+    """
+
+    hand: np.ndarray
+    heading: np.ndarray
+    speed: np.ndarray
+    payload_node: np.ndarray
+
+
+@dataclass
+class Scene:
+    """A compiled scene with the ids the loop reads, looked up once by name."""
+
+    model: mujoco.MjModel
+    spec: mujoco.MjSpec
+    vehicle_bodies: np.ndarray  # (4,) body ids
+    vehicle_qpos: np.ndarray  # (4,) qpos addresses of the free joints
+    vehicle_dof: np.ndarray  # (4,) dof addresses
+    hand_sites: np.ndarray  # (4,)
+    tow_sites: np.ndarray  # (4,)
+    actuators: np.ndarray  # (4, 3) actuator ids (surge, pitch, yaw)
+    payload_body: int
+    payload_qpos: int
+    payload_dof: int
+    node_site: int
+    hook_sites: np.ndarray  # (4,) the hook each cable holds
+    cables: np.ndarray  # (4,) tendon ids
+    cable_sensors: np.ndarray  # (4,) sensordata addresses
+    obstacle_bodies: np.ndarray  # (k,) body ids (mocap bodies for moving obstacles, else -1)
+    obstacle_mocap: np.ndarray  # (k,) mocap ids, -1 for static obstacles
+    obstacle_geoms: np.ndarray  # (k,)
+    collision_geoms: np.ndarray  # (5,) vehicle hulls then the payload hull
+
+
+def yaw_pitch_quat(heading: float, pitch: float) -> np.ndarray:
+    """Quaternion (w, x, y, z) of a body yawed by `heading` then pitched nose-up by `pitch`, rad."""
+    qz = np.array([np.cos(heading / 2), 0.0, 0.0, np.sin(heading / 2)])
+    qy = np.array([np.cos(-pitch / 2), 0.0, np.sin(-pitch / 2), 0.0])
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, qz, qy)
+    return out
+
+
+def superquadric_mesh(
+    size: np.ndarray, exponents: np.ndarray, n_lat: int = 24, n_lon: int = 48
+) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and faces of the surface Γ = 1 of eq. 12, centred at the origin.
+
+    Each vertex lies on a ray from the centre at the distance where Γ = 1
+    (found by bisection), the same measure the planner uses for surface
+    distance. MuJoCo collides with the mesh's convex hull, which is exact
+    for the convex shapes (sphere, cylinder-like, box-like, and cone-like
+    with γ ≥ 0.5) and conservative otherwise.
+
+    Returns:
+        verts (k, 3) in m and faces (f, 3) int.
+    """
+    a, b, c = size
+    al, be, ga = exponents
+    lat = np.linspace(-np.pi / 2, np.pi / 2, n_lat + 1)[1:-1]
+    lon = np.linspace(0, 2 * np.pi, n_lon, endpoint=False)
+    la, lo = np.meshgrid(lat, lon, indexing="ij")
+    dirs = np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], -1).reshape(-1, 3)
+    dirs = np.vstack([dirs, [[0, 0, -1.0], [0, 0, 1.0]]])
+
+    def gamma(r: np.ndarray) -> np.ndarray:
+        p = dirs * r[:, None]
+        return (
+            np.abs(p[:, 0] / a) ** (2 * al)
+            + np.abs(p[:, 1] / b) ** (2 * be)
+            + np.abs(p[:, 2] / c) ** (2 * ga)
+        )
+
+    lo_r, hi_r = np.zeros(len(dirs)), np.full(len(dirs), 2.0 * max(a, b, c))
+    for _ in range(60):
+        mid = 0.5 * (lo_r + hi_r)
+        inside = gamma(mid) < 1.0
+        lo_r = np.where(inside, mid, lo_r)
+        hi_r = np.where(inside, hi_r, mid)
+    verts = dirs * (0.5 * (lo_r + hi_r))[:, None]
+    faces = []
+    for i in range(n_lat - 2):
+        for j in range(n_lon):
+            p0, p1 = i * n_lon + j, i * n_lon + (j + 1) % n_lon
+            q0, q1 = p0 + n_lon, p1 + n_lon
+            faces += [(p0, p1, q1), (p0, q1, q0)]
+    south, north = len(dirs) - 2, len(dirs) - 1
+    top = (n_lat - 2) * n_lon
+    for j in range(n_lon):
+        faces.append((south, (j + 1) % n_lon, j))
+        faces.append((north, top + j, top + (j + 1) % n_lon))
+    return verts, np.asarray(faces, dtype=int)
+
+
+def _add_obstacle(spec: mujoco.MjSpec, o: Obstacle) -> None:
+    moving = o.motion != "static"
+    body = spec.worldbody.add_body(name=names.obstacle_body(o.name), pos=list(o.center_m), mocap=moving)
+    common = dict(name=names.obstacle_geom(o.name), contype=1, conaffinity=2, rgba=[0.45, 0.5, 0.55, 1.0])
+    if moving:
+        common["rgba"] = [0.55, 0.35, 0.6, 1.0]
+    if o.shape == "sphere":
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[o.size_m[0], 0, 0], **common)
+        return
+    verts, faces = superquadric_mesh(np.asarray(o.size_m), np.asarray(o.exponents))
+    mesh_name = f"obstacle/{o.name}/mesh"
+    spec.add_mesh(name=mesh_name, uservert=verts.ravel().tolist(), userface=faces.ravel().tolist())
+    body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh_name, **common)
+
+
+def build_spec(sc: Scenario, initial: InitialState | None = None) -> mujoco.MjSpec:
+    """Assemble the scene's MjSpec from a scenario.
+
+    Args:
+        sc: the validated scenario.
+        initial: where to start; if given, it is stored as the keyframe "start".
+    """
+    spec = mujoco.MjSpec()
+    spec.modelname = f"uuvtransport_{sc.name}"
+    spec.compiler.autolimits = True
+    opt = spec.option
+    opt.timestep = sc.sim.timestep_s
+    opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    opt.density = sc.water.density_kg_m3
+    opt.viscosity = sc.water.viscosity_pa_s
+    opt.wind = list(sc.water.current_m_s)
+    opt.gravity = [0.0, 0.0, -GRAVITY]
+    spec.visual.headlight.ambient = [0.4, 0.4, 0.45]
+    spec.stat.extent = 10.0
+    spec.worldbody.add_light(
+        name="sun", pos=[0, 0, 100], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+    )
+
+    L = sc.vehicle.hand_offset_m
+    limits = (sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm)
+    for i in range(names.N_VEHICLES):
+        # attaching moves the child out of its spec: parse a fresh copy for each vehicle
+        child = mujoco.MjSpec.from_file(str(resource_path("models", names.VEHICLE_FILE)))
+        hull = child.body("uuv")
+        hull_mass = hull.mass
+        hull.gravcomp = 0.0
+        child.body("buoyancy").gravcomp = (
+            (hull_mass + _CHILD_MASS) * GRAVITY + sc.vehicle.net_buoyancy_n
+        ) / (_CHILD_MASS * GRAVITY)
+        child.site("hand").pos = [L, 0, 0]
+        child.site("tow").pos = [L, 0, 0]
+        for axis, lim in zip(names.ACTUATORS, limits, strict=True):
+            child.actuator(axis).ctrlrange = [-lim, lim]
+        frame = spec.worldbody.add_frame()
+        body = frame.attach_body(hull, names.vehicle_prefix(i), "")
+        body.add_freejoint(name=names.vehicle_joint(i))
+
+    child = mujoco.MjSpec.from_file(str(resource_path("models", names.PAYLOAD_FILES[sc.payload.variant])))
+    hull = child.body("payload")
+    pm = hull.mass
+    hull.gravcomp = 0.0
+    child.body("buoyancy").gravcomp = ((pm + _CHILD_MASS) * GRAVITY - sc.payload.net_weight_n) / (
+        _CHILD_MASS * GRAVITY
+    )
+    frame = spec.worldbody.add_frame()
+    body = frame.attach_body(hull, names.PAYLOAD_PREFIX, "")
+    body.add_freejoint(name=names.PAYLOAD_JOINT)
+
+    hooks = names.HOOKS[sc.payload.variant]
+    for i in range(names.N_VEHICLES):
+        ten = spec.add_tendon(
+            name=names.cable_tendon(i),
+            limited=True,
+            range=[0.0, sc.cable.length_m],
+            width=0.01,
+            rgba=[0.1, 0.1, 0.1, 1.0],
+        )
+        ten.solref_limit = [sc.sim.cable_timeconst_s, 1.0]
+        ten.wrap_site(names.vehicle_site(i, "tow"))
+        ten.wrap_site(names.hook_site(hooks[i]))
+        spec.add_sensor(
+            name=names.cable_sensor(i),
+            type=mujoco.mjtSensor.mjSENS_TENDONLIMITFRC,
+            objtype=mujoco.mjtObj.mjOBJ_TENDON,
+            objname=names.cable_tendon(i),
+        )
+
+    for o in sc.obstacles:
+        _add_obstacle(spec, o)
+
+    spec.worldbody.add_camera(name="overview", pos=[-20, -20, 30], xyaxes=[1, -1, 0, 0.4, 0.4, 0.8])
+    if initial is not None:
+        qpos, qvel, mpos = _initial_arrays(spec, sc, initial)
+        spec.add_key(name="start", qpos=qpos.tolist(), qvel=qvel.tolist(), mpos=mpos.tolist())
+    return spec
+
+
+def _initial_arrays(
+    spec: mujoco.MjSpec, sc: Scenario, init: InitialState
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    set_initial_state(model, data, sc, init)
+    mpos = data.mocap_pos.ravel().copy()
+    return data.qpos.copy(), data.qvel.copy(), mpos
+
+
+def set_initial_state(model: mujoco.MjModel, data: mujoco.MjData, sc: Scenario, init: InitialState) -> None:
+    """Place the vehicles (level, heading `init.heading`), the payload and moving obstacles at t = 0."""
+    L = sc.vehicle.hand_offset_m
+    mujoco.mj_resetData(model, data)
+    for i in range(names.N_VEHICLES):
+        jnt = model.joint(names.vehicle_joint(i))
+        e1 = np.array([np.cos(init.heading[i]), np.sin(init.heading[i]), 0.0])
+        adr, dof = jnt.qposadr[0], jnt.dofadr[0]
+        data.qpos[adr : adr + 3] = init.hand[i] - L * e1
+        data.qpos[adr + 3 : adr + 7] = yaw_pitch_quat(init.heading[i], 0.0)
+        data.qvel[dof : dof + 3] = init.speed[i] * e1
+    jnt = model.joint(names.PAYLOAD_JOINT)
+    node_offset = model.site(names.PAYLOAD_NODE_SITE).pos
+    adr = jnt.qposadr[0]
+    data.qpos[adr : adr + 3] = init.payload_node - node_offset
+    data.qpos[adr + 3 : adr + 7] = [1.0, 0.0, 0.0, 0.0]
+    for o in sc.obstacles:
+        b = model.body(names.obstacle_body(o.name))
+        if b.mocapid[0] >= 0:
+            data.mocap_pos[b.mocapid[0]] = o.center_m
+    mujoco.mj_forward(model, data)
+
+
+def build_scene(sc: Scenario, initial: InitialState | None = None) -> Scene:
+    """Compile the scenario's scene and look up, by name, every id the loop needs."""
+    spec = build_spec(sc, initial)
+    model = spec.compile()
+    n = names.N_VEHICLES
+    hooks = names.HOOKS[sc.payload.variant]
+    vj = [model.joint(names.vehicle_joint(i)) for i in range(n)]
+    pj = model.joint(names.PAYLOAD_JOINT)
+    obs_b = [model.body(names.obstacle_body(o.name)) for o in sc.obstacles]
+    return Scene(
+        model=model,
+        spec=spec,
+        vehicle_bodies=np.array([model.body(names.vehicle_body(i)).id for i in range(n)]),
+        vehicle_qpos=np.array([j.qposadr[0] for j in vj]),
+        vehicle_dof=np.array([j.dofadr[0] for j in vj]),
+        hand_sites=np.array([model.site(names.vehicle_site(i, "hand")).id for i in range(n)]),
+        tow_sites=np.array([model.site(names.vehicle_site(i, "tow")).id for i in range(n)]),
+        actuators=np.array(
+            [[model.actuator(names.vehicle_actuator(i, a)).id for a in names.ACTUATORS] for i in range(n)]
+        ),
+        payload_body=model.body(names.PAYLOAD_BODY).id,
+        payload_qpos=int(pj.qposadr[0]),
+        payload_dof=int(pj.dofadr[0]),
+        node_site=model.site(names.PAYLOAD_NODE_SITE).id,
+        hook_sites=np.array([model.site(names.hook_site(h)).id for h in hooks]),
+        cables=np.array([model.tendon(names.cable_tendon(i)).id for i in range(n)]),
+        cable_sensors=np.array([model.sensor(names.cable_sensor(i)).adr[0] for i in range(n)]),
+        obstacle_bodies=np.array([b.id for b in obs_b], dtype=int),
+        obstacle_mocap=np.array([b.mocapid[0] for b in obs_b], dtype=int),
+        obstacle_geoms=np.array(
+            [model.geom(names.obstacle_geom(o.name)).id for o in sc.obstacles], dtype=int
+        ),
+        collision_geoms=np.array(
+            [model.geom(names.vehicle_geom(i)).id for i in range(n)] + [model.geom(names.PAYLOAD_GEOM).id]
+        ),
+    )

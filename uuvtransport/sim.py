@@ -1,0 +1,644 @@
+"""The sim loop: per control tick, measure, plan, control, step MuJoCo, record.
+
+Only this module and the scene builder touch MuJoCo. The planner, the
+formation and the controllers receive and return plain arrays.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from . import __version__, names
+from .config import Scenario, scenario_to_toml
+from .controllers import N_VEHICLES, BaselinePD, Command, Controller, Measurement, Reference, VehicleDesign
+from .log import RunLog
+from .scene import InitialState, Scene, build_scene
+
+__all__ = [
+    "STATUSES",
+    "RunResult",
+    "Measurer",
+    "vehicle_design",
+    "make_controller",
+    "initial_state",
+    "run",
+    "write_summary",
+]
+
+STATUSES = ("reached_goal", "timeout", "collision", "cable_broken", "diverged", "interrupted")
+SLACK_TENSION_N = 1e-6  # below this a cable carries no load: it is slack
+_RUNAWAY_SPEED = 50.0  # m/s; no body of this system moves near this unless the physics has blown up
+
+
+class Interrupted(Exception):
+    """Raised inside the loop by Ctrl-C or SIGTERM."""
+
+
+@dataclass
+class RunResult:
+    """What `run` returns: the summary (as written to summary.json) and the output paths."""
+
+    summary: dict[str, Any]
+    mcap_path: Path | None
+    summary_path: Path | None
+
+
+def vehicle_design(sc: Scenario) -> VehicleDesign:
+    """The controllers' design model from the scenario's [vehicle] table."""
+    v = sc.vehicle
+    d = v.design_damping
+    return VehicleDesign(
+        mass_kg=v.design_mass_kg,
+        inertia_pitch_kgm2=v.design_inertia_pitch_kgm2,
+        inertia_yaw_kgm2=v.design_inertia_yaw_kgm2,
+        damping=((d[0], 0.0, 0.0), (0.0, d[1], 0.0), (0.0, 0.0, d[2])),
+        hand_offset_m=v.hand_offset_m,
+        max_surge_n=v.max_surge_n,
+        max_pitch_nm=v.max_pitch_nm,
+        max_yaw_nm=v.max_yaw_nm,
+        max_pitch_rad=math.radians(v.max_pitch_deg),
+    )
+
+
+def make_controller(sc: Scenario) -> Controller:
+    """The controller that `controller.kind` names."""
+    design = vehicle_design(sc)
+    kind = sc.controller.kind
+    if kind == "baseline":
+        return BaselinePD(design, kp=sc.controller.baseline_kp, kd=sc.controller.baseline_kd)
+    from .adaptive_nn import AdaptiveNNController, PaperGains
+
+    c = sc.controller
+    gains = PaperGains(k_a=c.k_a, k_v=c.k_v, k_m=c.k_m, k_c=c.k_c, adapt_gain=c.adapt_gain, nn_gain=c.nn_gain)
+    return AdaptiveNNController(design, gains, use_nn=kind != "paper_no_nn", adapt=kind != "paper_no_adapt")
+
+
+class Measurer:
+    """Reads the plain-array `Measurement` from MuJoCo data, by the ids the scene looked up by name."""
+
+    def __init__(self, scene: Scene) -> None:
+        self.s = scene
+        self._vq = scene.vehicle_qpos[:, None] + np.arange(7)
+        self._vd = scene.vehicle_dof[:, None] + np.arange(6)
+
+    def __call__(self, data: mujoco.MjData) -> Measurement:
+        s = self.s
+        xmat = data.xmat[s.vehicle_bodies].reshape(-1, 3, 3)
+        body = data.xpos[s.vehicle_bodies]
+        hand = data.site_xpos[s.hand_sites]
+        qv = data.qvel[self._vd]
+        v = qv[:, :3]
+        w = np.einsum("kij,kj->ki", xmat, qv[:, 3:])  # free-joint angular velocity is in the body frame
+        hand_vel = v + np.cross(w, hand - body)
+        e1 = xmat[:, :, 0]
+        theta = np.arcsin(np.clip(e1[:, 2], -1.0, 1.0))
+        phi = np.arctan2(e1[:, 1], e1[:, 0])
+        de1 = np.cross(w, e1)
+        ct = np.maximum(np.cos(theta), 1e-6)
+        eta = np.stack(
+            [
+                np.einsum("ij,ij->i", e1, v),
+                de1[:, 2] / ct,
+                (e1[:, 0] * de1[:, 1] - e1[:, 1] * de1[:, 0]) / ct**2,
+            ],
+            axis=-1,
+        )
+        pb = s.payload_body
+        node = data.site_xpos[s.node_site].copy()
+        pq = data.qvel[s.payload_dof : s.payload_dof + 6]
+        pw = data.xmat[pb].reshape(3, 3) @ pq[3:]
+        node_vel = pq[:3] + np.cross(pw, node - data.xpos[pb])
+        return Measurement(
+            t=float(data.time),
+            hand_pos=hand.copy(),
+            hand_vel=hand_vel,
+            body_pos=body.copy(),
+            theta=theta,
+            phi=phi,
+            eta=eta,
+            payload_pos=node,
+            payload_vel=node_vel,
+        )
+
+    def roll(self, data: mujoco.MjData) -> np.ndarray:
+        """(4,) roll angles, rad: rotation of the body's z axis about its forward axis."""
+        xmat = data.xmat[self.s.vehicle_bodies].reshape(-1, 3, 3)
+        return np.arctan2(xmat[:, 2, 1], xmat[:, 2, 2])
+
+
+# ---------------------------------------------------------------------------------------------
+# Guidance: waypoints and desired shape. Until the IFF planner is wired in, a sink flow to the
+# goal (eq. 14 with no obstacles) that waits for the payload.
+
+
+def _edges() -> np.ndarray:  # interim: replaced by formation's graph when the planner lands
+    return np.array([[0, 1], [1, 2], [2, 3], [3, 0], [0, 2], [0, 4], [1, 4], [2, 4], [3, 4]])
+
+
+def _nominal_shape(sc: Scenario, scale: float = 1.0) -> np.ndarray:  # interim, see above
+    h = 0.5 * sc.formation.side_m * scale
+    sq = np.array([[h, -h, 0.0], [h, h, 0.0], [-h, h, 0.0], [-h, -h, 0.0]])
+    hooks = _hook_offsets(sc)
+    r2 = np.sum((sq[:, :2] - hooks[:, :2]) ** 2, axis=1)
+    sq[:, 2] = np.sqrt(sc.cable.length_m**2 - r2) + hooks[:, 2]
+    return np.vstack([sq, np.zeros((1, 3))])
+
+
+def initial_state(sc: Scenario, rng: np.random.Generator) -> InitialState:
+    """The paper's start (Sec. 5): desired hand points plus U[-x, x]³, headings towards the goal plus noise.
+
+    The payload node starts below the start point at the height where the most stretched cable is
+    exactly taut, so that no cable starts beyond its length (which would fire a snatch load at t = 0).
+    """
+    shape = _nominal_shape(sc)
+    start = np.asarray(sc.planner.start_m, dtype=float)
+    goal = np.asarray(sc.planner.goal_m, dtype=float)
+    off = sc.vehicle.initial_offset_m
+    hand = start + shape[:N_VEHICLES] + rng.uniform(-off, off, size=(N_VEHICLES, 3))
+    to_goal = math.atan2(goal[1] - start[1], goal[0] - start[0])
+    spread = math.radians(sc.vehicle.random_heading_deg)
+    heading = to_goal + rng.uniform(-spread, spread, size=N_VEHICLES)
+    hooks_rel = _hook_offsets(sc)
+    node_xy = start[:2]
+    z = -np.inf
+    L = sc.cable.length_m
+    for i in range(N_VEHICLES):
+        r2 = float(np.sum((hand[i, :2] - (node_xy + hooks_rel[i, :2])) ** 2))
+        z = max(z, hand[i, 2] - math.sqrt(max(L**2 - r2, 0.0)) - hooks_rel[i, 2])
+    node = np.array([node_xy[0], node_xy[1], z])
+    return InitialState(
+        hand=hand, heading=heading, speed=np.full(N_VEHICLES, sc.vehicle.initial_speed_m_s), payload_node=node
+    )
+
+
+def _hook_offsets(sc: Scenario) -> np.ndarray:
+    """(4, 3) each cable's hook relative to the payload node (payload upright, unrotated), m."""
+    if sc.payload.variant == "single":
+        return np.zeros((N_VEHICLES, 3))
+    return np.array([[0.25, 0, 0], [0.25, 0, 0], [-0.25, 0, 0], [-0.25, 0, 0]])
+
+
+class SinkGuidance:
+    """Waypoint along the sink flow to the goal (eq. 14), slowed while the payload lags."""
+
+    def __init__(self, sc: Scenario) -> None:
+        self.goal = np.asarray(sc.planner.goal_m, dtype=float)
+        self.p = np.asarray(sc.planner.start_m, dtype=float).copy()
+        self.speed = sc.planner.speed_m_s
+        self.lag_ref = sc.planner.lag_ref_m
+        self.edges = _edges()
+        self.shape = _nominal_shape(sc)
+        diff = self.shape[self.edges[:, 0]] - self.shape[self.edges[:, 1]]
+        self.d = np.linalg.norm(diff, axis=1)
+        self.scale = 1.0
+
+    def __call__(self, t: float, dt: float, payload: np.ndarray) -> Reference:
+        to_goal = self.goal - self.p
+        dist = float(np.linalg.norm(to_goal))
+        lag = float(np.linalg.norm(self.p - payload))
+        speed = self.speed / (1.0 + (lag / self.lag_ref) ** 2)
+        v = np.zeros(3) if dist < 1e-9 else to_goal / dist * min(speed, dist / dt)
+        self.p = self.p + v * dt
+        return Reference(
+            waypoint=self.p.copy(),
+            waypoint_vel=v,
+            edges=self.edges,
+            d=self.d,
+            d_dot=np.zeros_like(self.d),
+            shape=self.shape,
+        )
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class _Metrics:
+    """Running figures for summary.json, updated every control tick."""
+
+    tolerance: float
+    n_edges: int
+    last_violation_t: float = 0.0
+    max_err: list[float] = field(default_factory=list)
+    times: list[float] = field(default_factory=list)
+    sq_err_sum: float = 0.0
+    sq_err_n: int = 0
+    max_tension: float = 0.0
+    slack_events: int = 0
+    min_clearance: float = math.inf
+    collisions: int = 0
+    max_swing: float = 0.0
+    effort: float = 0.0
+    taut: np.ndarray | None = None
+    in_contact: bool = False
+
+
+def _clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene, radius: np.ndarray) -> float:
+    """Smallest distance from a vehicle or the payload to an obstacle, m.
+
+    Pairs whose bounding spheres are more than 2 m apart count by that bound (a lower bound of the
+    true distance); closer pairs get MuJoCo's exact geom distance.
+    """
+    if scene.obstacle_geoms.size == 0:
+        return math.inf
+    g = scene.collision_geoms
+    o = scene.obstacle_geoms
+    c1 = data.geom_xpos[g]
+    c2 = data.geom_xpos[o]
+    coarse = np.linalg.norm(c1[:, None] - c2[None], axis=-1) - radius[g][:, None] - radius[o][None]
+    best = float(coarse.min())
+    fromto = np.zeros(6)
+    for a, b in zip(*np.nonzero(coarse < 2.0), strict=True):
+        best = min(best, mujoco.mj_geomDistance(model, data, int(g[a]), int(o[b]), 2.5, fromto))
+    return best
+
+
+def _obstacle_state(sc: Scenario, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """(k, 3) centres and velocities of the obstacles at time t."""
+    # interim: static only until the planner's obstacle motions are wired in
+    return (
+        np.array([o.center_m for o in sc.obstacles], dtype=float).reshape(-1, 3),
+        np.zeros((len(sc.obstacles), 3)),
+    )
+
+
+def write_summary(path: Path, summary: dict[str, Any]) -> None:
+    """Write summary.json atomically (a reader never sees half a file)."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    os.replace(tmp, path)
+
+
+def run(
+    sc: Scenario,
+    out_dir: str | Path | None = "runs/latest",
+    *,
+    seed: int | None = None,
+    duration: float | None = None,
+    progress: bool = True,
+    command_line: str = "",
+    controller: Controller | None = None,
+    on_tick: Callable[[float, mujoco.MjModel, mujoco.MjData], None] | None = None,
+) -> RunResult:
+    """Run a scenario headless.
+
+    Args:
+        sc: the validated scenario.
+        out_dir: where run.mcap and summary.json go (created); None writes nothing.
+        seed: overrides the scenario's seed.
+        duration: overrides the scenario's duration, s.
+        progress: show a progress bar on stderr (only on a terminal).
+        command_line: recorded in the `run` metadata.
+        controller: overrides the one `controller.kind` names.
+        on_tick: called after every control tick with (t, model, data); for tests and tools.
+
+    Returns:
+        The summary and the paths written.
+    """
+    seed = sc.seed if seed is None else int(seed)
+    duration = sc.duration_s if duration is None else float(duration)
+    rng = np.random.default_rng(seed)
+    init = initial_state(sc, rng)
+    scene = build_scene(sc, init)
+    model = scene.model
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("start").id)
+    mujoco.mj_forward(model, data)
+
+    ctrl = controller if controller is not None else make_controller(sc)
+    ctrl.reset(seed)
+    guidance = SinkGuidance(sc)
+    meas_of = Measurer(scene)
+    dt_ctrl = sc.sim.timestep_s * sc.substeps
+    n_ticks = int(math.ceil(duration / dt_ctrl - 1e-9))
+    goal = np.asarray(sc.planner.goal_m, dtype=float)
+    edges = guidance.edges
+    metrics = _Metrics(tolerance=sc.formation.tolerance_m, n_edges=len(edges))
+    act = scene.actuators.ravel()
+    geom_radius = model.geom_rbound
+    obstacle_names = [o.name for o in sc.obstacles]
+    obstacle_size = np.array([o.size_m for o in sc.obstacles]).reshape(-1, 3)
+    obstacle_exp = np.array([o.exponents for o in sc.obstacles]).reshape(-1, 3)
+    moving = scene.obstacle_mocap >= 0
+    tf_bodies = np.concatenate([scene.vehicle_bodies, [scene.payload_body]])
+    rest_length = np.full(N_VEHICLES, sc.cable.length_m)
+    broken = np.zeros(N_VEHICLES, dtype=bool)
+    badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
+    status, reason = "timeout", f"the payload did not reach the goal within {duration:g} s"
+
+    out = Path(out_dir) if out_dir is not None else None
+    log: RunLog | None = None
+    mcap_tmp = None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        mcap_tmp = out / ".run.mcap.partial"
+        run_meta = {
+            "package_version": __version__,
+            "mujoco_version": mujoco.__version__,
+            "seed": seed,
+            "timestep_s": sc.sim.timestep_s,
+            "control_rate_hz": sc.sim.control_rate_hz,
+            "log_rate_hz": sc.sim.log_rate_hz,
+            "command_line": command_line,
+            "scenario": sc.name,
+            "controller": type(ctrl).__name__,
+            "duration_s": duration,
+        }
+        frames = [f"uuv_{i + 1}" for i in range(N_VEHICLES)] + ["payload", "waypoint"]
+        log = RunLog(mcap_tmp, run_meta, scenario_to_toml(sc), frames)
+        log.event(0.0, f"run started: scenario {sc.name}, seed {seed}, controller {type(ctrl).__name__}")
+
+    bar = None
+    if progress and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(duration), unit="sim s", desc=sc.name, leave=False)
+
+    def on_signal(signum: int, frame: Any) -> None:  # noqa: ARG001
+        raise Interrupted(signal.Signals(signum).name)
+
+    old_term = signal.signal(signal.SIGTERM, on_signal) if _main_thread() else None
+    wall0 = time.perf_counter()
+    tick = 0
+    cmd = Command(tau_bar=np.zeros((N_VEHICLES, 3)), tau_hand=np.zeros((N_VEHICLES, 3)))
+    ref: Reference | None = None
+    try:
+        for tick in range(n_ticks):
+            meas = meas_of(data)
+            t = meas.t
+            ref = guidance(t, dt_ctrl, meas.payload_pos)
+            cmd = ctrl(meas, ref, dt_ctrl)
+            data.ctrl[act] = cmd.tau_bar.ravel()
+            if moving.any():
+                centers, _ = _obstacle_state(sc, t + dt_ctrl)
+                data.mocap_pos[scene.obstacle_mocap[moving]] = centers[moving]
+            warn0 = data.warning[badqacc].number
+            mujoco.mj_step(model, data, nstep=sc.substeps)
+
+            # -- measure what the tick did
+            tension = data.sensordata[scene.cable_sensors]
+            if (
+                data.warning[badqacc].number > warn0
+                or not np.isfinite(data.qpos).all()
+                or np.abs(data.qvel).max() > _RUNAWAY_SPEED
+            ):
+                status = "diverged"
+                reason = (
+                    f"numerical divergence at t = {data.time:.3f} s "
+                    f"(max |qvel| {np.abs(data.qvel).max():.3g}, bad qacc warnings "
+                    f"{data.warning[badqacc].number - warn0})"
+                )
+                if log:
+                    log.event(float(data.time), reason, "error")
+                break
+            _update_metrics(
+                metrics, sc, scene, model, data, meas_of, ref, cmd, tension, dt_ctrl, geom_radius, log
+            )
+            tnow = float(data.time)
+            if log is not None and (tick + 1) % sc.log_every == 0:
+                _log_tick(
+                    log,
+                    tnow,
+                    sc,
+                    scene,
+                    data,
+                    meas_of,
+                    ref,
+                    cmd,
+                    tension,
+                    rest_length,
+                    broken,
+                    tf_bodies,
+                    obstacle_names,
+                    obstacle_size,
+                    obstacle_exp,
+                    edges,
+                )
+            if on_tick is not None:
+                on_tick(tnow, model, data)
+            if bar is not None and (tick + 1) % max(1, round(1 / dt_ctrl)) == 0:
+                bar.update(1)
+            node = data.site_xpos[scene.node_site]
+            if np.linalg.norm(node - goal) <= sc.planner.goal_tolerance_m:
+                status, reason = "reached_goal", f"payload within {sc.planner.goal_tolerance_m} m of the goal"
+                break
+            if metrics.collisions and status != "collision":
+                status, reason = "collision", f"contact with an obstacle at t = {tnow:.2f} s"
+                break
+    except (KeyboardInterrupt, Interrupted) as exc:
+        status = "interrupted"
+        reason = f"{'SIGINT' if isinstance(exc, KeyboardInterrupt) else exc} at t = {data.time:.3f} s"
+        if log:
+            log.event(float(data.time), f"run interrupted: {reason}", "warning")
+    finally:
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
+        if bar is not None:
+            bar.close()
+        wall = time.perf_counter() - wall0
+        summary = _summary(metrics, sc, scene, data, status, reason, wall, tick, seed, goal)
+        mcap_path = summary_path = None
+        if out is not None and log is not None and mcap_tmp is not None:
+            log.event(
+                float(data.time),
+                f"run ended: {status} ({reason})",
+                "info" if status in ("reached_goal", "timeout") else "warning",
+            )
+            log.close(summary)
+            mcap_path = out / "run.mcap"
+            os.replace(mcap_tmp, mcap_path)
+            summary_path = out / "summary.json"
+            write_summary(summary_path, summary)
+    return RunResult(summary=summary, mcap_path=mcap_path, summary_path=summary_path)
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+def _edge_lengths(meas: Measurement, edges: np.ndarray) -> np.ndarray:
+    p = np.vstack([meas.hand_pos, meas.payload_pos[None]])
+    return np.linalg.norm(p[edges[:, 0]] - p[edges[:, 1]], axis=1)
+
+
+def _update_metrics(
+    m: _Metrics,
+    sc: Scenario,
+    scene: Scene,
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    meas_of: Measurer,
+    ref: Reference,
+    cmd: Command,
+    tension: np.ndarray,
+    dt: float,
+    radius: np.ndarray,
+    log: RunLog | None,
+) -> None:
+    t = float(data.time)
+    hand = data.site_xpos[scene.hand_sites]
+    node = data.site_xpos[scene.node_site]
+    p = np.vstack([hand, node[None]])
+    err = np.linalg.norm(p[ref.edges[:, 0]] - p[ref.edges[:, 1]], axis=1) - ref.d
+    emax = float(np.abs(err).max())
+    m.times.append(t)
+    m.max_err.append(emax)
+    m.sq_err_sum += float(err @ err)
+    m.sq_err_n += err.size
+    if emax >= m.tolerance:
+        m.last_violation_t = t
+    m.max_tension = max(m.max_tension, float(tension.max()))
+    taut = tension > SLACK_TENSION_N
+    if m.taut is not None:
+        for i in np.nonzero(m.taut & ~taut)[0]:
+            m.slack_events += 1
+            if log:
+                log.event(t, f"cable_{i + 1} went slack", "warning")
+        for i in np.nonzero(~m.taut & taut)[0]:
+            if log:
+                log.event(t, f"cable_{i + 1} taut again (tension {tension[i]:.1f} N)")
+    m.taut = taut
+    down = node - hand.mean(axis=0)
+    nd = float(np.linalg.norm(down))
+    if nd > 1e-9:
+        m.max_swing = max(m.max_swing, math.degrees(math.acos(min(1.0, max(-1.0, -down[2] / nd)))))
+    lim = np.array([sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm])
+    m.effort += float(np.sum((cmd.tau_bar / lim) ** 2)) * dt
+    if scene.obstacle_geoms.size:
+        m.min_clearance = min(m.min_clearance, _clearance(model, data, scene, radius))
+        contact = False
+        if data.ncon:
+            g1, g2 = data.contact.geom1[: data.ncon], data.contact.geom2[: data.ncon]
+            obs = np.isin(g1, scene.obstacle_geoms) | np.isin(g2, scene.obstacle_geoms)
+            contact = bool(obs.any())
+        if contact and not m.in_contact:
+            m.collisions += 1
+            if log:
+                log.event(t, "contact with an obstacle", "error")
+        m.in_contact = contact
+
+
+def _log_tick(
+    log: RunLog,
+    t: float,
+    sc: Scenario,
+    scene: Scene,
+    data: mujoco.MjData,
+    meas_of: Measurer,
+    ref: Reference,
+    cmd: Command,
+    tension: np.ndarray,
+    rest_length: np.ndarray,
+    broken: np.ndarray,
+    tf_bodies: np.ndarray,
+    obstacle_names: list[str],
+    obstacle_size: np.ndarray,
+    obstacle_exp: np.ndarray,
+    edges: np.ndarray,
+) -> None:
+    meas = meas_of(data)
+    pos = np.vstack([data.xpos[tf_bodies], ref.waypoint[None]])
+    quat = np.vstack([data.xquat[tf_bodies], [[1.0, 0.0, 0.0, 0.0]]])
+    log.tf(t, pos, quat)
+    down = meas.payload_pos - meas.hand_pos.mean(axis=0)
+    swing = math.degrees(math.acos(min(1.0, max(-1.0, -down[2] / max(float(np.linalg.norm(down)), 1e-9)))))
+    log.state(
+        t,
+        hand=meas.hand_pos,
+        body=meas.body_pos,
+        payload=meas.payload_pos,
+        payload_velocity=meas.payload_vel,
+        waypoint=ref.waypoint,
+        waypoint_velocity=ref.waypoint_vel,
+        hand_velocity=meas.hand_vel,
+        pitch=meas.theta,
+        heading=meas.phi,
+        roll=meas_of.roll(data),
+        payload_swing_deg=swing,
+        current=np.asarray(scene.model.opt.wind),
+    )
+    log.formation(
+        t,
+        edges=ref.edges,
+        desired=ref.d,
+        actual=_edge_lengths(meas, ref.edges),
+        scale=float(getattr(ref, "scale", 1.0)) if hasattr(ref, "scale") else 1.0,
+    )
+    log.cables(
+        t,
+        tension=tension,
+        length=data.ten_length[scene.cables],
+        taut=tension > SLACK_TENSION_N,
+        broken=broken,
+        rest_length=rest_length,
+    )
+    log.control(
+        t,
+        tau_bar=cmd.tau_bar,
+        tau_hand=cmd.tau_hand,
+        phi_hat=cmd.phi_hat,
+        w_hat_norm=cmd.w_hat_norm,
+        disturbance_estimate=cmd.disturbance_estimate,
+        disturbance_true=None,
+    )
+    if obstacle_names:
+        centers, vels = _obstacle_state(sc, t)
+        log.obstacles(
+            t, names=obstacle_names, center=centers, size=obstacle_size, exponents=obstacle_exp, velocity=vels
+        )
+
+
+def _summary(
+    m: _Metrics,
+    sc: Scenario,
+    scene: Scene,
+    data: mujoco.MjData,
+    status: str,
+    reason: str,
+    wall: float,
+    tick: int,
+    seed: int,
+    goal: np.ndarray,
+) -> dict[str, Any]:
+    times = np.asarray(m.times)
+    errs = np.asarray(m.max_err)
+    settled = bool(errs.size) and errs[-1] < m.tolerance
+    settling = float(m.last_violation_t) if settled else None
+    after = errs[times > settling] if settling is not None else np.array([])
+    node = data.site_xpos[scene.node_site]
+    fin = lambda x: None if x is None or not math.isfinite(x) else float(x)  # noqa: E731
+    return {
+        "status": status,
+        "reason": reason,
+        "scenario": sc.name,
+        "seed": seed,
+        "controller": sc.controller.kind,
+        "sim_time_s": float(data.time),
+        "wall_time_s": wall,
+        "steps": int(round(data.time / sc.sim.timestep_s)),
+        "realtime_factor": float(data.time) / wall if wall > 0 else None,
+        "settling_time_s": settling,
+        "max_abs_edge_error_after_settling_m": float(after.max()) if after.size else None,
+        "rms_edge_error_m": math.sqrt(m.sq_err_sum / m.sq_err_n) if m.sq_err_n else None,
+        "final_goal_distance_m": float(np.linalg.norm(node - goal)),
+        "min_obstacle_clearance_m": fin(m.min_clearance),
+        "collisions": m.collisions,
+        "max_cable_tension_n": m.max_tension,
+        "slack_events": m.slack_events,
+        "max_payload_swing_deg": m.max_swing,
+        "control_effort": m.effort,
+    }
