@@ -603,7 +603,7 @@ def _toml_value(v: Any) -> str:
 
 
 def scenario_to_toml(sc: Scenario) -> str:
-    """The resolved scenario (defaults filled in) as TOML; `parse_scenario` reads it back to an equal object."""
+    """The resolved scenario (defaults filled in) as TOML, which `parse_scenario` reads back equal."""
     top, tables, arrays = [], [], []
     for f in dataclasses.fields(sc):
         if f.metadata.get("internal"):

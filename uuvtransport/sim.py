@@ -20,7 +20,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from . import __version__, names
+from . import __version__
 from .config import Scenario, scenario_to_toml
 from .controllers import N_VEHICLES, BaselinePD, Command, Controller, Measurement, Reference, VehicleDesign
 from .log import RunLog
@@ -37,7 +37,8 @@ __all__ = [
     "write_summary",
 ]
 
-STATUSES = ("reached_goal", "timeout", "collision", "cable_broken", "diverged", "interrupted")
+# The contract's six, plus "error" for an exception inside the loop (the log is still closed).
+STATUSES = ("reached_goal", "timeout", "collision", "cable_broken", "diverged", "interrupted", "error")
 SLACK_TENSION_N = 1e-6  # below this a cable carries no load: it is slack
 _RUNAWAY_SPEED = 50.0  # m/s; no body of this system moves near this unless the physics has blown up
 
@@ -85,44 +86,47 @@ def make_controller(sc: Scenario) -> Controller:
     return AdaptiveNNController(design, gains, use_nn=kind != "paper_no_nn", adapt=kind != "paper_no_adapt")
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (k, 3) arrays (np.cross costs 3× more at this size)."""
+    a1, a2, a3 = a[..., 0], a[..., 1], a[..., 2]
+    b1, b2, b3 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1], axis=-1)
+
+
 class Measurer:
     """Reads the plain-array `Measurement` from MuJoCo data, by the ids the scene looked up by name."""
 
-    def __init__(self, scene: Scene) -> None:
+    def __init__(self, scene: Scene, hand_offset_m: float) -> None:
         self.s = scene
-        self._vq = scene.vehicle_qpos[:, None] + np.arange(7)
+        self.L = hand_offset_m
         self._vd = scene.vehicle_dof[:, None] + np.arange(6)
+        self._pd = scene.payload_dof + np.arange(6)
 
     def __call__(self, data: mujoco.MjData) -> Measurement:
         s = self.s
         xmat = data.xmat[s.vehicle_bodies].reshape(-1, 3, 3)
         body = data.xpos[s.vehicle_bodies]
-        hand = data.site_xpos[s.hand_sites]
         qv = data.qvel[self._vd]
         v = qv[:, :3]
-        w = np.einsum("kij,kj->ki", xmat, qv[:, 3:])  # free-joint angular velocity is in the body frame
-        hand_vel = v + np.cross(w, hand - body)
+        w = np.einsum("kij,kj->ki", xmat, qv[:, 3:])  # a free joint's angular velocity is in the body frame
         e1 = xmat[:, :, 0]
+        de1 = _cross(w, e1)
+        # the hand point is L ahead on the forward axis, so its velocity is v + L ė1 (eq. 3)
+        hand_vel = v + self.L * de1
         theta = np.arcsin(np.clip(e1[:, 2], -1.0, 1.0))
         phi = np.arctan2(e1[:, 1], e1[:, 0])
-        de1 = np.cross(w, e1)
-        ct = np.maximum(np.cos(theta), 1e-6)
+        ct = np.maximum(np.sqrt(e1[:, 0] ** 2 + e1[:, 1] ** 2), 1e-9)
         eta = np.stack(
-            [
-                np.einsum("ij,ij->i", e1, v),
-                de1[:, 2] / ct,
-                (e1[:, 0] * de1[:, 1] - e1[:, 1] * de1[:, 0]) / ct**2,
-            ],
+            [(e1 * v).sum(axis=1), de1[:, 2] / ct, (e1[:, 0] * de1[:, 1] - e1[:, 1] * de1[:, 0]) / ct**2],
             axis=-1,
         )
-        pb = s.payload_body
         node = data.site_xpos[s.node_site].copy()
-        pq = data.qvel[s.payload_dof : s.payload_dof + 6]
-        pw = data.xmat[pb].reshape(3, 3) @ pq[3:]
-        node_vel = pq[:3] + np.cross(pw, node - data.xpos[pb])
+        pq = data.qvel[self._pd]
+        pw = data.xmat[s.payload_body].reshape(3, 3) @ pq[3:]
+        node_vel = pq[:3] + _cross(pw, node - data.xpos[s.payload_body])
         return Measurement(
             t=float(data.time),
-            hand_pos=hand.copy(),
+            hand_pos=data.site_xpos[s.hand_sites].copy(),
             hand_vel=hand_vel,
             body_pos=body.copy(),
             theta=theta,
@@ -226,13 +230,13 @@ class SinkGuidance:
 
 @dataclass
 class _Metrics:
-    """Running figures for summary.json, updated every control tick."""
+    """Running figures for summary.json, updated every control tick from the tick's measurement."""
 
     tolerance: float
-    n_edges: int
-    last_violation_t: float = 0.0
-    max_err: list[float] = field(default_factory=list)
+    limits: np.ndarray
     times: list[float] = field(default_factory=list)
+    max_err: list[float] = field(default_factory=list)
+    last_violation_t: float = 0.0
     sq_err_sum: float = 0.0
     sq_err_n: int = 0
     max_tension: float = 0.0
@@ -245,19 +249,19 @@ class _Metrics:
     in_contact: bool = False
 
 
-def _clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene, radius: np.ndarray) -> float:
+def _clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> float:
     """Smallest distance from a vehicle or the payload to an obstacle, m.
 
     Pairs whose bounding spheres are more than 2 m apart count by that bound (a lower bound of the
     true distance); closer pairs get MuJoCo's exact geom distance.
     """
-    if scene.obstacle_geoms.size == 0:
-        return math.inf
-    g = scene.collision_geoms
-    o = scene.obstacle_geoms
-    c1 = data.geom_xpos[g]
-    c2 = data.geom_xpos[o]
-    coarse = np.linalg.norm(c1[:, None] - c2[None], axis=-1) - radius[g][:, None] - radius[o][None]
+    g, o = scene.collision_geoms, scene.obstacle_geoms
+    radius = model.geom_rbound
+    coarse = (
+        np.linalg.norm(data.geom_xpos[g][:, None] - data.geom_xpos[o][None], axis=-1)
+        - radius[g][:, None]
+        - radius[o][None]
+    )
     best = float(coarse.min())
     fromto = np.zeros(6)
     for a, b in zip(*np.nonzero(coarse < 2.0), strict=True):
@@ -272,6 +276,13 @@ def _obstacle_state(sc: Scenario, t: float) -> tuple[np.ndarray, np.ndarray]:
         np.array([o.center_m for o in sc.obstacles], dtype=float).reshape(-1, 3),
         np.zeros((len(sc.obstacles), 3)),
     )
+
+
+def _swing_deg(meas: Measurement) -> float:
+    """Angle between the vertical and the line from the vehicles' centroid to the payload node, deg."""
+    down = meas.payload_pos - meas.hand_pos.mean(axis=0)
+    n = float(np.linalg.norm(down))
+    return math.degrees(math.acos(min(1.0, max(-1.0, -down[2] / n)))) if n > 1e-9 else 0.0
 
 
 def write_summary(path: Path, summary: dict[str, Any]) -> None:
@@ -293,6 +304,9 @@ def run(
     on_tick: Callable[[float, mujoco.MjModel, mujoco.MjData], None] | None = None,
 ) -> RunResult:
     """Run a scenario headless.
+
+    Each control tick: measure the state at t, log it (at the log rate) with the reference and
+    command computed from it, apply the command and step the physics `sc.substeps` times.
 
     Args:
         sc: the validated scenario.
@@ -320,18 +334,19 @@ def run(
     ctrl = controller if controller is not None else make_controller(sc)
     ctrl.reset(seed)
     guidance = SinkGuidance(sc)
-    meas_of = Measurer(scene)
+    meas_of = Measurer(scene, sc.vehicle.hand_offset_m)
     dt_ctrl = sc.sim.timestep_s * sc.substeps
     n_ticks = int(math.ceil(duration / dt_ctrl - 1e-9))
     goal = np.asarray(sc.planner.goal_m, dtype=float)
-    edges = guidance.edges
-    metrics = _Metrics(tolerance=sc.formation.tolerance_m, n_edges=len(edges))
+    limits = np.array([sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm])
+    metrics = _Metrics(tolerance=sc.formation.tolerance_m, limits=limits)
     act = scene.actuators.ravel()
-    geom_radius = model.geom_rbound
     obstacle_names = [o.name for o in sc.obstacles]
-    obstacle_size = np.array([o.size_m for o in sc.obstacles]).reshape(-1, 3)
-    obstacle_exp = np.array([o.exponents for o in sc.obstacles]).reshape(-1, 3)
+    obstacle_size = np.array([o.size_m for o in sc.obstacles], dtype=float).reshape(-1, 3)
+    obstacle_exp = np.array([o.exponents for o in sc.obstacles], dtype=float).reshape(-1, 3)
     moving = scene.obstacle_mocap >= 0
+    any_moving = bool(moving.any())
+    has_obstacles = bool(sc.obstacles)
     tf_bodies = np.concatenate([scene.vehicle_bodies, [scene.payload_body]])
     rest_length = np.full(N_VEHICLES, sc.cable.length_m)
     broken = np.zeros(N_VEHICLES, dtype=bool)
@@ -353,68 +368,48 @@ def run(
             "log_rate_hz": sc.sim.log_rate_hz,
             "command_line": command_line,
             "scenario": sc.name,
-            "controller": type(ctrl).__name__,
+            "scenario_file": sc.source,
+            "controller": sc.controller.kind if controller is None else type(ctrl).__name__,
             "duration_s": duration,
         }
         frames = [f"uuv_{i + 1}" for i in range(N_VEHICLES)] + ["payload", "waypoint"]
         log = RunLog(mcap_tmp, run_meta, scenario_to_toml(sc), frames)
-        log.event(0.0, f"run started: scenario {sc.name}, seed {seed}, controller {type(ctrl).__name__}")
+        log.event(0.0, f"run started: scenario {sc.name}, seed {seed}, controller {run_meta['controller']}")
 
     bar = None
     if progress and sys.stderr.isatty():
         from tqdm import tqdm
 
         bar = tqdm(total=round(duration), unit="sim s", desc=sc.name, leave=False)
+    ticks_per_s = max(1, round(1 / dt_ctrl))
 
     def on_signal(signum: int, frame: Any) -> None:  # noqa: ARG001
         raise Interrupted(signal.Signals(signum).name)
 
     old_term = signal.signal(signal.SIGTERM, on_signal) if _main_thread() else None
     wall0 = time.perf_counter()
-    tick = 0
-    cmd = Command(tau_bar=np.zeros((N_VEHICLES, 3)), tau_hand=np.zeros((N_VEHICLES, 3)))
-    ref: Reference | None = None
     try:
         for tick in range(n_ticks):
             meas = meas_of(data)
             t = meas.t
             ref = guidance(t, dt_ctrl, meas.payload_pos)
             cmd = ctrl(meas, ref, dt_ctrl)
-            data.ctrl[act] = cmd.tau_bar.ravel()
-            if moving.any():
-                centers, _ = _obstacle_state(sc, t + dt_ctrl)
-                data.mocap_pos[scene.obstacle_mocap[moving]] = centers[moving]
-            warn0 = data.warning[badqacc].number
-            mujoco.mj_step(model, data, nstep=sc.substeps)
-
-            # -- measure what the tick did
-            tension = data.sensordata[scene.cable_sensors]
-            if (
-                data.warning[badqacc].number > warn0
-                or not np.isfinite(data.qpos).all()
-                or np.abs(data.qvel).max() > _RUNAWAY_SPEED
-            ):
-                status = "diverged"
-                reason = (
-                    f"numerical divergence at t = {data.time:.3f} s "
-                    f"(max |qvel| {np.abs(data.qvel).max():.3g}, bad qacc warnings "
-                    f"{data.warning[badqacc].number - warn0})"
-                )
-                if log:
-                    log.event(float(data.time), reason, "error")
-                break
-            _update_metrics(
-                metrics, sc, scene, model, data, meas_of, ref, cmd, tension, dt_ctrl, geom_radius, log
-            )
-            tnow = float(data.time)
-            if log is not None and (tick + 1) % sc.log_every == 0:
+            tension = data.sensordata[scene.cable_sensors].copy()
+            _update_metrics(metrics, meas, ref, cmd, tension, dt_ctrl, log)
+            if has_obstacles:
+                _update_contacts(metrics, model, data, scene, log, check_clearance=tick % sc.log_every == 0)
+                if metrics.collisions:
+                    status, reason = "collision", f"contact with an obstacle at t = {t:.2f} s"
+                    break
+            if log is not None and tick % sc.log_every == 0:
+                centers, vels = _obstacle_state(sc, t) if has_obstacles else (None, None)
                 _log_tick(
                     log,
-                    tnow,
-                    sc,
+                    t,
                     scene,
                     data,
                     meas_of,
+                    meas,
                     ref,
                     cmd,
                     tension,
@@ -422,40 +417,52 @@ def run(
                     broken,
                     tf_bodies,
                     obstacle_names,
+                    centers,
                     obstacle_size,
                     obstacle_exp,
-                    edges,
+                    vels,
                 )
-            if on_tick is not None:
-                on_tick(tnow, model, data)
-            if bar is not None and (tick + 1) % max(1, round(1 / dt_ctrl)) == 0:
-                bar.update(1)
-            node = data.site_xpos[scene.node_site]
-            if np.linalg.norm(node - goal) <= sc.planner.goal_tolerance_m:
+            if float(np.linalg.norm(meas.payload_pos - goal)) <= sc.planner.goal_tolerance_m:
                 status, reason = "reached_goal", f"payload within {sc.planner.goal_tolerance_m} m of the goal"
                 break
-            if metrics.collisions and status != "collision":
-                status, reason = "collision", f"contact with an obstacle at t = {tnow:.2f} s"
+
+            data.ctrl[act] = cmd.tau_bar.ravel()
+            if any_moving:
+                centers, _ = _obstacle_state(sc, t + dt_ctrl)
+                data.mocap_pos[scene.obstacle_mocap[moving]] = centers[moving]
+            warn0 = data.warning[badqacc].number
+            mujoco.mj_step(model, data, nstep=sc.substeps)
+            # A bad acceleration makes MuJoCo reset the state silently; NaN or runaway speeds mean the same.
+            vmax = float(np.abs(data.qvel).max())
+            if data.warning[badqacc].number > warn0 or not math.isfinite(vmax) or vmax > _RUNAWAY_SPEED:
+                status = "diverged"
+                reason = (
+                    f"numerical divergence in the tick from t = {t:.3f} s (max |qvel| {vmax:.3g} m/s, "
+                    f"{data.warning[badqacc].number - warn0} bad-acceleration warnings)"
+                )
                 break
+            if on_tick is not None:
+                on_tick(float(data.time), model, data)
+            if bar is not None and (tick + 1) % ticks_per_s == 0:
+                bar.update(1)
     except (KeyboardInterrupt, Interrupted) as exc:
         status = "interrupted"
         reason = f"{'SIGINT' if isinstance(exc, KeyboardInterrupt) else exc} at t = {data.time:.3f} s"
-        if log:
-            log.event(float(data.time), f"run interrupted: {reason}", "warning")
+    except Exception as exc:
+        status = "error"
+        reason = f"{exc.__class__.__name__}: {exc} at t = {data.time:.3f} s"
+        raise
     finally:
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
         if bar is not None:
             bar.close()
         wall = time.perf_counter() - wall0
-        summary = _summary(metrics, sc, scene, data, status, reason, wall, tick, seed, goal)
+        summary = _summary(metrics, sc, data, status, reason, wall, seed, goal, scene)
         mcap_path = summary_path = None
         if out is not None and log is not None and mcap_tmp is not None:
-            log.event(
-                float(data.time),
-                f"run ended: {status} ({reason})",
-                "info" if status in ("reached_goal", "timeout") else "warning",
-            )
+            level = "info" if status in ("reached_goal", "timeout") else "error"
+            log.event(float(data.time), f"run ended: {status} ({reason})", level)
             log.close(summary)
             mcap_path = out / "run.mcap"
             os.replace(mcap_tmp, mcap_path)
@@ -470,30 +477,19 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
-def _edge_lengths(meas: Measurement, edges: np.ndarray) -> np.ndarray:
-    p = np.vstack([meas.hand_pos, meas.payload_pos[None]])
-    return np.linalg.norm(p[edges[:, 0]] - p[edges[:, 1]], axis=1)
-
-
 def _update_metrics(
     m: _Metrics,
-    sc: Scenario,
-    scene: Scene,
-    model: mujoco.MjModel,
-    data: mujoco.MjData,
-    meas_of: Measurer,
+    meas: Measurement,
     ref: Reference,
     cmd: Command,
     tension: np.ndarray,
     dt: float,
-    radius: np.ndarray,
     log: RunLog | None,
 ) -> None:
-    t = float(data.time)
-    hand = data.site_xpos[scene.hand_sites]
-    node = data.site_xpos[scene.node_site]
-    p = np.vstack([hand, node[None]])
-    err = np.linalg.norm(p[ref.edges[:, 0]] - p[ref.edges[:, 1]], axis=1) - ref.d
+    t = meas.t
+    p = np.vstack([meas.hand_pos, meas.payload_pos[None]])
+    diff = p[ref.edges[:, 0]] - p[ref.edges[:, 1]]
+    err = np.sqrt((diff * diff).sum(axis=1)) - ref.d
     emax = float(np.abs(err).max())
     m.times.append(t)
     m.max_err.append(emax)
@@ -501,9 +497,11 @@ def _update_metrics(
     m.sq_err_n += err.size
     if emax >= m.tolerance:
         m.last_violation_t = t
-    m.max_tension = max(m.max_tension, float(tension.max()))
+    tmax = float(tension.max())
+    if tmax > m.max_tension:
+        m.max_tension = tmax
     taut = tension > SLACK_TENSION_N
-    if m.taut is not None:
+    if m.taut is not None and (taut != m.taut).any():
         for i in np.nonzero(m.taut & ~taut)[0]:
             m.slack_events += 1
             if log:
@@ -512,33 +510,40 @@ def _update_metrics(
             if log:
                 log.event(t, f"cable_{i + 1} taut again (tension {tension[i]:.1f} N)")
     m.taut = taut
-    down = node - hand.mean(axis=0)
-    nd = float(np.linalg.norm(down))
-    if nd > 1e-9:
-        m.max_swing = max(m.max_swing, math.degrees(math.acos(min(1.0, max(-1.0, -down[2] / nd)))))
-    lim = np.array([sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm])
-    m.effort += float(np.sum((cmd.tau_bar / lim) ** 2)) * dt
-    if scene.obstacle_geoms.size:
-        m.min_clearance = min(m.min_clearance, _clearance(model, data, scene, radius))
-        contact = False
-        if data.ncon:
-            g1, g2 = data.contact.geom1[: data.ncon], data.contact.geom2[: data.ncon]
-            obs = np.isin(g1, scene.obstacle_geoms) | np.isin(g2, scene.obstacle_geoms)
-            contact = bool(obs.any())
-        if contact and not m.in_contact:
-            m.collisions += 1
-            if log:
-                log.event(t, "contact with an obstacle", "error")
-        m.in_contact = contact
+    m.max_swing = max(m.max_swing, _swing_deg(meas))
+    u = cmd.tau_bar / m.limits
+    m.effort += float((u * u).sum()) * dt
+
+
+def _update_contacts(
+    m: _Metrics,
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    scene: Scene,
+    log: RunLog | None,
+    check_clearance: bool,
+) -> None:
+    contact = False
+    if data.ncon:
+        g1, g2 = data.contact.geom1[: data.ncon], data.contact.geom2[: data.ncon]
+        contact = bool((np.isin(g1, scene.obstacle_geoms) | np.isin(g2, scene.obstacle_geoms)).any())
+    if contact and not m.in_contact:
+        m.collisions += 1
+        m.min_clearance = min(m.min_clearance, 0.0)
+        if log:
+            log.event(float(data.time), "contact with an obstacle", "error")
+    m.in_contact = contact
+    if check_clearance:
+        m.min_clearance = min(m.min_clearance, _clearance(model, data, scene))
 
 
 def _log_tick(
     log: RunLog,
     t: float,
-    sc: Scenario,
     scene: Scene,
     data: mujoco.MjData,
     meas_of: Measurer,
+    meas: Measurement,
     ref: Reference,
     cmd: Command,
     tension: np.ndarray,
@@ -546,16 +551,14 @@ def _log_tick(
     broken: np.ndarray,
     tf_bodies: np.ndarray,
     obstacle_names: list[str],
+    centers: np.ndarray | None,
     obstacle_size: np.ndarray,
     obstacle_exp: np.ndarray,
-    edges: np.ndarray,
+    vels: np.ndarray | None,
 ) -> None:
-    meas = meas_of(data)
     pos = np.vstack([data.xpos[tf_bodies], ref.waypoint[None]])
     quat = np.vstack([data.xquat[tf_bodies], [[1.0, 0.0, 0.0, 0.0]]])
     log.tf(t, pos, quat)
-    down = meas.payload_pos - meas.hand_pos.mean(axis=0)
-    swing = math.degrees(math.acos(min(1.0, max(-1.0, -down[2] / max(float(np.linalg.norm(down)), 1e-9)))))
     log.state(
         t,
         hand=meas.hand_pos,
@@ -568,16 +571,12 @@ def _log_tick(
         pitch=meas.theta,
         heading=meas.phi,
         roll=meas_of.roll(data),
-        payload_swing_deg=swing,
+        payload_swing_deg=_swing_deg(meas),
         current=np.asarray(scene.model.opt.wind),
     )
-    log.formation(
-        t,
-        edges=ref.edges,
-        desired=ref.d,
-        actual=_edge_lengths(meas, ref.edges),
-        scale=float(getattr(ref, "scale", 1.0)) if hasattr(ref, "scale") else 1.0,
-    )
+    p = np.vstack([meas.hand_pos, meas.payload_pos[None]])
+    actual = np.linalg.norm(p[ref.edges[:, 0]] - p[ref.edges[:, 1]], axis=1)
+    log.formation(t, edges=ref.edges, desired=ref.d, actual=actual, scale=float(getattr(ref, "scale", 1.0)))
     log.cables(
         t,
         tension=tension,
@@ -595,8 +594,7 @@ def _log_tick(
         disturbance_estimate=cmd.disturbance_estimate,
         disturbance_true=None,
     )
-    if obstacle_names:
-        centers, vels = _obstacle_state(sc, t)
+    if obstacle_names and centers is not None and vels is not None:
         log.obstacles(
             t, names=obstacle_names, center=centers, size=obstacle_size, exponents=obstacle_exp, velocity=vels
         )
@@ -605,22 +603,21 @@ def _log_tick(
 def _summary(
     m: _Metrics,
     sc: Scenario,
-    scene: Scene,
     data: mujoco.MjData,
     status: str,
     reason: str,
     wall: float,
-    tick: int,
     seed: int,
     goal: np.ndarray,
+    scene: Scene,
 ) -> dict[str, Any]:
     times = np.asarray(m.times)
     errs = np.asarray(m.max_err)
-    settled = bool(errs.size) and errs[-1] < m.tolerance
+    settled = bool(errs.size) and bool(errs[-1] < m.tolerance)
     settling = float(m.last_violation_t) if settled else None
     after = errs[times > settling] if settling is not None else np.array([])
     node = data.site_xpos[scene.node_site]
-    fin = lambda x: None if x is None or not math.isfinite(x) else float(x)  # noqa: E731
+    clearance = m.min_clearance if math.isfinite(m.min_clearance) else None
     return {
         "status": status,
         "reason": reason,
@@ -635,7 +632,7 @@ def _summary(
         "max_abs_edge_error_after_settling_m": float(after.max()) if after.size else None,
         "rms_edge_error_m": math.sqrt(m.sq_err_sum / m.sq_err_n) if m.sq_err_n else None,
         "final_goal_distance_m": float(np.linalg.norm(node - goal)),
-        "min_obstacle_clearance_m": fin(m.min_clearance),
+        "min_obstacle_clearance_m": clearance,
         "collisions": m.collisions,
         "max_cable_tension_n": m.max_tension,
         "slack_events": m.slack_events,

@@ -1,0 +1,37 @@
+"""Data flows one way: planner, formation and controllers are plain numpy (architecture.md)."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PKG = Path(__file__).resolve().parent.parent / "uuvtransport"
+PURE = ["planner.py", "formation.py", "controllers.py", "adaptive_nn.py", "plant.py"]
+FORBIDDEN = {"mujoco", "mcap", "mcap_protobuf", "rerun", "dm_control", "foxglove_schemas_protobuf"}
+
+
+def _imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text())
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            out.add(node.module.split(".")[0])
+    return out
+
+
+@pytest.mark.parametrize("name", PURE)
+def test_pure_modules_import_no_simulator_or_log(name):
+    path = PKG / name
+    if not path.exists():
+        pytest.skip(f"{name} not in this build")
+    assert not (_imports(path) & FORBIDDEN)
+
+
+def test_only_the_log_module_touches_mcap():
+    for path in PKG.glob("*.py"):
+        if path.name != "log.py":
+            assert not (_imports(path) & {"mcap", "mcap_protobuf"}), path.name

@@ -1,0 +1,261 @@
+"""The run loop, its outputs (run.mcap, summary.json) and the command line."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+
+from uuvtransport.cli import main
+from uuvtransport.config import load_scenario, parse_scenario
+from uuvtransport.sim import STATUSES, run
+
+CONTRACT_TOPICS = {
+    "/tf",
+    "/uuvtransport/state",
+    "/uuvtransport/cables",
+    "/uuvtransport/obstacles",
+    "/uuvtransport/formation",
+    "/uuvtransport/control",
+    "/uuvtransport/events",
+}
+SUMMARY_KEYS = {
+    "status",
+    "sim_time_s",
+    "wall_time_s",
+    "steps",
+    "settling_time_s",
+    "max_abs_edge_error_after_settling_m",
+    "rms_edge_error_m",
+    "final_goal_distance_m",
+    "min_obstacle_clearance_m",
+    "collisions",
+    "max_cable_tension_n",
+    "slack_events",
+    "max_payload_swing_deg",
+    "control_effort",
+}
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    sc = load_scenario("single_lift")
+    result = run(sc, out, duration=4.0, progress=False, command_line="test")
+    return sc, result, out
+
+
+def _read(path: Path):
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        msgs = [(ch.topic, msg.log_time, proto) for _, ch, msg, proto in reader.iter_decoded_messages()]
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        summary = reader.get_summary()
+    return msgs, meta, summary
+
+
+def test_run_writes_summary_with_contract_fields(short_run):
+    sc, result, out = short_run
+    s = json.loads((out / "summary.json").read_text())
+    assert SUMMARY_KEYS <= s.keys()
+    assert s["status"] in STATUSES
+    assert s["sim_time_s"] == pytest.approx(4.0, abs=sc.sim.timestep_s * sc.substeps)
+    assert s["steps"] == round(s["sim_time_s"] / sc.sim.timestep_s)
+    assert s == json.loads(json.dumps(result.summary, default=float))
+    assert not list(out.glob(".*partial"))  # the temporary file was renamed
+
+
+def test_mcap_decodes_with_standard_readers(short_run):
+    sc, _, out = short_run
+    msgs, meta, summary = _read(out / "run.mcap")
+    topics = {t for t, _, _ in msgs}
+    assert topics == CONTRACT_TOPICS
+    assert {"run", "scenario", "summary"} <= meta.keys()
+    assert meta["run"]["seed"] == str(sc.seed)
+    assert json.loads(meta["summary"]["json"])["status"] in STATUSES
+    reparsed = parse_scenario(__import__("tomllib").loads(meta["scenario"]["toml"]), "logged.toml")
+    assert reparsed.obstacles == sc.obstacles and reparsed.planner == sc.planner
+    # every channel carries its schema
+    assert all(summary.schemas[ch.schema_id].data for ch in summary.channels.values())
+    n_log = sum(1 for t, _, _ in msgs if t == "/uuvtransport/state")
+    assert n_log == pytest.approx(4.0 * sc.sim.log_rate_hz, abs=1)
+    state = next(p for t, _, p in msgs if t == "/uuvtransport/state")
+    assert len(state.hand) == 4 and len(state.body) == 4
+    assert {"x", "y", "z"} <= {f.name for f in state.payload.DESCRIPTOR.fields}
+    tf = next(p for t, _, p in msgs if t == "/tf")
+    assert [tr.child_frame_id for tr in tf.transforms] == [
+        "uuv_1",
+        "uuv_2",
+        "uuv_3",
+        "uuv_4",
+        "payload",
+        "waypoint",
+    ]
+    cables = [p for t, _, p in msgs if t == "/uuvtransport/cables"]
+    assert all(len(c.tension) == 4 and min(c.tension) >= 0 for c in cables)
+    obstacles = next(p for t, _, p in msgs if t == "/uuvtransport/obstacles")
+    assert [o.name for o in obstacles.obstacles] == [o.name for o in sc.obstacles]
+    times = [lt for t, lt, _ in msgs if t == "/uuvtransport/state"]
+    assert times == sorted(times) and times[0] == 0  # log time is simulation time, ns
+
+
+def test_same_seed_same_log(tmp_path):
+    sc = load_scenario("single_lift")
+    a = run(sc, tmp_path / "a", duration=2.0, progress=False)
+    b = run(sc, tmp_path / "b", duration=2.0, progress=False)
+    ma, _, _ = _read(a.mcap_path)
+    mb, _, _ = _read(b.mcap_path)
+    assert [(t, lt, p.SerializeToString()) for t, lt, p in ma] == [
+        (t, lt, p.SerializeToString()) for t, lt, p in mb
+    ]
+    c = run(sc, tmp_path / "c", duration=2.0, progress=False, seed=sc.seed + 1)
+    mc, _, _ = _read(c.mcap_path)
+    assert [p.SerializeToString() for t, _, p in ma if t == "/tf"] != [
+        p.SerializeToString() for t, _, p in mc if t == "/tf"
+    ]
+
+
+def test_chosen_timestep_agrees_with_a_four_times_smaller_one():
+    """Close means: every body within 5 mm over 10 s, and mean cable tension within 1 %.
+
+    Snatch peaks (a cable going taut after slack) depend on the constraint's softness relative to the
+    step and are not part of this claim (mujoco-notes.md: they scale with solref).
+    """
+
+    def trajectory(dt: float):
+        sc = parse_scenario({"sim": {"timestep_s": dt}, "controller": {"kind": "baseline"}}, "dt.toml")
+        pos, ten = [], []
+
+        def on_tick(t, m, d):
+            pos.append(d.xpos[1:].copy())
+            ten.append(d.sensordata[:4].copy())
+
+        run(sc, None, duration=10.0, progress=False, on_tick=on_tick)
+        return np.array(pos), np.array(ten)
+
+    pa, ta = trajectory(0.005)
+    pb, tb = trajectory(0.00125)
+    assert np.abs(pa - pb).max() < 0.005
+    assert ta.mean() == pytest.approx(tb.mean(), rel=0.01)
+
+
+def test_divergence_is_detected_and_logged(tmp_path):
+    sc = load_scenario("single_lift")
+
+    def blow_up(t, m, d):
+        if t > 1.0:
+            d.qvel[0] = 1e6
+
+    r = run(sc, tmp_path, duration=3.0, progress=False, on_tick=blow_up)
+    assert r.summary["status"] == "diverged"
+    assert "divergence" in r.summary["reason"]
+    msgs, meta, _ = _read(r.mcap_path)
+    assert json.loads(meta["summary"]["json"])["status"] == "diverged"
+    assert any(t == "/uuvtransport/events" and "diverged" in p.message for t, _, p in msgs)
+
+
+def test_interrupt_leaves_a_valid_log(tmp_path):
+    sc = load_scenario("single_lift")
+
+    def interrupt(t, m, d):
+        if t > 1.5:
+            raise KeyboardInterrupt
+
+    r = run(sc, tmp_path, duration=5.0, progress=False, on_tick=interrupt)
+    assert r.summary["status"] == "interrupted"
+    msgs, meta, _ = _read(tmp_path / "run.mcap")
+    assert json.loads(meta["summary"]["json"])["status"] == "interrupted"
+    assert max(lt for _, lt, _ in msgs) >= 1.4e9
+
+
+def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONWARNINGS="ignore")
+    return subprocess.run(
+        [sys.executable, "-m", "uuvtransport.cli", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
+
+
+@pytest.mark.parametrize(
+    ("content", "key"),
+    [
+        ("this is not toml [", "expected valid TOML"),
+        ("duration_s = 'long'", "duration_s"),
+        ("duration_s = nan", "duration_s"),
+        ("[sim]\ntimestep_s = inf", "sim.timestep_s"),
+        ("[sim]\ncontrol_rate_hz = 33.0", "sim.control_rate_hz"),
+        ("[cable]\nlength_m = -1.0", "cable.length_m"),
+        ("[payload]\nvariant = 'triple'", "payload.variant"),
+        ("[planner]\ngoal = [1, 2, 3]", "planner.goal"),
+        ("[water]\ncurrent_m_s = [1.0, 2.0]", "water.current_m_s"),
+        ("[[obstacles]]\nname = 'a'\nshape = 'sphere'\nsize_m = [1.0, 2.0, 1.0]", "obstacles[0]"),
+        ("[[obstacles]]\nname = 'a'\nshape = 'custom'", "obstacles[0].exponents"),
+        ("unknown = 1", "unknown"),
+    ],
+)
+def test_bad_scenario_is_refused_cleanly(tmp_path, content, key):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(content)
+    out = tmp_path / "out"
+    for cmd in (
+        ["check", str(bad)],
+        ["run", str(bad), "--out", str(out)],
+        ["export-model", str(bad), "-o", str(out / "x.xml")],
+    ):
+        p = _cli(*cmd, cwd=tmp_path)
+        assert p.returncode == 2, p.stderr
+        lines = p.stderr.strip().splitlines()
+        assert len(lines) == 1, p.stderr
+        assert str(bad) in lines[0] and key in lines[0]
+        assert "Traceback" not in p.stderr
+    assert not out.exists()
+
+
+def test_missing_file_and_bad_arguments(tmp_path):
+    p = _cli("run", str(tmp_path / "nope.toml"), cwd=tmp_path)
+    assert p.returncode == 2 and "nope.toml" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    p = _cli("run", "--duration", "-3", cwd=tmp_path)
+    assert p.returncode == 2 and "--duration" in p.stderr
+    p = _cli("frobnicate", cwd=tmp_path)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "runs").exists()
+
+
+def test_bad_input_keeps_earlier_outputs(tmp_path):
+    out = tmp_path / "out"
+    assert main(["run", "single_lift", "--out", str(out), "--duration", "0.5"]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    bad = tmp_path / "bad.toml"
+    bad.write_text("seed = -1")
+    assert main(["run", str(bad), "--out", str(out)]) == 2
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_cli_run_check_and_export_from_any_folder(tmp_path):
+    p = _cli("run", "--out", "o", "--duration", "1", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "o" / "run.mcap").exists() and (tmp_path / "o" / "summary.json").exists()
+    assert "status" in p.stdout
+    p = _cli("check", "single_lift", "double_lift", "dense_disturbance", "dynamic_obstacles", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    p = _cli("export-model", "dense_disturbance", "-o", "scene.xml", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    model = mujoco.MjModel.from_xml_path(str(tmp_path / "scene.xml"))
+    assert model.ntendon == 4 and model.ngravcomp >= 5 and model.nkey == 1
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    mujoco.mj_step(model, data, nstep=200)
+    assert all(w.number == 0 for w in data.warning)
