@@ -147,13 +147,19 @@ def _descriptor_set(fd: FileDescriptor) -> bytes:
     return out.SerializeToString()
 
 
-def _fill_vectors(field: Any, arr: np.ndarray) -> None:
-    for x, y, z in arr.tolist():
-        field.add(x=x, y=y, z=z)
+def _vecs(arr: np.ndarray) -> list[dict[str, float]]:
+    """(k, 3) array -> repeated Vector3 initialisers (constructor kwargs are ~4x faster than setters)."""
+    return [{"x": x, "y": y, "z": z} for x, y, z in arr.tolist()]
 
 
-def _set_vec(msg: Any, arr: np.ndarray) -> None:
-    msg.x, msg.y, msg.z = arr.tolist()
+def _vec(arr: np.ndarray) -> dict[str, float]:
+    x, y, z = arr.tolist()
+    return {"x": x, "y": y, "z": z}
+
+
+def _stamp(t: float) -> dict[str, int]:
+    sec, nsec = divmod(int(round(t * 1e9)), 1_000_000_000)
+    return {"seconds": sec, "nanos": nsec}
 
 
 class RunLog:
@@ -167,7 +173,7 @@ class RunLog:
     """
 
     def __init__(
-        self, path: str | Path, run_meta: dict[str, str], scenario_toml: str, frames: Sequence[str]
+        self, path: str | Path, run_meta: dict[str, Any], scenario_toml: str, frames: Sequence[str]
     ) -> None:
         self.path = Path(path)
         self._stream: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 - closed in close()
@@ -176,9 +182,8 @@ class RunLog:
         self._channels: dict[str, int] = {}
         self._counts: dict[str, int] = {}
         for topic, cls in TOPICS.items():
-            fd = cls.DESCRIPTOR.file
             sid = self._writer.register_schema(
-                name=cls.DESCRIPTOR.full_name, encoding="protobuf", data=_descriptor_set(fd)
+                name=cls.DESCRIPTOR.full_name, encoding="protobuf", data=_descriptor_set(cls.DESCRIPTOR.file)
             )
             self._channels[topic] = self._writer.register_channel(
                 topic=topic, message_encoding="protobuf", schema_id=sid
@@ -188,11 +193,6 @@ class RunLog:
         self._writer.add_metadata("scenario", {"toml": scenario_toml})
         self._frames = list(frames)
         self._closed = False
-        # Reused message objects: filling a cleared message is cheaper than building a new one.
-        self._tf = FrameTransforms()
-        for name in self._frames:
-            tr = self._tf.transforms.add()
-            tr.parent_frame_id, tr.child_frame_id = "world", name
 
     @property
     def counts(self) -> dict[str, int]:
@@ -208,12 +208,20 @@ class RunLog:
 
     def tf(self, t: float, pos: np.ndarray, quat: np.ndarray) -> None:
         """`/tf`: (k, 3) positions, m, and (k, 4) quaternions (w, x, y, z) of the frames, in order."""
-        sec, nsec = divmod(int(round(t * 1e9)), 1_000_000_000)
-        for tr, p, q in zip(self._tf.transforms, pos.tolist(), quat.tolist(), strict=True):
-            tr.timestamp.seconds, tr.timestamp.nanos = sec, nsec
-            tr.translation.x, tr.translation.y, tr.translation.z = p
-            tr.rotation.w, tr.rotation.x, tr.rotation.y, tr.rotation.z = q
-        self._write("/tf", t, self._tf)
+        stamp = _stamp(t)
+        msg = FrameTransforms(
+            transforms=[
+                {
+                    "timestamp": stamp,
+                    "parent_frame_id": "world",
+                    "child_frame_id": name,
+                    "translation": {"x": p[0], "y": p[1], "z": p[2]},
+                    "rotation": {"w": q[0], "x": q[1], "y": q[2], "z": q[3]},
+                }
+                for name, p, q in zip(self._frames, pos.tolist(), quat.tolist(), strict=True)
+            ]
+        )
+        self._write("/tf", t, msg)
 
     def state(
         self,
@@ -235,34 +243,33 @@ class RunLog:
         """`/uuvtransport/state`: positions m, velocities m/s, angles rad (swing in degrees)."""
         m = MESSAGES["State"](
             t=t,
+            hand=_vecs(hand),
+            body=_vecs(body),
+            payload=_vec(payload),
+            payload_velocity=_vec(payload_velocity),
+            waypoint=_vec(waypoint),
+            waypoint_velocity=_vec(waypoint_velocity),
+            hand_velocity=_vecs(hand_velocity),
             pitch=pitch.tolist(),
             heading=heading.tolist(),
             roll=roll.tolist(),
             payload_swing_deg=payload_swing_deg,
+            current=_vec(current),
         )
-        _fill_vectors(m.hand, hand)
-        _fill_vectors(m.body, body)
-        _fill_vectors(m.hand_velocity, hand_velocity)
-        _set_vec(m.payload, payload)
-        _set_vec(m.payload_velocity, payload_velocity)
-        _set_vec(m.waypoint, waypoint)
-        _set_vec(m.waypoint_velocity, waypoint_velocity)
-        _set_vec(m.current, current)
         self._write("/uuvtransport/state", t, m)
 
     def formation(
         self, t: float, *, edges: np.ndarray, desired: np.ndarray, actual: np.ndarray, scale: float
     ) -> None:
-        """`/uuvtransport/formation`: per edge desired and actual length and error, m."""
+        """`/uuvtransport/formation`: per edge desired and actual length and error, m; the shape's scale."""
         m = MESSAGES["Formation"](
             t=t,
+            edges=[{"i": i, "j": j} for i, j in edges.tolist()],
             desired=desired.tolist(),
             actual=actual.tolist(),
             error=(actual - desired).tolist(),
             scale=scale,
         )
-        for i, j in edges.tolist():
-            m.edges.add(i=i, j=j)
         self._write("/uuvtransport/formation", t, m)
 
     def cables(
@@ -298,19 +305,16 @@ class RunLog:
         disturbance_true: np.ndarray | None,
     ) -> None:
         """`/uuvtransport/control`: τ̄ (N, N·m, N·m) as x, y, z; hand forces N; ϕ̂ 12 per UUV."""
-        m = MESSAGES["Control"](t=t)
-        _fill_vectors(m.tau_bar, tau_bar)
-        _fill_vectors(m.tau_hand, tau_hand)
+        kw: dict[str, Any] = {"t": t, "tau_bar": _vecs(tau_bar), "tau_hand": _vecs(tau_hand)}
         if phi_hat is not None:
-            for row in phi_hat.tolist():
-                m.phi_hat.add(values=row)
+            kw["phi_hat"] = [{"values": row} for row in phi_hat.tolist()]
         if w_hat_norm is not None:
-            m.w_hat_norm.extend(w_hat_norm.tolist())
+            kw["w_hat_norm"] = w_hat_norm.tolist()
         if disturbance_estimate is not None:
-            _fill_vectors(m.disturbance_estimate, disturbance_estimate)
+            kw["disturbance_estimate"] = _vecs(disturbance_estimate)
         if disturbance_true is not None:
-            _fill_vectors(m.disturbance_true, disturbance_true)
-        self._write("/uuvtransport/control", t, m)
+            kw["disturbance_true"] = _vecs(disturbance_true)
+        self._write("/uuvtransport/control", t, MESSAGES["Control"](**kw))
 
     def obstacles(
         self,
@@ -323,23 +327,30 @@ class RunLog:
         velocity: np.ndarray,
     ) -> None:
         """`/uuvtransport/obstacles`: per obstacle centre m, sizes m, exponents, velocity m/s."""
-        m = MESSAGES["Obstacles"](t=t)
-        for n, c, s, e, v in zip(
-            names, center.tolist(), size.tolist(), exponents.tolist(), velocity.tolist(), strict=True
-        ):
-            o = m.obstacles.add(name=n)
-            o.center.x, o.center.y, o.center.z = c
-            o.size.x, o.size.y, o.size.z = s
-            o.exponents.x, o.exponents.y, o.exponents.z = e
-            o.velocity.x, o.velocity.y, o.velocity.z = v
+        m = MESSAGES["Obstacles"](
+            t=t,
+            obstacles=[
+                {
+                    "name": n,
+                    "center": {"x": c[0], "y": c[1], "z": c[2]},
+                    "size": {"x": s[0], "y": s[1], "z": s[2]},
+                    "exponents": {"x": e[0], "y": e[1], "z": e[2]},
+                    "velocity": {"x": v[0], "y": v[1], "z": v[2]},
+                }
+                for n, c, s, e, v in zip(
+                    names, center.tolist(), size.tolist(), exponents.tolist(), velocity.tolist(), strict=True
+                )
+            ],
+        )
         self._write("/uuvtransport/obstacles", t, m)
 
     def event(self, t: float, message: str, level: str = "info", name: str = "uuvtransport") -> None:
         """`/uuvtransport/events`: a `foxglove.Log` line."""
-        sec, nsec = divmod(int(round(t * 1e9)), 1_000_000_000)
-        m = Log(level=LOG_LEVEL[level], message=message, name=name)
-        m.timestamp.seconds, m.timestamp.nanos = sec, nsec
-        self._write("/uuvtransport/events", t, m)
+        self._write(
+            "/uuvtransport/events",
+            t,
+            Log(timestamp=_stamp(t), level=LOG_LEVEL[level], message=message, name=name),
+        )
 
     def close(self, summary: dict[str, Any] | None = None) -> None:
         """Write the `summary` metadata record, the index and the footer; idempotent."""
