@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
@@ -32,6 +33,8 @@ __all__ = [
     "MESSAGES",
     "RunLog",
     "LOG_LEVEL",
+    "RunRecord",
+    "read_run",
 ]
 
 _PACKAGE = "uuvtransport"
@@ -369,3 +372,170 @@ class RunLog:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """A run's log read back into arrays (T = logged ticks, k = obstacles). Units as in the writer.
+
+    Attributes:
+        t: (T,) s. hand, body: (T, 4, 3) m. body_quat: (T, 4, 4) (w, x, y, z) from /tf.
+        payload: (T, 3) node position m; payload_body: (T, 3) and payload_quat (T, 4) from /tf.
+        payload_velocity: (T, 3) m/s. waypoint, waypoint_velocity: (T, 3).
+        pitch, heading, roll: (T, 4) rad. swing_deg: (T,). current: (T, 3) m/s.
+        edges: (m, 2). desired, actual, error: (T, m) m. scale: (T,).
+        tension, length, rest_length: (T, 4) N, m. taut, broken: (T, 4) bool.
+        tau_bar, tau_hand: (T, 4, 3). phi_hat: (T, 4, 12) or None. w_hat_norm: (T, 4) or None.
+        disturbance_estimate, disturbance_true: (T, 4, 3) or None.
+        obstacle_names: k names. obstacle_center, obstacle_velocity: (T, k, 3); obstacle_size,
+        obstacle_exponents: (k, 3).
+        events: (time s, level name, message) in log order.
+        metadata: the MCAP metadata records by name (run, scenario, summary).
+    """
+
+    t: np.ndarray
+    hand: np.ndarray
+    body: np.ndarray
+    body_quat: np.ndarray
+    payload: np.ndarray
+    payload_body: np.ndarray
+    payload_quat: np.ndarray
+    payload_velocity: np.ndarray
+    waypoint: np.ndarray
+    waypoint_velocity: np.ndarray
+    pitch: np.ndarray
+    heading: np.ndarray
+    roll: np.ndarray
+    swing_deg: np.ndarray
+    current: np.ndarray
+    edges: np.ndarray
+    desired: np.ndarray
+    actual: np.ndarray
+    error: np.ndarray
+    scale: np.ndarray
+    tension: np.ndarray
+    length: np.ndarray
+    rest_length: np.ndarray
+    taut: np.ndarray
+    broken: np.ndarray
+    tau_bar: np.ndarray
+    tau_hand: np.ndarray
+    phi_hat: np.ndarray | None
+    w_hat_norm: np.ndarray | None
+    disturbance_estimate: np.ndarray | None
+    disturbance_true: np.ndarray | None
+    obstacle_names: list[str]
+    obstacle_center: np.ndarray
+    obstacle_velocity: np.ndarray
+    obstacle_size: np.ndarray
+    obstacle_exponents: np.ndarray
+    events: list[tuple[float, str, str]]
+    metadata: dict[str, dict[str, str]]
+
+    @property
+    def summary(self) -> dict[str, Any]:
+        """The run's summary (summary.json as stored in the log), or {} if the run never closed it."""
+        s = self.metadata.get("summary", {}).get("json")
+        return json.loads(s) if s else {}
+
+
+def _xyz(vs: Any) -> list[list[float]]:
+    return [[v.x, v.y, v.z] for v in vs]
+
+
+def read_run(path: str | Path) -> RunRecord:
+    """Read a run.mcap written by `RunLog` into arrays, with the standard protobuf decoder.
+
+    Raises:
+        ValueError: if the file is not a readable MCAP or lacks the state topic.
+    """
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    topics: dict[str, list[Any]] = {k: [] for k in TOPICS}
+    try:
+        with open(path, "rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+            for _, channel, message, proto in reader.iter_decoded_messages(log_time_order=True):
+                if channel.topic in topics:
+                    topics[channel.topic].append((message.log_time, proto))
+    except (McapError, OSError, ValueError, EOFError) as exc:
+        raise ValueError(f"{path}: cannot read as an MCAP run log ({exc})") from None
+    st = [p for _, p in topics["/uuvtransport/state"]]
+    if not st:
+        raise ValueError(f"{path}: no /uuvtransport/state messages")
+    T = len(st)
+
+    def arr(rows: list[Any], fill: tuple[int, ...]) -> np.ndarray:
+        a = np.asarray(rows, dtype=float)
+        return a.reshape((len(rows), *fill)) if len(rows) else np.zeros((0, *fill))
+
+    tf = [p for _, p in topics["/tf"]][:T]
+    pos_tf = [[[tr.translation.x, tr.translation.y, tr.translation.z] for tr in m.transforms] for m in tf]
+    quat_tf = [
+        [[tr.rotation.w, tr.rotation.x, tr.rotation.y, tr.rotation.z] for tr in m.transforms] for m in tf
+    ]
+    fo = [p for _, p in topics["/uuvtransport/formation"]][:T]
+    ca = [p for _, p in topics["/uuvtransport/cables"]][:T]
+    co = [p for _, p in topics["/uuvtransport/control"]][:T]
+    ob = [p for _, p in topics["/uuvtransport/obstacles"]][:T]
+    has_phi = bool(co) and len(co[0].phi_hat) > 0
+    has_w = bool(co) and len(co[0].w_hat_norm) > 0
+    has_est = bool(co) and len(co[0].disturbance_estimate) > 0
+    has_true = bool(co) and len(co[0].disturbance_true) > 0
+    names = [o.name for o in ob[0].obstacles] if ob else []
+    k = len(names)
+    levels = {v: k_ for k_, v in LOG_LEVEL.items()}
+    return RunRecord(
+        t=np.array([m.t for m in st]),
+        hand=arr([_xyz(m.hand) for m in st], (4, 3)),
+        body=arr([_xyz(m.body) for m in st], (4, 3)),
+        body_quat=arr([q[:4] for q in quat_tf], (4, 4)),
+        payload=arr([[m.payload.x, m.payload.y, m.payload.z] for m in st], (3,)),
+        payload_body=arr([p[4] for p in pos_tf], (3,)),
+        payload_quat=arr([q[4] for q in quat_tf], (4,)),
+        payload_velocity=arr(
+            [[m.payload_velocity.x, m.payload_velocity.y, m.payload_velocity.z] for m in st], (3,)
+        ),
+        waypoint=arr([[m.waypoint.x, m.waypoint.y, m.waypoint.z] for m in st], (3,)),
+        waypoint_velocity=arr(
+            [[m.waypoint_velocity.x, m.waypoint_velocity.y, m.waypoint_velocity.z] for m in st], (3,)
+        ),
+        pitch=arr([list(m.pitch) for m in st], (4,)),
+        heading=arr([list(m.heading) for m in st], (4,)),
+        roll=arr([list(m.roll) for m in st], (4,)),
+        swing_deg=np.array([m.payload_swing_deg for m in st]),
+        current=arr([[m.current.x, m.current.y, m.current.z] for m in st], (3,)),
+        edges=np.array([[e.i, e.j] for e in fo[0].edges], dtype=int) if fo else np.zeros((0, 2), int),
+        desired=np.array([list(m.desired) for m in fo]),
+        actual=np.array([list(m.actual) for m in fo]),
+        error=np.array([list(m.error) for m in fo]),
+        scale=np.array([m.scale for m in fo]),
+        tension=np.array([list(m.tension) for m in ca]),
+        length=np.array([list(m.length) for m in ca]),
+        rest_length=np.array([list(m.rest_length) for m in ca]),
+        taut=np.array([list(m.taut) for m in ca], dtype=bool),
+        broken=np.array([list(m.broken) for m in ca], dtype=bool),
+        tau_bar=arr([_xyz(m.tau_bar) for m in co], (4, 3)),
+        tau_hand=arr([_xyz(m.tau_hand) for m in co], (4, 3)),
+        phi_hat=arr([[list(v.values) for v in m.phi_hat] for m in co], (4, 12)) if has_phi else None,
+        w_hat_norm=arr([list(m.w_hat_norm) for m in co], (4,)) if has_w else None,
+        disturbance_estimate=arr([_xyz(m.disturbance_estimate) for m in co], (4, 3)) if has_est else None,
+        disturbance_true=arr([_xyz(m.disturbance_true) for m in co], (4, 3)) if has_true else None,
+        obstacle_names=names,
+        obstacle_center=arr([_xyz([o.center for o in m.obstacles]) for m in ob], (k, 3)),
+        obstacle_velocity=arr([_xyz([o.velocity for o in m.obstacles]) for m in ob], (k, 3)),
+        obstacle_size=np.array(_xyz([o.size for o in ob[0].obstacles])).reshape(k, 3)
+        if ob
+        else np.zeros((0, 3)),
+        obstacle_exponents=(
+            np.array(_xyz([o.exponents for o in ob[0].obstacles])).reshape(k, 3) if ob else np.zeros((0, 3))
+        ),
+        events=[
+            (lt / 1e9, levels.get(p.level, str(p.level)), p.message)
+            for lt, p in topics["/uuvtransport/events"]
+        ],
+        metadata=meta,
+    )
