@@ -1,0 +1,751 @@
+"""The paper's rigidity-graph adaptive backstepping law with an NN disturbance estimator (method.md §1-§4)."""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+from uuvtransport.controllers import (
+    N_VEHICLES,
+    PAYLOAD_NODE,
+    Command,
+    Measurement,
+    Reference,
+    VehicleDesign,
+)
+from uuvtransport.formation import rigidity_matrix
+
+__all__ = [
+    "PaperGains",
+    "design_phi",
+    "hand_matrix",
+    "hand_jacobians",
+    "hand_dynamics",
+    "regressor",
+    "solve_pseudo_inverse",
+    "reference_velocity",
+    "DirtyDerivative",
+    "lyapunov",
+    "LawOutput",
+    "AdaptiveNNLaw",
+    "AdaptiveNNController",
+]
+
+
+# Index tables for `_frames`: base = (cθ, sθ, cφ, sφ, θ̇, φ̇, 1/(L c̃θ), icd, 1, 0), indices 0..9.
+# F rows e1, e2, e3: (cθcφ, cθsφ, sθ), (-sθcφ, -sθsφ, cθ), (-sφ, cφ, 0).
+_F_SIGN = np.array([1.0, 1.0, 1.0, -1.0, -1.0, 1.0, -1.0, 1.0, 0.0])[:, None]
+_F_A = np.array([0, 0, 1, 1, 1, 0, 3, 2, 9])
+_F_B = np.array([2, 3, 8, 2, 3, 8, 8, 8, 9])
+# SΩ + Ṡ, row-major: [0, θ̇, φ̇cθ], [-θ̇/L, 0, -φ̇sθ/L], [-φ̇cθ/(L c̃θ), φ̇sθ/(L c̃θ), icd]
+# (the signs and 1/L factors are applied at run time).
+_SO_A = np.array([9, 4, 5, 4, 9, 5, 5, 5, 7])
+_SO_B = np.array([9, 8, 0, 8, 9, 1, 0, 1, 8])
+_SO_C = np.array([9, 8, 8, 8, 9, 8, 6, 6, 8])
+# S = diag(1, 1/L, 1/(L c̃θ)) per row of F (1/L applied at run time).
+_S_A = np.array([8, 8, 6])
+
+
+
+@functools.lru_cache(maxsize=8)
+def _coefficients(L: float) -> tuple[np.ndarray, np.ndarray]:
+    """The signs and 1/L factors of SΩ + Ṡ and of S for `_frames` (cached: L is fixed per vehicle design)."""
+    il = 1.0 / L
+    return (
+        np.array([[0.0], [1.0], [1.0], [-il], [0.0], [-il], [-1.0], [1.0], [1.0]]),
+        np.array([[1.0], [il], [1.0]]),
+    )
+
+
+@functools.lru_cache(maxsize=8)
+def _ones_zeros(k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Read-only arrays of k ones and k zeros for `_frames`."""
+    one, zero = np.ones(k), np.zeros(k)
+    one.flags.writeable = zero.flags.writeable = False
+    return one, zero
+
+
+@dataclass(frozen=True)
+class PaperGains:
+    """The gains of Theorem 1 (eq. 46-50), defaults from the paper's Sec. 5.
+
+    Attributes:
+        k_a: velocity-error gain k_a, N·s/m (eq. 46).
+        k_v: distance-error gain k_v, 1/s per m² of z (eq. 47).
+        k_m: waypoint gain k_m, 1/s (eq. 48).
+        k_c: NN weight leakage k_c, s/m (eq. 50).
+        lam: Λ = lam·I, the parameter adaptation gain (eq. 49).
+        s: S = s·I, the NN weight metric (eq. 50).
+        phi_hat0: initial value of every entry of ϕ̂.
+        w_hat0: initial value of every entry of Ŵ.
+    """
+
+    k_a: float = 5.0
+    k_v: float = 1.0
+    k_m: float = 0.5
+    k_c: float = 1.0
+    lam: float = 10.0
+    s: float = 1.0
+    phi_hat0: float = 0.0
+    w_hat0: float = 0.0
+
+
+def design_phi(design: VehicleDesign) -> np.ndarray:
+    """The true parameter vector ϕ of eq. 9 for a design, in method.md §1's order.
+
+    Returns:
+        (12,) (m, I1, I2, D̄11, D̄12, D̄13, D̄21, D̄22, D̄23, D̄31, D̄32, D̄33), SI units.
+    """
+    d = np.asarray(design.damping, dtype=float).reshape(9)
+    return np.concatenate([[design.mass_kg, design.inertia_pitch_kgm2, design.inertia_yaw_kgm2], d])
+
+
+def hand_matrix(theta: np.ndarray, phi: np.ndarray, L: float) -> np.ndarray:
+    """A = [e1 | L e2 | L cθ e3] of eq. 4, with ṗ = A η.
+
+    Args:
+        theta, phi: (k,) pitch and heading, rad.
+        L: hand offset, m.
+
+    Returns:
+        (k, 3, 3) A; its columns are e1, L e2, L cθ e3.
+    """
+    ct, st, cp, sp = np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
+    A = np.zeros((theta.shape[0], 3, 3))
+    A[:, 0, 0], A[:, 1, 0], A[:, 2, 0] = ct * cp, ct * sp, st
+    A[:, 0, 1], A[:, 1, 1], A[:, 2, 1] = -L * st * cp, -L * st * sp, L * ct
+    A[:, 0, 2], A[:, 1, 2] = -L * ct * sp, L * ct * cp
+    return A
+
+
+def hand_jacobians(
+    theta: np.ndarray,
+    phi: np.ndarray,
+    theta_dot: np.ndarray,
+    phi_dot: np.ndarray,
+    L: float,
+    cos_floor: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """J = A⁻¹ (eq. 5, 6) and its analytic time derivative J̇, with a floor on |cos θ|.
+
+    J's rows are e1ᵀ, e2ᵀ/L and e3ᵀ/(L c̃θ), where c̃θ = sign(cθ)·max(|cθ|, cos_floor).
+    The floor keeps J finite as θ → ±90° (where the true J is singular): inside
+    |cθ| ≥ cos_floor J is exact; beyond it the third row is held at its value on the
+    floor's boundary, so the law under-models the yaw-channel inertia and damping of
+    a steeply pitched vehicle instead of dividing by ~0. On the floored side
+    d(1/c̃θ)/dt = 0, and J̇ is the derivative of the floored J.
+
+    J̇ uses ė1 = θ̇ e2 + φ̇ cθ e3, ė2 = -θ̇ e1 - φ̇ sθ e3, ė3 = -φ̇ (cφ, sφ, 0) and
+    d(1/cθ)/dt = sθ θ̇ / cθ².
+
+    Args:
+        theta, phi: (k,) pitch and heading, rad.
+        theta_dot, phi_dot: (k,) their rates, rad/s.
+        L: hand offset, m.
+        cos_floor: the floor on |cos θ| (0 disables it).
+
+    Returns:
+        J, J̇: each (k, 3, 3), rows as above (1/m and 1/(m·s) in the angular rows).
+    """
+    F, Jd, J, _ = _frames(theta, phi, theta_dot, phi_dot, L, cos_floor)
+    return J, Jd
+
+
+def _frames(
+    theta: np.ndarray,
+    phi: np.ndarray,
+    theta_dot: np.ndarray,
+    phi_dot: np.ndarray,
+    L: float,
+    cos_floor: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The frame F = [e1ᵀ; e2ᵀ; e3ᵀ] (k, 3, 3), J̇, J and cos θ (k,), with few numpy calls (the hot path).
+
+    J = S F with S = diag(1, 1/L, 1/(L c̃θ)); the frame rotates as Ḟ = Ω F with the
+    skew Ω = [[0, θ̇, φ̇ cθ], [-θ̇, 0, -φ̇ sθ], [-φ̇ cθ, φ̇ sθ, 0]] (from ė1, ė2, ė3 above),
+    so J̇ = (S Ω + Ṡ) F with Ṡ = diag(0, 0, d(1/c̃θ)/dt / L).
+    """
+    # Every entry of F, SΩ + Ṡ and S is ± a product of a few of the per-vehicle scalars in `base`, so each
+    # matrix is built by one gather and a product instead of nine separate array expressions (the hot path).
+    ang = np.array([theta, phi])
+    ct, cp = np.cos(ang)
+    st, sp = np.sin(ang)
+    ok = np.abs(ct) >= cos_floor
+    c = np.where(ok, ct, np.copysign(cos_floor, ct))
+    inv_lc = 1.0 / (L * c)
+    # d(1/c̃θ)/dt / L = sθ θ̇ / (L cθ²), zero where the floor holds c̃θ constant
+    icd = np.where(ok, st * theta_dot * inv_lc / c, 0.0)
+    one, zero = _ones_zeros(ct.shape[0])
+    base = np.array([ct, st, cp, sp, theta_dot, phi_dot, inv_lc, icd, one, zero])
+    F = (_F_SIGN * base[_F_A] * base[_F_B]).T.reshape(-1, 3, 3)
+    so_coef, s_coef = _coefficients(float(L))
+    SO = (so_coef * base[_SO_A] * base[_SO_B] * base[_SO_C]).T.reshape(-1, 3, 3)
+    Jd = SO @ F
+    J = F * (s_coef * base[_S_A]).T.reshape(-1, 3, 1)
+    return F, Jd, J, ct
+
+
+def hand_dynamics(
+    theta: np.ndarray, phi: np.ndarray, eta: np.ndarray, design: VehicleDesign, cos_floor: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The hand-point Euler-Lagrange matrices M = JᵀM̄J, C = JᵀM̄J̇, D = JᵀD̄J (eq. 7, 8).
+
+    Args:
+        theta, phi: (k,) pitch and heading, rad.
+        eta: (k, 3) η = (v, θ̇, φ̇); θ̇ and φ̇ enter J̇.
+        design: M̄ = diag(m, I1, I2) and D̄ from it.
+        cos_floor: floor on |cos θ| inside J (see `hand_jacobians`).
+
+    Returns:
+        M (kg), C (kg/s), D (kg/s): each (k, 3, 3).
+    """
+    J, Jd = hand_jacobians(theta, phi, eta[:, 1], eta[:, 2], design.hand_offset_m, cos_floor)
+    m_bar = np.array([design.mass_kg, design.inertia_pitch_kgm2, design.inertia_yaw_kgm2])
+    d_bar = np.asarray(design.damping, dtype=float)
+    Jt = J.transpose(0, 2, 1)
+    M = Jt @ (m_bar[None, :, None] * J)
+    C = Jt @ (m_bar[None, :, None] * Jd)
+    D = Jt @ (d_bar[None] @ J)
+    return M, C, D
+
+
+def regressor(
+    J: np.ndarray, Jd: np.ndarray, p_dot: np.ndarray, mu: np.ndarray, mu_dot: np.ndarray
+) -> np.ndarray:
+    """The regressor Y(p, ṗ, μ, μ̇) of eq. 9 with Y ϕ = M μ̇ + C μ + D ṗ (method.md §1).
+
+    With a = J μ̇ + J̇ μ, b = J ṗ and j_k the k-th row of J:
+    Y = [a1 j1, a2 j2, a3 j3, b1 j1, b2 j1, b3 j1, b1 j2, ..., b3 j3].
+
+    Args:
+        J, Jd: (k, 3, 3) from `hand_jacobians`.
+        p_dot: (k, 3) hand-point velocity, m/s.
+        mu: (k, 3) μ, m/s.
+        mu_dot: (k, 3) μ̇, m/s².
+
+    Returns:
+        (k, 3, 12) Y.
+    """
+    a = (J @ mu_dot[:, :, None] + Jd @ mu[:, :, None])[:, :, 0]
+    b = (J @ p_dot[:, :, None])[:, :, 0]
+    Jt = J.transpose(0, 2, 1)  # Jt[k, r, c] = (j_c)_r
+    k = J.shape[0]
+    Y = np.empty((k, 3, 12))
+    Y[:, :, 0:3] = Jt * a[:, None, :]
+    Y[:, :, 3:12] = (Jt[:, :, :, None] * b[:, None, None, :]).reshape(k, 3, 9)
+    return Y
+
+
+def solve_pseudo_inverse(R: np.ndarray, x: np.ndarray, rcond: float = 1e-8) -> tuple[np.ndarray, bool]:
+    """R⁺ x = Rᵀ (R Rᵀ)⁻¹ x by a linear solve (eq. 47), guarded against a degenerate framework.
+
+    R Rᵀ loses rank when the framework degenerates (e.g. all nodes coplanar or
+    collinear, or coincident nodes). It is flagged degenerate when its smallest
+    eigenvalue is below `rcond` times its largest; then a Tikhonov term
+    rcond·λ_max·I is added before the solve (damped least squares), which bounds
+    |R⁺x| by |x| / (2 sqrt(rcond λ_max)) instead of letting it blow up, at the
+    price of not meeting R v = x exactly along the lost directions.
+
+    Args:
+        R: (m, 3n) rigidity matrix, m.
+        x: (m,) right-hand side, m²/s.
+        rcond: relative eigenvalue threshold.
+
+    Returns:
+        (3n,) R⁺x (m/s), and whether R Rᵀ was degenerate.
+    """
+    G = R @ R.T
+    if G.shape[0] == 0:
+        return np.zeros(R.shape[1]), False
+    lam = np.linalg.eigvalsh(G)
+    degenerate = bool(lam[0] <= rcond * max(lam[-1], 1e-300))
+    if degenerate:
+        G = G + (rcond * max(lam[-1], 1.0)) * np.eye(G.shape[0])
+    return R.T @ np.linalg.solve(G, x), degenerate
+
+
+def reference_velocity(
+    p: np.ndarray,
+    edges: np.ndarray,
+    d: np.ndarray,
+    d_dot: np.ndarray,
+    waypoint: np.ndarray,
+    waypoint_vel: np.ndarray,
+    leader: int,
+    k_v: float,
+    k_m: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+    """The fictitious hand velocity v_f of eq. 47-48 for all nodes.
+
+    z_ij = |p_i - p_j|² - d_ij², dv_ij = d_ij ḋ_ij,
+    v_d = 1_n ⊗ (v_v + k_m (p_v - p_leader))            (eq. 48)
+    v_f = R⁺(p) (-k_v z + dv) + v_d                      (eq. 47)
+
+    Args:
+        p: (n, 3) node positions, m.
+        edges: (m, 2) int node pairs.
+        d, d_dot: (m,) desired lengths (m) and rates (m/s).
+        waypoint, waypoint_vel: (3,) p_v (m) and v_v (m/s).
+        leader: index of the leader (payload) node.
+        k_v, k_m: gains.
+
+    Returns:
+        v_f (n, 3) m/s, z (m,) m², R (m, 3n) m, the edge lengths |p_i - p_j| (m,) m, and whether
+        R Rᵀ was degenerate.
+    """
+    R = rigidity_matrix(p, edges)
+    diff = p[edges[:, 0]] - p[edges[:, 1]]
+    dist2 = np.einsum("ij,ij->i", diff, diff)
+    z = dist2 - d * d
+    y, degenerate = solve_pseudo_inverse(R, d * d_dot - k_v * z)
+    v_d = waypoint_vel + k_m * (waypoint - p[leader])
+    return y.reshape(p.shape) + v_d, z, R, np.sqrt(dist2), degenerate
+
+
+class DirtyDerivative:
+    """v̇ estimated as a backward difference through a first-order low-pass of time constant T.
+
+    Discrete form of the washout s/(T s + 1): the state y follows the input with
+    y ← y + α (x - y), α = 1 - exp(-dt/T), and the derivative is (x - y_prev)·α/dt
+    (which tends to (x - y)/T for dt ≪ T). For a signal with bounded second
+    derivative it lags the true derivative by about T. The first call (and the
+    first after `reset`) returns zeros and seeds y with x, so a controller's start
+    produces no spike.
+
+    Args:
+        tau_s: T, s.
+    """
+
+    def __init__(self, tau_s: float) -> None:
+        if tau_s <= 0.0:
+            raise ValueError(f"the filter time constant must be positive, got {tau_s}")
+        self.tau_s = float(tau_s)
+        self._y: np.ndarray | None = None
+        self._dt, self._gain = 0.0, 0.0
+
+    def reset(self) -> None:
+        """Forget the filter state."""
+        self._y = None
+
+    def update(self, x: np.ndarray, dt: float) -> np.ndarray:
+        """Feed the sample x (any shape) taken dt seconds after the previous one; return dx/dt."""
+        if self._y is None or dt <= 0.0:
+            self._y = np.array(x, dtype=float)
+            return np.zeros_like(self._y)
+        if dt != self._dt:
+            self._dt, self._gain = dt, -np.expm1(-dt / self.tau_s)
+        alpha = self._gain
+        delta = x - self._y
+        self._y = self._y + alpha * delta
+        return delta * (alpha / dt)
+
+
+def lyapunov(
+    z: np.ndarray,
+    v_tilde: np.ndarray,
+    M: np.ndarray,
+    phi_tilde: np.ndarray,
+    w_tilde: np.ndarray,
+    gains: PaperGains,
+) -> float:
+    """W_total of eq. 43: ¼ zᵀz + ½ ṽᵀ M ṽ + ½ ϕ̃ᵀ Λ⁻¹ ϕ̃ + ½ tr(W̃ᵀ S W̃).
+
+    The ¼ comes from W_ij = ¼ β_ij² (eq. 36-37) with β = z.
+
+    Args:
+        z: (m,) z, m².
+        v_tilde: (k, 3) ṽ of the nodes in the sum, m/s.
+        M: (k, 3, 3) their hand-point inertias, kg.
+        phi_tilde: (k, 12) ϕ - ϕ̂.
+        w_tilde: (k, L, 3) W - Ŵ.
+        gains: Λ = lam·I, S = s·I.
+
+    Returns:
+        W_total (units mixed, as in the paper).
+    """
+    return float(
+        0.25 * z @ z
+        + 0.5 * np.einsum("ki,kij,kj->", v_tilde, M, v_tilde)
+        + 0.5 * np.sum(phi_tilde**2) / gains.lam
+        + 0.5 * gains.s * np.sum(w_tilde**2)
+    )
+
+
+@dataclass(slots=True)
+class LawOutput:
+    """One tick of `AdaptiveNNLaw` (k = number of actuated nodes, n = all nodes, m = edges used).
+
+    Attributes:
+        tau_bar: (k, 3) clipped actuator inputs (surge N, pitch N·m, yaw N·m).
+        tau_hand: (k, 3) hand-point force that tau_bar realises, N.
+        tau_law: (k, 3) the unclipped τ of eq. 46, N.
+        v_f: (n, 3) fictitious velocity (eq. 47), m/s.
+        v_f_dot: (n, 3) its estimated derivative, m/s².
+        v_tilde: (n, 3) ṽ = v - v_f (eq. 39), m/s.
+        z: (m,) z, m².
+        edge_error: (m,) e_ij = |p_i - p_j| - d_ij, m.
+        edge_mask: (m_in,) which of the reference's edges were used.
+        disturbance: (k, 3) the NN's estimate τ̂_w = Ŵᵀψ(Vᵀχ), N.
+        saturated: (k,) whether the vehicle's command was clipped or pitch-guarded.
+        degenerate: whether R Rᵀ was near singular this tick.
+    """
+
+    tau_bar: np.ndarray
+    tau_hand: np.ndarray
+    tau_law: np.ndarray
+    v_f: np.ndarray
+    v_f_dot: np.ndarray
+    v_tilde: np.ndarray
+    z: np.ndarray
+    edge_error: np.ndarray
+    edge_mask: np.ndarray
+    disturbance: np.ndarray
+    saturated: np.ndarray
+    degenerate: bool
+
+
+class AdaptiveNNLaw:
+    """Theorem 1 (eq. 46-50) over n nodes, of which those in `actuated` have thrusters.
+
+    Per tick, for node positions p and velocities v (n, 3):
+
+        v_f = R⁺(p)(-k_v z + dv) + 1_n ⊗ (v_v + k_m e_v)     (eq. 47, 48)
+        ṽ   = v - v_f                                          (eq. 39)
+        τ_i = -k_a ṽ_i + Y_i ϕ̂_i - (Rᵀz)_i - Ŵ_iᵀ ψ(V_iᵀ χ_i)   (eq. 46)
+        ϕ̂̇_i = -Λ Y_iᵀ ṽ_i                                     (eq. 49)
+        Ŵ̇_i = S⁻¹ (ψ_i ṽ_iᵀ - k_c |ṽ_i| Ŵ_i)                   (eq. 50)
+
+    with Y_i = Y(p_i, ṗ_i, v_f,i, v̇_f,i) (eq. 9) and τ̄_i = A_iᵀ τ_i. The rows of τ,
+    ϕ̂ and Ŵ exist only for actuated nodes; unactuated nodes (the payload) still
+    enter R, z, v_f and e_v through their measured p and v. ϕ̂ and Ŵ are
+    integrated by explicit Euler with the tick's dt. The norm in eq. 50 is each
+    vehicle's own |ṽ_i| (a decentralised choice; the leakage argument of eq. 51-54
+    holds term by term).
+
+    Choices the paper leaves open, made here:
+      - v̇_f: `DirtyDerivative` with time constant `vf_filter_tau_s` on the stacked
+        v_f (a filtered backward difference, lag ≈ T); reset when the edge set changes.
+      - NN inputs (method.md §4), a = 9, χ_i = (1, (p_i - p_leader)/ℓ_p, ṗ_i/ℓ_v, ṽ_i/ℓ_v)
+        with ℓ_p = `nn_length_scale_m` (2 m, the formation's size) and
+        ℓ_v = `nn_speed_scale_mps` (1 m/s). Positions are taken relative to the
+        payload node so that χ stays O(1) however far (50 m+) the formation travels,
+        and the cable's pull depends on exactly that relative geometry. V_i is
+        drawn U[-1, 1] from the seed, so each preactivation is O(1) and the
+        sigmoids work in their graded range. Hidden nodes L = 3n - 6 (9 for n = 5).
+      - Cos floor: J uses |cθ| ≥ `cos_floor` (default cos(design.max_pitch_rad)),
+        see `hand_jacobians`.
+      - Pitch guard: once |θ| exceeds `design.max_pitch_rad - pitch_margin_rad`, the
+        pitch torque is replaced by whichever of the law's command and the restoring
+        PD τ̄_2 = -k_p (θ - θ_guard sign θ) - k_d θ̇ pitches the vehicle back towards
+        level (min for nose up, max for nose down): the law may pitch it back harder than the
+        PD, never less. The margin defaults to 0 (guard at the limit): a 10° margin guarded
+        so often in the idealised test that (with frozen adaptation) one seed took > 5 s.
+      - Saturation: τ̄ is clipped to the design limits componentwise; a vehicle whose
+        command was clipped or pitch-guarded has its ϕ̂ and Ŵ frozen for that tick
+        (`freeze_when_saturated`), since eq. 49-50 would otherwise integrate a ṽ the
+        actuators cannot reduce (windup). `phi_leak` adds an optional σ-modification
+        -phi_leak·ϕ̂ to eq. 49 (0 as in the paper).
+      - Disabled vehicles (`enabled` false) get zero command, no adaptation, and
+        every edge touching them is dropped from the graph for the tick; the
+        remaining rows of a full-row-rank R stay independent, so R Rᵀ stays regular.
+
+    Args:
+        n_nodes: n.
+        actuated: (n,) bool, nodes with thrusters.
+        design: the design model (L, limits, pitch limit); not the true plant.
+        gains: eq. 46-50 gains.
+        use_nn: include the NN term and eq. 50 (off: Ŵ stays 0).
+        adapt: run eq. 49 (off: ϕ̂ stays at gains.phi_hat0).
+        leader: the node e_v refers to (payload), default n - 1.
+        nn_hidden: L, default 3n - 6.
+        vf_filter_tau_s: T of the v̇_f filter, s.
+        cos_floor: floor on |cos θ| in J; default cos(design.max_pitch_rad).
+        pitch_margin_rad: the guard starts this far inside design.max_pitch_rad, rad.
+        pitch_kp, pitch_kd: restoring PD gains, N·m/rad and N·m·s/rad.
+        freeze_when_saturated: freeze adaptation of saturated vehicles.
+        phi_leak: σ-modification gain on ϕ̂, 1/s.
+        nn_length_scale_m, nn_speed_scale_mps: the NN input scales.
+        seed: seeds V.
+    """
+
+    def __init__(
+        self,
+        n_nodes: int,
+        actuated: np.ndarray,
+        design: VehicleDesign,
+        gains: PaperGains = PaperGains(),
+        *,
+        use_nn: bool = True,
+        adapt: bool = True,
+        leader: int | None = None,
+        nn_hidden: int | None = None,
+        vf_filter_tau_s: float = 0.02,
+        cos_floor: float | None = None,
+        pitch_margin_rad: float = 0.0,
+        pitch_kp: float = 8.0,
+        pitch_kd: float = 4.0,
+        freeze_when_saturated: bool = True,
+        phi_leak: float = 0.0,
+        nn_length_scale_m: float = 2.0,
+        nn_speed_scale_mps: float = 1.0,
+        seed: int = 0,
+    ) -> None:
+        self.n = int(n_nodes)
+        actuated = np.asarray(actuated, dtype=bool).reshape(self.n)
+        self.act = np.flatnonzero(actuated)
+        k = self.act.shape[0]
+        # a slice indexes without a copy when the actuated nodes are contiguous (the usual case)
+        contiguous = k > 0 and bool(np.all(np.diff(self.act) == 1))
+        self._rows: slice | np.ndarray = (
+            slice(int(self.act[0]), int(self.act[-1]) + 1) if contiguous else self.act
+        )
+        self.design = design
+        self.gains = gains
+        self.use_nn = bool(use_nn)
+        self.adapt = bool(adapt)
+        self.leader = self.n - 1 if leader is None else int(leader)
+        self.nn_hidden = 3 * self.n - 6 if nn_hidden is None else int(nn_hidden)
+        self.nn_inputs = 9
+        self.cos_floor = float(np.cos(design.max_pitch_rad)) if cos_floor is None else float(cos_floor)
+        self.pitch_guard = float(design.max_pitch_rad - pitch_margin_rad)
+        self.pitch_kp = float(pitch_kp)
+        self.pitch_kd = float(pitch_kd)
+        self.freeze_when_saturated = bool(freeze_when_saturated)
+        self.phi_leak = float(phi_leak)
+        self.inv_lp = 1.0 / float(nn_length_scale_m)
+        self.inv_lv = 1.0 / float(nn_speed_scale_mps)
+        self.L = float(design.hand_offset_m)
+        self.limits = design.limits
+        self.vf_dot = DirtyDerivative(vf_filter_tau_s)
+        self.reset(seed)
+
+    def reset(self, seed: int) -> None:
+        """ϕ̂ ← phi_hat0, Ŵ ← w_hat0, V redrawn from `seed`, v̇_f filter cleared."""
+        k = self.act.shape[0]
+        g = self.gains
+        self.phi_hat = np.full((k, 12), g.phi_hat0)
+        self.w_hat = np.full((k, self.nn_hidden, 3), g.w_hat0 if self.use_nn else 0.0)
+        rng = np.random.default_rng(seed)
+        self.V = rng.uniform(-1.0, 1.0, size=(k, self.nn_inputs + 1, self.nn_hidden))
+        self.vf_dot.reset()
+        self._edge_key: bytes | None = None
+        self._all_edges = np.ones(0, dtype=bool)
+
+    def step(
+        self,
+        p: np.ndarray,
+        v: np.ndarray,
+        theta: np.ndarray,
+        phi: np.ndarray,
+        eta: np.ndarray,
+        waypoint: np.ndarray,
+        waypoint_vel: np.ndarray,
+        edges: np.ndarray,
+        d: np.ndarray,
+        d_dot: np.ndarray,
+        dt: float,
+        enabled: np.ndarray | None = None,
+    ) -> LawOutput:
+        """One control tick.
+
+        Args:
+            p, v: (n, 3) node positions (m) and velocities (m/s); hand points for vehicles.
+            theta, phi: (k,) pitch and heading of the actuated nodes, rad.
+            eta: (k, 3) their η = (v, θ̇, φ̇).
+            waypoint, waypoint_vel: (3,) p_v (m), v_v (m/s).
+            edges: (m, 2) node pairs; d, d_dot: (m,) lengths (m) and rates (m/s).
+            dt: tick length, s (integrates ϕ̂, Ŵ and the v̇_f filter).
+            enabled: (k,) bool for the actuated nodes, or None for all.
+
+        Returns:
+            The tick's `LawOutput`.
+        """
+        g = self.gains
+        act = self.act
+        rows = self._rows
+        k = act.shape[0]
+        edges = np.asarray(edges, dtype=int)
+        d = np.asarray(d, dtype=float)
+        d_dot = np.asarray(d_dot, dtype=float)
+        edge_mask = self._all_edges if self._all_edges.shape[0] == edges.shape[0] else None
+        if edge_mask is None:
+            edge_mask = self._all_edges = np.ones(edges.shape[0], dtype=bool)
+        if enabled is not None and not enabled.all():
+            node_ok = np.ones(self.n, dtype=bool)
+            node_ok[act[~enabled]] = False
+            edge_mask = node_ok[edges[:, 0]] & node_ok[edges[:, 1]]
+            edges, d, d_dot = edges[edge_mask], d[edge_mask], d_dot[edge_mask]
+        key = edge_mask.tobytes() + edges.tobytes()
+        if key != self._edge_key:
+            # a changed graph makes v_f jump: a derivative across the jump is meaningless
+            self.vf_dot.reset()
+            self._edge_key = key
+
+        # eq. 47-48, 39
+        v_f, z, R, dist, degenerate = reference_velocity(
+            p, edges, d, d_dot, waypoint, waypoint_vel, self.leader, g.k_v, g.k_m
+        )
+        v_f_dot = self.vf_dot.update(v_f, dt)
+        v_tilde = v - v_f
+        Rz = (z @ R).reshape(self.n, 3)
+
+        # eq. 5-9 for the actuated nodes
+        vt = v_tilde[rows]
+        F, Jd, J, ct = _frames(theta, phi, eta[:, 1], eta[:, 2], self.L, self.cos_floor)
+        Y = regressor(J, Jd, v[rows], v_f[rows], v_f_dot[rows])
+
+        # method.md §4: τ̂_w = Ŵᵀ ψ(Vᵀχ)
+        if self.use_nn:
+            chi = np.empty((k, self.nn_inputs + 1))
+            chi[:, 0] = 1.0
+            chi[:, 1:4] = (p[rows] - p[self.leader]) * self.inv_lp
+            chi[:, 4:7] = v[rows] * self.inv_lv
+            chi[:, 7:10] = vt * self.inv_lv
+            psi = 1.0 / (1.0 + np.exp(-(chi[:, None, :] @ self.V)[:, 0, :]))
+            tau_w_hat = (psi[:, None, :] @ self.w_hat)[:, 0, :]
+        else:
+            psi = None
+            tau_w_hat = np.zeros((k, 3))
+
+        # eq. 46
+        tau = -g.k_a * vt + (Y @ self.phi_hat[:, :, None])[:, :, 0] - Rz[rows] - tau_w_hat
+
+        # τ̄ = Aᵀτ = (e1·τ, L e2·τ, L cθ e3·τ) (after eq. 8; as controllers.tau_bar_from_hand_force, from
+        # the frame already at hand), then the pitch guard and the actuator limits. The true cθ is used
+        # here, so τ̄ realises τ exactly on the true vehicle; only the model inside Y is floored.
+        tb = (F @ tau[:, :, None])[:, :, 0]
+        tb[:, 1] *= self.L
+        tb[:, 2] *= self.L * ct
+        guard = np.abs(theta) > self.pitch_guard
+        if guard.any():
+            restore = (
+                -self.pitch_kp * (theta - np.copysign(self.pitch_guard, theta)) - self.pitch_kd * eta[:, 1]
+            )
+            pitch = np.where(theta > 0.0, np.minimum(tb[:, 1], restore), np.maximum(tb[:, 1], restore))
+            tb[:, 1] = np.where(guard, pitch, tb[:, 1])
+        clipped = np.clip(tb, -self.limits, self.limits)
+        saturated = guard | (clipped != tb).any(axis=1)
+        if enabled is not None:
+            clipped[~enabled] = 0.0
+        # the hand force the clipped τ̄ realises: τ = Jᵀτ̄ (eq. 8)
+        tau_hand = (J.transpose(0, 2, 1) @ clipped[:, :, None])[:, :, 0]
+
+        # eq. 49-50, explicit Euler; frozen where saturated or disabled
+        learn = np.ones(k, dtype=bool)
+        if self.freeze_when_saturated:
+            learn &= ~saturated
+        if enabled is not None:
+            learn &= enabled
+        if self.adapt:
+            phi_dot = -g.lam * (vt[:, None, :] @ Y)[:, 0, :]
+            if self.phi_leak:
+                phi_dot -= self.phi_leak * self.phi_hat
+            self.phi_hat += (dt * learn)[:, None] * phi_dot
+        if psi is not None:
+            vt_norm = np.sqrt(np.einsum("ij,ij->i", vt, vt))
+            w_dot = (psi[:, :, None] * vt[:, None, :] - (g.k_c * vt_norm)[:, None, None] * self.w_hat) / g.s
+            self.w_hat += (dt * learn)[:, None, None] * w_dot
+
+        return LawOutput(
+            tau_bar=clipped,
+            tau_hand=tau_hand,
+            tau_law=tau,
+            v_f=v_f,
+            v_f_dot=v_f_dot,
+            v_tilde=v_tilde,
+            z=z,
+            edge_error=dist - d,
+            edge_mask=edge_mask,
+            disturbance=tau_w_hat,
+            saturated=saturated,
+            degenerate=degenerate,
+        )
+
+
+class AdaptiveNNController:
+    """The paper's controller (Theorem 1, eq. 46-50) for four UUVs and an unactuated payload node.
+
+    The law is written for n = 5 nodes (nodes 0..3 the UUVs' hand points, node 4
+    the payload reference point, the leader). The payload has no thruster, so
+    `AdaptiveNNLaw` runs with actuated = (1, 1, 1, 1, 0): the payload's measured
+    position and velocity enter R, z, v_f and e_v = p_v - p_payload, but its row
+    of eq. 46 is never formed and it has no ϕ̂ or Ŵ. Its ṽ is not driven by any
+    actuator; the UUVs move the payload only through the cables, and the
+    cables' pull on each UUV is part of that UUV's τ_w, which its NN (method.md
+    §4) learns. With the payload unactuated, eq. 51-54's proof does not hold for
+    the payload's term; the law is applied as the paper applies it, to the UUVs.
+
+    A vehicle with `ref.active` false gets τ̄ = 0, does not adapt, and the edges
+    touching it are dropped (see `AdaptiveNNLaw`).
+
+    Args:
+        design: the vehicles' design model (default `VehicleDesign()`, the paper's values).
+        gains: eq. 46-50 gains.
+        use_nn, adapt: ablation switches (see `AdaptiveNNLaw`).
+        **law_kwargs: further `AdaptiveNNLaw` keyword arguments.
+    """
+
+    def __init__(
+        self,
+        design: VehicleDesign | None = None,
+        gains: PaperGains = PaperGains(),
+        *,
+        use_nn: bool = True,
+        adapt: bool = True,
+        **law_kwargs: object,
+    ) -> None:
+        design = VehicleDesign() if design is None else design
+        self.design = design
+        actuated = np.arange(N_VEHICLES + 1) != PAYLOAD_NODE
+        self.law = AdaptiveNNLaw(
+            N_VEHICLES + 1,
+            actuated,
+            design,
+            gains,
+            use_nn=use_nn,
+            adapt=adapt,
+            leader=PAYLOAD_NODE,
+            **law_kwargs,  # type: ignore[arg-type]
+        )
+        self._p = np.empty((N_VEHICLES + 1, 3))
+        self._v = np.empty((N_VEHICLES + 1, 3))
+        self.last: LawOutput | None = None
+
+    def reset(self, seed: int) -> None:
+        """Reset ϕ̂, Ŵ and the v̇_f filter; `seed` redraws the NN's V."""
+        self.law.reset(seed)
+        self.last = None
+
+    def __call__(self, meas: Measurement, ref: Reference, dt: float) -> Command:
+        """One control tick of `dt` seconds; see `AdaptiveNNLaw.step`."""
+        p, v = self._p, self._v
+        p[:N_VEHICLES] = meas.hand_pos
+        p[PAYLOAD_NODE] = meas.payload_pos
+        v[:N_VEHICLES] = meas.hand_vel
+        v[PAYLOAD_NODE] = meas.payload_vel
+        active = np.asarray(ref.active, dtype=bool)
+        out = self.law.step(
+            p,
+            v,
+            meas.theta,
+            meas.phi,
+            meas.eta,
+            ref.waypoint,
+            ref.waypoint_vel,
+            ref.edges,
+            ref.d,
+            ref.d_dot,
+            dt,
+            None if active.all() else active,
+        )
+        self.last = out
+        w = self.law.w_hat
+        return Command(
+            tau_bar=out.tau_bar,
+            tau_hand=out.tau_hand,
+            phi_hat=self.law.phi_hat.copy(),
+            w_hat_norm=np.sqrt(np.einsum("kij,kij->k", w, w)),
+            disturbance_estimate=out.disturbance,
+        )

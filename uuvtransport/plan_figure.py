@@ -1,0 +1,149 @@
+"""A paper-style figure of a planned path among obstacles: a 3-D view and a top (xy) view side by side."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless: no display is needed or used
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+from mpl_toolkits.mplot3d.art3d import Line3DCollection  # noqa: E402
+
+from uuvtransport.planner import Obstacle, PlannedPath  # noqa: E402
+
+__all__ = ["draw_plan"]
+
+_SQUARE = [0, 1, 2, 3, 0]  # the vehicle square's outline, node indices
+
+
+def _instants(path: PlannedPath, n: int) -> np.ndarray:
+    """n times spread over the path, s."""
+    return np.linspace(float(path.times[0]), float(path.times[-1]), n)
+
+
+def draw_plan(
+    path: PlannedPath,
+    obstacles: list[Obstacle] | tuple[Obstacle, ...],
+    out_png: str | Path,
+    scales: np.ndarray | None = None,
+    shapes: np.ndarray | None = None,
+    title: str = "IFF planned path",
+    formation_every_s: float = 5.0,
+    moving_instants: int = 3,
+) -> Path:
+    """Draw the path (coloured by time), the obstacles' Γ = 1 surfaces and the formation.
+
+    Args:
+        path: the planned path (times (k,) s, points (k, 3) m).
+        obstacles: the real obstacles; moving ones are drawn at `moving_instants` times, fading.
+        out_png: where to write the PNG.
+        scales: (k,) formation scale per path point (shown in the title range), or None.
+        shapes: (k, 5, 3) desired nodes relative to the payload node, m, per path point; the square
+            and the cables to the payload are drawn every `formation_every_s` seconds. None: no formation.
+        title: the figure title.
+        formation_every_s: spacing of the formation snapshots, s.
+        moving_instants: how many instants a moving obstacle is drawn at.
+
+    Returns:
+        The path of the PNG written.
+    """
+    out = Path(out_png)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig = plt.figure(figsize=(13, 6))
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    ax2 = fig.add_subplot(1, 2, 2)
+    pts, t = np.asarray(path.points), np.asarray(path.times)
+    norm = plt.Normalize(float(t[0]), float(t[-1]) if t[-1] > t[0] else float(t[0]) + 1.0)
+
+    for ob in obstacles:
+        times = [0.0] if ob.is_static else list(_instants(path, moving_instants))
+        for j, ti in enumerate(times):
+            alpha = 0.35 if ob.is_static else 0.15 + 0.35 * (j + 1) / len(times)
+            x, y, z = ob.surface_mesh(ti, n=20)
+            ax3.plot_surface(
+                x, y, z, color="tab:gray" if ob.is_static else "tab:red", alpha=alpha, linewidth=0
+            )
+            # Top view: the footprint of the surface seen from above (the convex hull of its xy points).
+            ax2.fill(*_footprint(x, y), color="tab:gray" if ob.is_static else "tab:red", alpha=alpha, lw=0)
+        c = ob.position(0.0)
+        ax2.annotate(ob.name, (c[0], c[1]), fontsize=7, ha="center", va="center")
+
+    seg = np.stack([pts[:-1], pts[1:]], axis=1)
+    lc3 = Line3DCollection(seg, cmap="viridis", norm=norm, linewidths=2)
+    lc3.set_array(t[:-1])
+    ax3.add_collection3d(lc3)
+    lc2 = LineCollection(seg[:, :, :2], cmap="viridis", norm=norm, linewidths=2)
+    lc2.set_array(t[:-1])
+    ax2.add_collection(lc2)
+    for ax in (ax3, ax2):
+        ax.scatter(*pts[0][: 3 if ax is ax3 else 2], color="tab:green", s=30, label="start")
+        ax.scatter(*pts[-1][: 3 if ax is ax3 else 2], color="tab:blue", marker="*", s=80, label="end")
+
+    if shapes is not None:
+        shapes = np.asarray(shapes)
+        dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+        every = max(1, int(round(formation_every_s / dt)))
+        for k in range(0, len(pts), every):
+            nodes = pts[k][None, :] + shapes[k]
+            col = plt.get_cmap("viridis")(norm(t[k]))
+            ax3.plot(*nodes[_SQUARE].T, color=col, lw=1)
+            for i in range(4):
+                ax3.plot(*np.stack([nodes[i], nodes[4]]).T, color=col, lw=0.6, ls=":")
+            ax2.plot(nodes[_SQUARE, 0], nodes[_SQUARE, 1], color=col, lw=1)
+            ax2.plot(nodes[4, 0], nodes[4, 1], "o", color=col, ms=2)
+
+    lo = pts.min(axis=0) - 3.0
+    hi = pts.max(axis=0) + 3.0
+    for ob in obstacles:
+        c, s = ob.position(0.0), np.asarray(ob.size)
+        lo, hi = np.minimum(lo, c - s), np.maximum(hi, c + s)
+    ax3.set_xlim(lo[0], hi[0])
+    ax3.set_ylim(lo[1], hi[1])
+    ax3.set_zlim(lo[2], hi[2])
+    ax3.set_box_aspect(tuple(np.maximum(hi - lo, 1e-6)))
+    ax3.set_xlabel("x (m)")
+    ax3.set_ylabel("y (m)")
+    ax3.set_zlabel("z (m)")
+    ax2.set_xlim(lo[0], hi[0])
+    ax2.set_ylim(lo[1], hi[1])
+    ax2.set_aspect("equal")
+    ax2.set_xlabel("x (m)")
+    ax2.set_ylabel("y (m)")
+    ax2.legend(loc="upper left", fontsize=8)
+    fig.colorbar(lc2, ax=ax2, label="time (s)")
+    sub = f"{path.status}: {path.reason}"
+    if scales is not None and len(scales):
+        sub += f"; scale {float(np.min(scales)):.2f}-{float(np.max(scales)):.2f}"
+    fig.suptitle(f"{title}\n{sub}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> float:
+    return float(a[0] * b[1] - a[1] * b[0])
+
+
+def _footprint(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (convex-hull) outline of a surface mesh seen from above, for filling."""
+    p = np.unique(np.round(np.stack([x.ravel(), y.ravel()], axis=1), 9), axis=0)
+    if len(p) < 3:
+        return p[:, 0], p[:, 1]
+    # Andrew's monotone chain.
+    p = p[np.lexsort((p[:, 1], p[:, 0]))]
+
+    def half(points: np.ndarray) -> list[np.ndarray]:
+        h: list[np.ndarray] = []
+        for q in points:
+            while len(h) >= 2 and _cross(h[-1] - h[-2], q - h[-2]) <= 0:
+                h.pop()
+            h.append(q)
+        return h
+
+    hull = np.array(half(p)[:-1] + half(p[::-1])[:-1])
+    return hull[:, 0], hull[:, 1]
