@@ -152,8 +152,9 @@ class Cable:
 
     length_m: float = _f(2.5, "m", "Cable length from tow point to hook.", lo=0.1, hi=50.0)
     breaking_strength_n: float = _f(
-        2000.0, "N", "Tension above which a cable counts as overloaded.", lo=0.0, lo_open=True, hi=1e7
+        2000.0, "N", "Tension above which a cable is overloaded.", lo=0.0, lo_open=True, hi=1e7
     )
+    breaks_on_overload: bool = _f(True, "", "Whether an overloaded cable breaks (else it is only counted).")
 
 
 @dataclass(frozen=True)
@@ -246,7 +247,7 @@ class Obstacle:
         "'sphere', 'cylinder', 'cone', 'box' (default exponents) or 'custom'.",
         choices=("sphere", "cylinder", "cone", "box", "custom"),
     )
-    center_m: Vec3 = _f((0.0, 0.0, 0.0), "m", "Centre at t = 0.")
+    center_m: Vec3 = _f((0.0, 0.0, 0.0), "m", "Centre at t = 0 (for motion 'path', taken from the path).")
     size_m: Vec3 = _f((1.0, 1.0, 1.0), "m", "Semi-axes a, b, c.")
     exponents: Vec3 | None = _f(
         None, "", "α, β, γ; default by shape: sphere 1,1,1; cylinder 1,1,4; cone 1,1,0.5; box 4,4,4."
@@ -273,7 +274,16 @@ class Obstacle:
 
 @dataclass(frozen=True)
 class Event:
-    """A timed event (fault or change); see the events section of the reference."""
+    """A timed event (fault or change), logged on /uuvtransport/events when it fires.
+
+    Types and the fields each uses:
+    `payload_mass_step` (value: net weight change, N, + heavier); `current_change` (vector: new
+    current, m/s; ramp_s); `current_gust` (vector: velocity added to the current, m/s; ramp_s up and
+    down; duration_s held); `cable_length_change` (vehicle; value: length change, m, + pays out;
+    ramp_s); `cable_snatch` (vehicle; value: paid-out length, m; ramp_s to pay out and again to take
+    up; duration_s held slack); `cable_break` (vehicle); `thruster_gain` (vehicle; value: gain on
+    its τ̄ in [0, 1], 0 = failed).
+    """
 
     type: str = _f(
         "",
@@ -282,18 +292,23 @@ class Event:
         choices=(
             "payload_mass_step",
             "current_change",
+            "current_gust",
             "cable_length_change",
+            "cable_snatch",
             "cable_break",
             "thruster_gain",
         ),
     )
     time_s: float = _f(0.0, "s", "When it fires.", lo=0.0, hi=1e7)
-    vehicle: int = _f(0, "", "Vehicle or cable index, 1-4 (cable and thruster events).", lo=0, hi=4)
+    vehicle: int = _f(0, "", "Vehicle or cable number, 1-4 (cable and thruster events).", lo=0, hi=4)
     value: float = _f(
         0.0, "N | m | gain", "Weight change (N), cable length change (m) or thruster gain.", lo=-1e4, hi=1e4
     )
-    vector: Vec3 = _f((0.0, 0.0, 0.0), "m/s", "New current for current_change.")
-    ramp_s: float = _f(0.0, "s", "Ramp time (current change, cable length change).", lo=0.0, hi=1e5)
+    vector: Vec3 = _f((0.0, 0.0, 0.0), "m/s", "Current (current_change) or gust velocity (current_gust).")
+    ramp_s: float = _f(
+        0.0, "s", "Ramp time of a current change, gust, or cable length change.", lo=0.0, hi=1e5
+    )
+    duration_s: float = _f(0.0, "s", "How long a gust or a snatch's slack is held.", lo=0.0, hi=1e6)
 
 
 @dataclass(frozen=True)
@@ -516,6 +531,8 @@ def _validate(sc: Scenario, file: str) -> Scenario:
                 )
             if any(t1 <= t0 for t0, t1 in zip(t, t[1:], strict=False)):
                 raise ScenarioError(file, f"{key}.path_times_s", f"expected increasing times, got {list(t)}")
+            # the path, not center_m, says where the obstacle is at t = 0 (held before the first time)
+            o = dataclasses.replace(o, center_m=_path_at(t, pts, 0.0))
         if o.motion == "circular" and o.angular_rate_rad_s == 0:
             raise ScenarioError(
                 file, f"{key}.angular_rate_rad_s", "expected a nonzero rate for motion 'circular'"
@@ -545,13 +562,45 @@ def _validate(sc: Scenario, file: str) -> Scenario:
                 file, f"{key}.time_s", f"expected a time within the run ({sc.duration_s} s), got {e.time_s}"
             )
         last = e.time_s
-        if e.type in ("cable_length_change", "cable_break", "thruster_gain") and not 1 <= e.vehicle <= 4:
+        if e.type in ("cable_length_change", "cable_snatch", "cable_break", "thruster_gain") and not (
+            1 <= e.vehicle <= 4
+        ):
             raise ScenarioError(
                 file, f"{key}.vehicle", f"expected a cable/vehicle number 1-4, got {e.vehicle}"
             )
         if e.type == "thruster_gain" and not 0 <= e.value <= 1:
             raise ScenarioError(file, f"{key}.value", f"expected a thruster gain in [0, 1], got {e.value}")
+        if e.type == "cable_snatch":
+            if not 0 < e.value < sc.cable.length_m:
+                raise ScenarioError(
+                    file,
+                    f"{key}.value",
+                    f"expected a paid-out length in (0, {sc.cable.length_m}) m, got {e.value}",
+                )
+            if e.ramp_s <= 0:
+                raise ScenarioError(file, f"{key}.ramp_s", "expected a ramp time > 0 (the pay-out rate)")
+        if e.type == "cable_length_change" and sc.cable.length_m + e.value < 0.1:
+            raise ScenarioError(
+                file,
+                f"{key}.value",
+                f"expected a change leaving at least 0.1 m of cable, got {e.value} on {sc.cable.length_m} m",
+            )
+        if e.type == "payload_mass_step" and e.value == 0:
+            raise ScenarioError(file, f"{key}.value", "expected a nonzero weight change, N")
     return dataclasses.replace(sc, obstacles=tuple(obstacles))
+
+
+def _path_at(times: tuple[float, ...], points: tuple[Vec3, ...], t: float) -> Vec3:
+    """Linear interpolation along a path, held at its ends."""
+    if t <= times[0]:
+        return points[0]
+    for (t0, p0), (t1, p1) in zip(
+        zip(times, points, strict=True), zip(times[1:], points[1:], strict=True), strict=False
+    ):
+        if t <= t1:
+            w = (t - t0) / (t1 - t0)
+            return (p0[0] + w * (p1[0] - p0[0]), p0[1] + w * (p1[1] - p0[1]), p0[2] + w * (p1[2] - p0[2]))
+    return points[-1]
 
 
 def parse_scenario(data: dict[str, Any], file: str | Path = "<scenario>") -> Scenario:

@@ -113,6 +113,7 @@ class Reference:
             (p*_i - p*_5, already scaled), consistent with `d`.
         active: (4,) bool, vehicles still in the formation (a vehicle whose
             cable broke may be dropped).
+        scale: the formation's scale s (method.md §6), 1 at the nominal shape.
     """
 
     waypoint: np.ndarray
@@ -122,6 +123,7 @@ class Reference:
     d_dot: np.ndarray
     shape: np.ndarray
     active: np.ndarray = field(default_factory=lambda: np.ones(N_VEHICLES, dtype=bool))
+    scale: float = 1.0
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ from .paths import resource_path
 
 __all__ = [
     "GRAVITY",
+    "CHILD_MASS",
     "InitialState",
     "Scene",
     "build_spec",
@@ -28,7 +29,7 @@ __all__ = [
 ]
 
 GRAVITY = 9.81
-_CHILD_MASS = 0.001  # kg; the jointless buoyancy body of models/*.xml
+CHILD_MASS = 0.001  # kg; the jointless buoyancy body of models/*.xml
 
 
 @dataclass(frozen=True)
@@ -179,9 +180,9 @@ def build_spec(sc: Scenario, initial: InitialState | None = None) -> mujoco.MjSp
         hull = child.body("uuv")
         hull_mass = hull.mass
         hull.gravcomp = 0.0
-        child.body("buoyancy").gravcomp = (
-            (hull_mass + _CHILD_MASS) * GRAVITY + sc.vehicle.net_buoyancy_n
-        ) / (_CHILD_MASS * GRAVITY)
+        child.body("buoyancy").gravcomp = ((hull_mass + CHILD_MASS) * GRAVITY + sc.vehicle.net_buoyancy_n) / (
+            CHILD_MASS * GRAVITY
+        )
         child.site("hand").pos = [L, 0, 0]
         child.site("tow").pos = [L, 0, 0]
         for axis, lim in zip(names.ACTUATORS, limits, strict=True):
@@ -194,8 +195,8 @@ def build_spec(sc: Scenario, initial: InitialState | None = None) -> mujoco.MjSp
     hull = child.body("payload")
     pm = hull.mass
     hull.gravcomp = 0.0
-    child.body("buoyancy").gravcomp = ((pm + _CHILD_MASS) * GRAVITY - sc.payload.net_weight_n) / (
-        _CHILD_MASS * GRAVITY
+    child.body("buoyancy").gravcomp = ((pm + CHILD_MASS) * GRAVITY - sc.payload.net_weight_n) / (
+        CHILD_MASS * GRAVITY
     )
     frame = spec.worldbody.add_frame()
     body = frame.attach_body(hull, names.PAYLOAD_PREFIX, "")

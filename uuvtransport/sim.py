@@ -6,6 +6,7 @@ formation and the controllers receive and return plain arrays.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -20,11 +21,13 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from . import __version__
+from . import __version__, names
 from .config import Scenario, scenario_to_toml
 from .controllers import N_VEHICLES, BaselinePD, Command, Controller, Measurement, Reference, VehicleDesign
+from .events import Schedule, describe
+from .guidance import Guidance, formation_geometry
 from .log import RunLog
-from .scene import InitialState, Scene, build_scene
+from .scene import CHILD_MASS, GRAVITY, InitialState, Scene, build_scene
 
 __all__ = [
     "STATUSES",
@@ -40,6 +43,7 @@ __all__ = [
 # The contract's six, plus "error" for an exception inside the loop (the log is still closed).
 STATUSES = ("reached_goal", "timeout", "collision", "cable_broken", "diverged", "interrupted", "error")
 SLACK_TENSION_N = 1e-6  # below this a cable carries no load: it is slack
+_BROKEN_LENGTH = 1e6  # m; a tendon limit that is never reached
 _RUNAWAY_SPEED = 50.0  # m/s; no body of this system moves near this unless the physics has blown up
 
 
@@ -142,31 +146,14 @@ class Measurer:
         return np.arctan2(xmat[:, 2, 1], xmat[:, 2, 2])
 
 
-# ---------------------------------------------------------------------------------------------
-# Guidance: waypoints and desired shape. Until the IFF planner is wired in, a sink flow to the
-# goal (eq. 14 with no obstacles) that waits for the payload.
-
-
-def _edges() -> np.ndarray:  # interim: replaced by formation's graph when the planner lands
-    return np.array([[0, 1], [1, 2], [2, 3], [3, 0], [0, 2], [0, 4], [1, 4], [2, 4], [3, 4]])
-
-
-def _nominal_shape(sc: Scenario, scale: float = 1.0) -> np.ndarray:  # interim, see above
-    h = 0.5 * sc.formation.side_m * scale
-    sq = np.array([[h, -h, 0.0], [h, h, 0.0], [-h, h, 0.0], [-h, -h, 0.0]])
-    hooks = _hook_offsets(sc)
-    r2 = np.sum((sq[:, :2] - hooks[:, :2]) ** 2, axis=1)
-    sq[:, 2] = np.sqrt(sc.cable.length_m**2 - r2) + hooks[:, 2]
-    return np.vstack([sq, np.zeros((1, 3))])
-
-
 def initial_state(sc: Scenario, rng: np.random.Generator) -> InitialState:
     """The paper's start (Sec. 5): desired hand points plus U[-x, x]³, headings towards the goal plus noise.
 
     The payload node starts below the start point at the height where the most stretched cable is
     exactly taut, so that no cable starts beyond its length (which would fire a snatch load at t = 0).
     """
-    shape = _nominal_shape(sc)
+    geometry = formation_geometry(sc)
+    shape = geometry.shape(1.0)
     start = np.asarray(sc.planner.start_m, dtype=float)
     goal = np.asarray(sc.planner.goal_m, dtype=float)
     off = sc.vehicle.initial_offset_m
@@ -174,55 +161,16 @@ def initial_state(sc: Scenario, rng: np.random.Generator) -> InitialState:
     to_goal = math.atan2(goal[1] - start[1], goal[0] - start[0])
     spread = math.radians(sc.vehicle.random_heading_deg)
     heading = to_goal + rng.uniform(-spread, spread, size=N_VEHICLES)
-    hooks_rel = _hook_offsets(sc)
-    node_xy = start[:2]
-    z = -np.inf
+    hooks = geometry.hooks()[geometry.hook_of_vehicle]  # (4, 3) relative to the node
     L = sc.cable.length_m
+    z = -np.inf
     for i in range(N_VEHICLES):
-        r2 = float(np.sum((hand[i, :2] - (node_xy + hooks_rel[i, :2])) ** 2))
-        z = max(z, hand[i, 2] - math.sqrt(max(L**2 - r2, 0.0)) - hooks_rel[i, 2])
-    node = np.array([node_xy[0], node_xy[1], z])
+        r2 = float(np.sum((hand[i, :2] - (start[:2] + hooks[i, :2])) ** 2))
+        z = max(z, hand[i, 2] - math.sqrt(max(L**2 - r2, 0.0)) - hooks[i, 2])
+    node = np.array([start[0], start[1], z])
     return InitialState(
         hand=hand, heading=heading, speed=np.full(N_VEHICLES, sc.vehicle.initial_speed_m_s), payload_node=node
     )
-
-
-def _hook_offsets(sc: Scenario) -> np.ndarray:
-    """(4, 3) each cable's hook relative to the payload node (payload upright, unrotated), m."""
-    if sc.payload.variant == "single":
-        return np.zeros((N_VEHICLES, 3))
-    return np.array([[0.25, 0, 0], [0.25, 0, 0], [-0.25, 0, 0], [-0.25, 0, 0]])
-
-
-class SinkGuidance:
-    """Waypoint along the sink flow to the goal (eq. 14), slowed while the payload lags."""
-
-    def __init__(self, sc: Scenario) -> None:
-        self.goal = np.asarray(sc.planner.goal_m, dtype=float)
-        self.p = np.asarray(sc.planner.start_m, dtype=float).copy()
-        self.speed = sc.planner.speed_m_s
-        self.lag_ref = sc.planner.lag_ref_m
-        self.edges = _edges()
-        self.shape = _nominal_shape(sc)
-        diff = self.shape[self.edges[:, 0]] - self.shape[self.edges[:, 1]]
-        self.d = np.linalg.norm(diff, axis=1)
-        self.scale = 1.0
-
-    def __call__(self, t: float, dt: float, payload: np.ndarray) -> Reference:
-        to_goal = self.goal - self.p
-        dist = float(np.linalg.norm(to_goal))
-        lag = float(np.linalg.norm(self.p - payload))
-        speed = self.speed / (1.0 + (lag / self.lag_ref) ** 2)
-        v = np.zeros(3) if dist < 1e-9 else to_goal / dist * min(speed, dist / dt)
-        self.p = self.p + v * dt
-        return Reference(
-            waypoint=self.p.copy(),
-            waypoint_vel=v,
-            edges=self.edges,
-            d=self.d,
-            d_dot=np.zeros_like(self.d),
-            shape=self.shape,
-        )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -247,6 +195,8 @@ class _Metrics:
     effort: float = 0.0
     taut: np.ndarray | None = None
     in_contact: bool = False
+    overloads: int = 0
+    breaks: list[dict[str, Any]] = field(default_factory=list)
 
 
 def _clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> float:
@@ -267,15 +217,6 @@ def _clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> floa
     for a, b in zip(*np.nonzero(coarse < 2.0), strict=True):
         best = min(best, mujoco.mj_geomDistance(model, data, int(g[a]), int(o[b]), 2.5, fromto))
     return best
-
-
-def _obstacle_state(sc: Scenario, t: float) -> tuple[np.ndarray, np.ndarray]:
-    """(k, 3) centres and velocities of the obstacles at time t."""
-    # interim: static only until the planner's obstacle motions are wired in
-    return (
-        np.array([o.center_m for o in sc.obstacles], dtype=float).reshape(-1, 3),
-        np.zeros((len(sc.obstacles), 3)),
-    )
 
 
 def _swing_deg(meas: Measurement) -> float:
@@ -333,7 +274,7 @@ def run(
 
     ctrl = controller if controller is not None else make_controller(sc)
     ctrl.reset(seed)
-    guidance = SinkGuidance(sc)
+    guidance = Guidance(sc)
     meas_of = Measurer(scene, sc.vehicle.hand_offset_m)
     dt_ctrl = sc.sim.timestep_s * sc.substeps
     n_ticks = int(math.ceil(duration / dt_ctrl - 1e-9))
@@ -350,6 +291,15 @@ def run(
     tf_bodies = np.concatenate([scene.vehicle_bodies, [scene.payload_body]])
     rest_length = np.full(N_VEHICLES, sc.cable.length_m)
     broken = np.zeros(N_VEHICLES, dtype=bool)
+    schedule = Schedule(sc, seed)
+    gain = np.ones(N_VEHICLES)
+    force = np.zeros((N_VEHICLES, 3))
+    payload_buoy = model.body(names.PAYLOAD_BUOYANCY_BODY).id
+    base_gravcomp = float(model.body_gravcomp[payload_buoy])
+    sens = scene.cable_sensors
+    # the cable sensors are contiguous, so a basic slice is a view that tracks every physics step
+    sens_view = data.sensordata[sens[0] : sens[-1] + 1] if np.all(np.diff(sens) == 1) else None
+    peak = np.zeros(N_VEHICLES)
     badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
     status, reason = "timeout", f"the payload did not reach the goal within {duration:g} s"
 
@@ -394,7 +344,29 @@ def run(
             t = meas.t
             ref = guidance(t, dt_ctrl, meas.payload_pos)
             cmd = ctrl(meas, ref, dt_ctrl)
-            tension = data.sensordata[scene.cable_sensors].copy()
+            if schedule.active:
+                st = schedule.at(t)
+                for e in schedule.fired(t):
+                    if log:
+                        log.event(t, describe(e), "warning")
+                    if e.type == "cable_break" and not broken[e.vehicle - 1]:
+                        metrics.breaks.append({"cable": e.vehicle, "time_s": t, "cause": "event"})
+                model.opt.wind[:] = st.current
+                broken |= st.broken
+                rest_length[:] = st.rest_length
+                gain = st.thruster_gain
+                force = st.force
+                model.body_gravcomp[payload_buoy] = base_gravcomp - st.weight_delta_n / (CHILD_MASS * GRAVITY)
+                data.xfrc_applied[scene.vehicle_bodies, :3] = force
+            if broken.any() or schedule.active:
+                # a broken cable is a tendon that can never go taut again
+                model.tendon_range[scene.cables, 1] = np.where(broken, _BROKEN_LENGTH, rest_length)
+            if (gain != 1.0).any():
+                # a degraded or failed thruster: what is logged and applied is what it gives
+                cmd = dataclasses.replace(cmd, tau_bar=cmd.tau_bar * gain[:, None])
+            tension = data.sensordata[sens].copy()
+            if tick:
+                _check_breaks(metrics, sc, t, peak, broken, log)
             _update_metrics(metrics, meas, ref, cmd, tension, dt_ctrl, log)
             if has_obstacles:
                 _update_contacts(metrics, model, data, scene, log, check_clearance=tick % sc.log_every == 0)
@@ -402,7 +374,7 @@ def run(
                     status, reason = "collision", f"contact with an obstacle at t = {t:.2f} s"
                     break
             if log is not None and tick % sc.log_every == 0:
-                centers, vels = _obstacle_state(sc, t) if has_obstacles else (None, None)
+                centers, vels = guidance.obstacle_state(t) if has_obstacles else (None, None)
                 _log_tick(
                     log,
                     t,
@@ -415,6 +387,7 @@ def run(
                     tension,
                     rest_length,
                     broken,
+                    force,
                     tf_bodies,
                     obstacle_names,
                     centers,
@@ -428,10 +401,18 @@ def run(
 
             data.ctrl[act] = cmd.tau_bar.ravel()
             if any_moving:
-                centers, _ = _obstacle_state(sc, t + dt_ctrl)
+                centers, _ = guidance.obstacle_state(t + dt_ctrl)
                 data.mocap_pos[scene.obstacle_mocap[moving]] = centers[moving]
             warn0 = data.warning[badqacc].number
-            mujoco.mj_step(model, data, nstep=sc.substeps)
+            if sens_view is not None:
+                # step by step so that tension peaks (snatch loads) between control ticks are seen
+                peak[:] = 0.0
+                for _ in range(sc.substeps):
+                    mujoco.mj_step(model, data)
+                    np.maximum(peak, sens_view, out=peak)
+            else:
+                mujoco.mj_step(model, data, nstep=sc.substeps)
+                peak[:] = data.sensordata[sens]
             # A bad acceleration makes MuJoCo reset the state silently; NaN or runaway speeds mean the same.
             vmax = float(np.abs(data.qvel).max())
             if data.warning[badqacc].number > warn0 or not math.isfinite(vmax) or vmax > _RUNAWAY_SPEED:
@@ -445,6 +426,11 @@ def run(
                 on_tick(float(data.time), model, data)
             if bar is not None and (tick + 1) % ticks_per_s == 0:
                 bar.update(1)
+        if status == "timeout" and broken.any():
+            status, reason = (
+                "cable_broken",
+                f"cables {[int(i) + 1 for i in np.nonzero(broken)[0]]} broke; {reason}",
+            )
     except (KeyboardInterrupt, Interrupted) as exc:
         status = "interrupted"
         reason = f"{'SIGINT' if isinstance(exc, KeyboardInterrupt) else exc} at t = {data.time:.3f} s"
@@ -515,6 +501,27 @@ def _update_metrics(
     m.effort += float((u * u).sum()) * dt
 
 
+def _check_breaks(
+    m: _Metrics, sc: Scenario, t: float, peak: np.ndarray, broken: np.ndarray, log: RunLog | None
+) -> None:
+    """Tension peaks of the last tick: the maximum, overloads, and breaks on overload."""
+    pmax = float(peak.max())
+    if pmax > m.max_tension:
+        m.max_tension = pmax
+    over = (peak > sc.cable.breaking_strength_n) & ~broken
+    for i in np.nonzero(over)[0]:
+        m.overloads += 1
+        msg = f"cable_{i + 1} overloaded: {peak[i]:.0f} N > {sc.cable.breaking_strength_n:g} N"
+        if sc.cable.breaks_on_overload:
+            broken[i] = True
+            m.breaks.append(
+                {"cable": int(i + 1), "time_s": t, "cause": "overload", "tension_n": float(peak[i])}
+            )
+            msg += ", broken"
+        if log:
+            log.event(t, msg, "error")
+
+
 def _update_contacts(
     m: _Metrics,
     model: mujoco.MjModel,
@@ -549,6 +556,7 @@ def _log_tick(
     tension: np.ndarray,
     rest_length: np.ndarray,
     broken: np.ndarray,
+    force: np.ndarray,
     tf_bodies: np.ndarray,
     obstacle_names: list[str],
     centers: np.ndarray | None,
@@ -576,7 +584,7 @@ def _log_tick(
     )
     p = np.vstack([meas.hand_pos, meas.payload_pos[None]])
     actual = np.linalg.norm(p[ref.edges[:, 0]] - p[ref.edges[:, 1]], axis=1)
-    log.formation(t, edges=ref.edges, desired=ref.d, actual=actual, scale=float(getattr(ref, "scale", 1.0)))
+    log.formation(t, edges=ref.edges, desired=ref.d, actual=actual, scale=ref.scale)
     log.cables(
         t,
         tension=tension,
@@ -585,6 +593,12 @@ def _log_tick(
         broken=broken,
         rest_length=rest_length,
     )
+    # The true disturbance on each vehicle: its cable's pull (tension along the cable, towards the hook)
+    # plus the random force; the controller's design model knows neither.
+    tow = data.site_xpos[scene.tow_sites]
+    hook = data.site_xpos[scene.hook_sites]
+    u = hook - tow
+    u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-9)
     log.control(
         t,
         tau_bar=cmd.tau_bar,
@@ -592,7 +606,7 @@ def _log_tick(
         phi_hat=cmd.phi_hat,
         w_hat_norm=cmd.w_hat_norm,
         disturbance_estimate=cmd.disturbance_estimate,
-        disturbance_true=None,
+        disturbance_true=tension[:, None] * u + force,
     )
     if obstacle_names and centers is not None and vels is not None:
         log.obstacles(
@@ -638,4 +652,6 @@ def _summary(
         "slack_events": m.slack_events,
         "max_payload_swing_deg": m.max_swing,
         "control_effort": m.effort,
+        "cable_overloads": m.overloads,
+        "cable_breaks": m.breaks,
     }

@@ -1,0 +1,141 @@
+"""Guidance: the IFF planner and the formation scaler together, per control tick, from a scenario.
+
+Plain numpy: this is where the scenario's tables become the planner's obstacles and the
+formation's geometry, and where each tick's `Reference` (waypoint, desired edges, shape, scale)
+is made for the controller.
+
+The formation's size, for the planner: obstacles are inflated by the formation's radius at the
+smallest scale plus `planner.margin_m` (planner.py explains why s_min). The radius is the hand
+points' horizontal radius about the payload node plus the length of a vehicle behind its hand
+point (L + the hull's half-length, 0.4 m), since the hulls trail their hand points.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .config import Obstacle as ObstacleConfig
+from .config import Scenario
+from .controllers import Reference
+from .formation import EDGES, FormationGeometry, FormationScaler
+from .names import DOUBLE_HOOK_HALF_SPACING_M, HULL_HALF_LENGTH_M
+from .planner import Circular, IFFPlanner, Linear, Obstacle, PiecewiseLinear, Static
+
+__all__ = ["planner_obstacle", "formation_geometry", "formation_radius", "Guidance"]
+
+
+def planner_obstacle(o: ObstacleConfig) -> Obstacle:
+    """The planner's obstacle for a scenario's [[obstacles]] entry."""
+    if o.motion == "linear":
+        motion: Static | Linear | Circular | PiecewiseLinear = Linear(o.velocity_m_s)
+    elif o.motion == "circular":
+        motion = Circular(o.orbit_center_m, o.angular_rate_rad_s)
+    elif o.motion == "path":
+        motion = PiecewiseLinear(o.path_times_s, o.path_points_m)
+    else:
+        motion = Static()
+    assert o.exponents is not None and o.rho0 is not None and o.sigma0 is not None  # filled by config
+    assert o.reaction_lambda is not None
+    return Obstacle(
+        name=o.name,
+        center=o.center_m,
+        size=o.size_m,
+        exponents=o.exponents,
+        rho0=o.rho0,
+        sigma0=o.sigma0,
+        lam=o.reaction_lambda,
+        motion=motion,
+    )
+
+
+def formation_geometry(sc: Scenario) -> FormationGeometry:
+    """The desired framework from the scenario's formation, cable and payload tables."""
+    h = DOUBLE_HOOK_HALF_SPACING_M if sc.payload.variant == "double" else 0.0
+    return FormationGeometry(
+        side_m=sc.formation.side_m,
+        cable_length_m=sc.cable.length_m,
+        variant=sc.payload.variant,
+        hook_half_spacing_m=h,
+        min_scale=min(sc.formation.scale_min, 1.0),
+    )
+
+
+def formation_radius(sc: Scenario, geometry: FormationGeometry | None = None) -> float:
+    """Horizontal radius of the formation about the payload node at scale 1, m (see module docstring)."""
+    g = geometry or formation_geometry(sc)
+    return g.horizontal_radius(1.0) + sc.vehicle.hand_offset_m + HULL_HALF_LENGTH_M
+
+
+class Guidance:
+    """Per tick: the waypoint from the IFF planner and the desired shape from the scaler.
+
+    The waypoint is integrated online (eq. 25) with the obstacles where they are at t, and
+    waits for the payload (planner.lag_ref_m). The scale follows the free width ahead
+    (formation.FormationScaler).
+
+    Args:
+        sc: the scenario.
+
+    Raises:
+        planner.PlanningError: the start or the goal lies inside an (inflated) obstacle.
+    """
+
+    def __init__(self, sc: Scenario) -> None:
+        self.geometry = formation_geometry(sc)
+        obstacles = tuple(planner_obstacle(o) for o in sc.obstacles)
+        p = sc.planner
+        self.planner = IFFPlanner(
+            goal=np.asarray(p.goal_m, dtype=float),
+            obstacles=obstacles,
+            speed_m_s=p.speed_m_s,
+            goal_tolerance_m=min(0.05, p.goal_tolerance_m),
+            formation_radius_m=formation_radius(sc, self.geometry),
+            min_scale=sc.formation.scale_min,
+            margin_m=p.margin_m,
+            lag_ref_m=p.lag_ref_m,
+        )
+        self.planner.check_start(np.asarray(p.start_m, dtype=float), 0.0)
+        self.scaler = FormationScaler(
+            self.geometry,
+            obstacles,
+            margin_m=p.margin_m,
+            s_min=sc.formation.scale_min,
+            max_rate_per_s=sc.formation.scale_rate_max,
+        )
+        self.edges = EDGES.copy()
+        self.obstacles = obstacles
+        self.p = np.asarray(p.start_m, dtype=float).copy()
+        self.v = np.zeros(3)
+        self._first = True
+
+    def __call__(self, t: float, dt: float, payload: np.ndarray) -> Reference:
+        """The reference at time t; advances the waypoint to t + dt.
+
+        Args:
+            t: time, s.
+            dt: control tick, s.
+            payload: (3,) measured payload node, m (the waypoint waits for it).
+        """
+        lag = float(np.linalg.norm(self.p - payload))
+        p_now = self.p
+        p_next, v = self.planner.step(p_now, t, dt, lag_m=lag)
+        st = self.scaler.update(p_now, v, t, dt)
+        self.p, self.v = p_next, v
+        return Reference(
+            waypoint=p_now,
+            waypoint_vel=v,
+            edges=self.edges,
+            d=st.d,
+            d_dot=st.d_dot,
+            shape=st.shape,
+            scale=st.s,
+        )
+
+    def obstacle_state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(k, 3) centres, m, and velocities, m/s, of the obstacles at time t."""
+        if not self.obstacles:
+            return np.zeros((0, 3)), np.zeros((0, 3))
+        return (
+            np.array([o.position(t) for o in self.obstacles]),
+            np.array([o.velocity(t) for o in self.obstacles]),
+        )
