@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from .config import ScenarioError, load_scenario
+from .planner import PlanningError
 
 __all__ = ["main"]
 
@@ -95,6 +96,34 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_plan(args: argparse.Namespace) -> int:
+    sc = load_scenario(args.scenario)
+    from .guidance import plan_offline
+    from .plan_figure import draw_plan
+
+    path, scales, shapes = plan_offline(sc)
+    out = draw_plan(
+        path,
+        _planner_obstacles(sc),
+        args.output,
+        scales=scales,
+        shapes=shapes,
+        title=f"{sc.name}: IFF path ({path.status}, {path.times[-1]:.0f} s, "
+        f"scale {scales.min():.2f}-{scales.max():.2f})",
+    )
+    print(
+        f"{sc.name}: {path.status} ({path.reason}); {len(path.times)} waypoints, "
+        f"scale down to {scales.min():.2f}; wrote {out}"
+    )
+    return 0
+
+
+def _planner_obstacles(sc):  # noqa: ANN001, ANN202 - small adapter
+    from .guidance import planner_obstacle
+
+    return [planner_obstacle(o) for o in sc.obstacles]
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `uuvtransport` console script."""
     parser = _Parser(prog="uuvtransport", description=__doc__.splitlines()[0])
@@ -118,11 +147,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("-o", "--output", required=True)
     p.set_defaults(func=_cmd_export)
 
+    p = sub.add_parser("plan", help="draw the planned path among the obstacles (PNG)")
+    p.add_argument("scenario")
+    p.add_argument("-o", "--output", required=True)
+    p.set_defaults(func=_cmd_plan)
+
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
     except ScenarioError as exc:
         print(f"uuvtransport: error: {exc}", file=sys.stderr)
+        return 2
+    except PlanningError as exc:
+        # a start or goal inside an obstacle is bad input in the scenario file
+        print(f"uuvtransport: error: {getattr(args, 'scenario', '')}: planner: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("uuvtransport: interrupted", file=sys.stderr)

@@ -6,11 +6,15 @@ is made for the controller.
 
 The formation's size, for the planner: obstacles are inflated by the formation's radius at the
 smallest scale plus `planner.margin_m` (planner.py explains why s_min). The radius is the hand
-points' horizontal radius about the payload node plus the length of a vehicle behind its hand
-point (L + the hull's half-length, 0.4 m), since the hulls trail their hand points.
+points' horizontal radius about the payload node: the hulls trail their hand points along the
+direction of travel, so across it the formation is as wide as its hand points, and the margin
+covers the hulls' own radius (0.08 m). The scaler (formation.py) uses the same radius, so a gap
+the planner keeps open is one the shrunk formation fits through.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -18,10 +22,10 @@ from .config import Obstacle as ObstacleConfig
 from .config import Scenario
 from .controllers import Reference
 from .formation import EDGES, FormationGeometry, FormationScaler
-from .names import DOUBLE_HOOK_HALF_SPACING_M, HULL_HALF_LENGTH_M
-from .planner import Circular, IFFPlanner, Linear, Obstacle, PiecewiseLinear, Static
+from .names import DOUBLE_HOOK_HALF_SPACING_M
+from .planner import Circular, IFFPlanner, Linear, Obstacle, PiecewiseLinear, PlannedPath, Static
 
-__all__ = ["planner_obstacle", "formation_geometry", "formation_radius", "Guidance"]
+__all__ = ["planner_obstacle", "formation_geometry", "formation_radius", "Guidance", "plan_offline"]
 
 
 def planner_obstacle(o: ObstacleConfig) -> Obstacle:
@@ -63,7 +67,7 @@ def formation_geometry(sc: Scenario) -> FormationGeometry:
 def formation_radius(sc: Scenario, geometry: FormationGeometry | None = None) -> float:
     """Horizontal radius of the formation about the payload node at scale 1, m (see module docstring)."""
     g = geometry or formation_geometry(sc)
-    return g.horizontal_radius(1.0) + sc.vehicle.hand_offset_m + HULL_HALF_LENGTH_M
+    return g.horizontal_radius(1.0)
 
 
 class Guidance:
@@ -139,3 +143,44 @@ class Guidance:
             np.array([o.position(t) for o in self.obstacles]),
             np.array([o.velocity(t) for o in self.obstacles]),
         )
+
+
+def plan_offline(
+    sc: Scenario, dt: float | None = None, max_time_s: float | None = None
+) -> tuple[PlannedPath, np.ndarray, np.ndarray]:
+    """The whole planned path, as the run's guidance would make it for a formation that keeps up.
+
+    Steps the same `Guidance` the loop uses, with the payload on its waypoint (no lag), at the
+    scenario's control tick.
+
+    Args:
+        sc: the scenario.
+        dt: step, s (default: the control tick).
+        max_time_s: give up after this long (default: the scenario's duration).
+
+    Returns:
+        The path (status "reached_goal" or "timeout"), the scale per point (k,) and the desired
+        shape per point (k, 5, 3), m relative to the payload node.
+    """
+    g = Guidance(sc)
+    dt = dt if dt is not None else 1.0 / sc.sim.control_rate_hz
+    n = int(math.ceil((max_time_s if max_time_s is not None else sc.duration_s) / dt))
+    times, pts, vels, scales, shapes = [], [], [], [], []
+    goal = np.asarray(sc.planner.goal_m, dtype=float)
+    status, reason = "timeout", f"the goal was not reached within {n * dt:g} s"
+    for k in range(n + 1):
+        t = k * dt
+        ref = g(t, dt, g.p)
+        times.append(t)
+        pts.append(ref.waypoint)
+        vels.append(ref.waypoint_vel)
+        scales.append(ref.scale)
+        shapes.append(ref.shape)
+        if float(np.linalg.norm(ref.waypoint - goal)) <= sc.planner.goal_tolerance_m:
+            status, reason = (
+                "reached_goal",
+                f"within {sc.planner.goal_tolerance_m} m of the goal at t = {t:.1f} s",
+            )
+            break
+    path = PlannedPath(np.array(times), np.array(pts), np.array(vels), status, reason)
+    return path, np.array(scales), np.array(shapes)
