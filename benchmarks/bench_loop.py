@@ -58,11 +58,16 @@ def main() -> None:
     steps = summary["steps"]
     sim_t = summary["sim_time_s"]
     bsteps = int(round(args.duration / sc.sim.timestep_s))
-    print(f"scenario {sc.name}, controller {sc.controller.kind}, dt {sc.sim.timestep_s} s, "
-          f"control {sc.sim.control_rate_hz} Hz, log {sc.sim.log_rate_hz} Hz, {sim_t:.1f} s simulated")
+    print(
+        f"scenario {sc.name}, controller {sc.controller.kind}, dt {sc.sim.timestep_s} s, "
+        f"control {sc.sim.control_rate_hz} Hz, log {sc.sim.log_rate_hz} Hz, {sim_t:.1f} s simulated"
+    )
     print(f"bare mj_step : {bsteps / b:10.0f} steps/s  ({args.duration / b:6.0f}x real time)")
-    print(f"run loop     : {steps / w:10.0f} steps/s  ({sim_t / w:6.0f}x real time), status {summary['status']}")
-    print(f"loop/bare speed ratio: {(steps / w) / (bsteps / b):.2f}  (overhead {100 * ((w / steps) / (b / bsteps) - 1):.0f} %)")
+    print(
+        f"run loop     : {steps / w:10.0f} steps/s  ({sim_t / w:6.0f}x real time), status {summary['status']}"
+    )
+    ratio = (steps / w) / (bsteps / b)
+    print(f"loop/bare speed ratio: {ratio:.2f}  (overhead {100 * (1 / ratio - 1):.0f} %)")
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""The planner and scaler as the run uses them: every paper scenario plans to its goal, the dense one shrinks."""
+"""The planner and scaler as the run uses them: every paper scenario plans to its goal, dense shrinks."""
 
 from __future__ import annotations
 
@@ -58,7 +58,8 @@ def test_start_inside_an_obstacle_is_refused(tmp_path):
         Guidance(parse_scenario(data, "x.toml"))
     bad = tmp_path / "inside.toml"
     bad.write_text(
-        "[[obstacles]]\nname = 'rock'\nshape = 'sphere'\ncenter_m = [0.0, 0.0, 0.0]\nsize_m = [2.0, 2.0, 2.0]\n"
+        "[[obstacles]]\nname = 'rock'\nshape = 'sphere'\n"
+        "center_m = [0.0, 0.0, 0.0]\nsize_m = [2.0, 2.0, 2.0]\n"
     )
     assert main(["run", str(bad), "--out", str(tmp_path / "o")]) == 2
     assert not (tmp_path / "o").exists()

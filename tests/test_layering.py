@@ -8,7 +8,15 @@ from pathlib import Path
 import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "uuvtransport"
-PURE = ["planner.py", "formation.py", "controllers.py", "adaptive_nn.py", "plant.py", "guidance.py", "events.py"]
+PURE = [
+    "planner.py",
+    "formation.py",
+    "controllers.py",
+    "adaptive_nn.py",
+    "plant.py",
+    "guidance.py",
+    "events.py",
+]
 FORBIDDEN = {"mujoco", "mcap", "mcap_protobuf", "rerun", "dm_control", "foxglove_schemas_protobuf"}
 
 

@@ -124,14 +124,14 @@ def test_same_seed_same_log(tmp_path):
 
 
 def test_chosen_timestep_agrees_with_a_four_times_smaller_one():
-    """Close means: every body within 5 mm over 10 s, and mean cable tension within 1 %.
+    """Close means, under the paper's controller: every body within 5 mm over 10 s, mean tension within 1 %.
 
     Snatch peaks (a cable going taut after slack) depend on the constraint's softness relative to the
     step and are not part of this claim (mujoco-notes.md: they scale with solref).
     """
 
     def trajectory(dt: float):
-        sc = parse_scenario({"sim": {"timestep_s": dt}, "controller": {"kind": "baseline"}}, "dt.toml")
+        sc = parse_scenario({"sim": {"timestep_s": dt}}, "dt.toml")
         pos, ten = [], []
 
         def on_tick(t, m, d):
@@ -141,8 +141,8 @@ def test_chosen_timestep_agrees_with_a_four_times_smaller_one():
         run(sc, None, duration=10.0, progress=False, on_tick=on_tick)
         return np.array(pos), np.array(ten)
 
-    pa, ta = trajectory(0.005)
-    pb, tb = trajectory(0.00125)
+    pa, ta = trajectory(0.01)  # the default
+    pb, tb = trajectory(0.0025)
     assert np.abs(pa - pb).max() < 0.005
     assert ta.mean() == pytest.approx(tb.mean(), rel=0.01)
 

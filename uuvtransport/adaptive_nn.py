@@ -603,7 +603,8 @@ class AdaptiveNNLaw:
             chi[:, 1:4] = (p[rows] - p[self.leader]) * self.inv_lp
             chi[:, 4:7] = v[rows] * self.inv_lv
             chi[:, 7:10] = vt * self.inv_lv
-            psi = 1.0 / (1.0 + np.exp(-(chi[:, None, :] @ self.V)[:, 0, :]))
+            # clipped: the sigmoid is flat beyond ±50 anyway, and exp must not overflow on a diverging state
+            psi = 1.0 / (1.0 + np.exp(-np.clip((chi[:, None, :] @ self.V)[:, 0, :], -50.0, 50.0)))
             tau_w_hat = (psi[:, None, :] @ self.w_hat)[:, 0, :]
         else:
             psi = None

@@ -36,6 +36,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     result = run(
         sc,
         args.out,
+        video=Path(args.out) / "run.mp4" if args.video else None,
         seed=args.seed,
         duration=args.duration,
         progress=True,
@@ -118,6 +119,46 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from .replay import replay
+
+    out = replay(args.mcap, save=args.save, spawn=args.spawn or args.save is None)
+    if out:
+        print(f"wrote {out}")
+    return 0
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    from .render import render
+
+    st = render(
+        args.mcap,
+        args.output,
+        width=args.width,
+        height=args.height,
+        fps=args.fps,
+        camera=args.camera,
+        progress=sys.stderr.isatty(),
+    )
+    print(f"wrote {st.path}: {st.frames} frames in {st.seconds:.1f} s ({st.fps:.0f} frames/s)")
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from .plot import plot
+
+    for path in plot(args.mcap, args.output):
+        print(f"wrote {path}")
+    return 0
+
+
+def _log_path(value: str) -> str:
+    """An existing run log (checked before any output is made)."""
+    if not Path(value).is_file():
+        raise ScenarioError(value, "", "no such run log (expected the run.mcap a run wrote)")
+    return value
+
+
 def _planner_obstacles(sc):  # noqa: ANN001, ANN202 - small adapter
     from .guidance import planner_obstacle
 
@@ -136,6 +177,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default="runs/latest", help="output folder (default runs/latest)")
     p.add_argument("--seed", type=int, default=None, help="overrides the scenario's seed")
     p.add_argument("--duration", type=float, default=None, help="overrides the scenario's duration, s")
+    p.add_argument("--video", action="store_true", help="also render DIR/run.mp4 while running (EGL)")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("check", help="validate scenario files")
@@ -147,6 +189,27 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("-o", "--output", required=True)
     p.set_defaults(func=_cmd_export)
 
+    p = sub.add_parser("replay", help="a run's log as a Rerun recording")
+    p.add_argument("mcap")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--save", default=None, help="write OUT.rrd (headless)")
+    g.add_argument("--spawn", action="store_true", help="open the Rerun viewer")
+    p.set_defaults(func=_cmd_replay)
+
+    p = sub.add_parser("render", help="a run's log as an MP4, off-screen through EGL")
+    p.add_argument("mcap")
+    p.add_argument("-o", "--output", required=True)
+    p.add_argument("--width", type=int, default=640)
+    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--fps", type=float, default=30.0)
+    p.add_argument("--camera", default="follow", help="'follow' (default) or a camera named in the model")
+    p.set_defaults(func=_cmd_render)
+
+    p = sub.add_parser("plot", help="paper-style figures (PNG) from a run's log")
+    p.add_argument("mcap")
+    p.add_argument("-o", "--output", required=True)
+    p.set_defaults(func=_cmd_plot)
+
     p = sub.add_parser("plan", help="draw the planned path among the obstacles (PNG)")
     p.add_argument("scenario")
     p.add_argument("-o", "--output", required=True)
@@ -154,6 +217,8 @@ def main(argv: list[str] | None = None) -> int:
 
     args = parser.parse_args(argv)
     try:
+        if hasattr(args, "mcap"):
+            _log_path(args.mcap)
         return int(args.func(args))
     except ScenarioError as exc:
         print(f"uuvtransport: error: {exc}", file=sys.stderr)
@@ -162,6 +227,13 @@ def main(argv: list[str] | None = None) -> int:
         # a start or goal inside an obstacle is bad input in the scenario file
         print(f"uuvtransport: error: {getattr(args, 'scenario', '')}: planner: {exc}", file=sys.stderr)
         return 2
+    except ValueError as exc:
+        if args.func in (_cmd_replay, _cmd_render, _cmd_plot):
+            # an unreadable log, an odd image size, an unknown camera: bad input
+            print(f"uuvtransport: error: {args.mcap}: {exc}", file=sys.stderr)
+            return 2
+        print(f"uuvtransport: {exc.__class__.__name__}: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("uuvtransport: interrupted", file=sys.stderr)
         return 130

@@ -69,7 +69,7 @@ def _f(
 class Sim:
     """Time stepping and logging."""
 
-    timestep_s: float = _f(0.005, "s", "Physics timestep (integrator implicitfast).", lo=1e-4, hi=0.02)
+    timestep_s: float = _f(0.01, "s", "Physics timestep (integrator implicitfast).", lo=1e-4, hi=0.02)
     control_rate_hz: float = _f(
         20.0,
         "Hz",
@@ -221,7 +221,9 @@ class Controller:
     k_m: float = _f(0.5, "", "k_m of eq. 48.", lo=0.0, hi=1e4)
     k_c: float = _f(1.0, "", "k_c of eq. 50.", lo=0.0, hi=1e4)
     adapt_gain: float = _f(10.0, "", "Λ = this × I (eq. 49).", lo=0.0, hi=1e6)
-    nn_gain: float = _f(1.0, "", "S⁻¹ = this × I, the NN learning rate (eq. 50).", lo=0.0, lo_open=True, hi=1e6)
+    nn_gain: float = _f(
+        1.0, "", "S⁻¹ = this × I, the NN learning rate (eq. 50).", lo=0.0, lo_open=True, hi=1e6
+    )
     baseline_kp: float = _f(8.0, "N/m", "Baseline PD proportional gain.", lo=0.0, hi=1e4)
     baseline_kd: float = _f(12.0, "N·s/m", "Baseline PD derivative gain.", lo=0.0, hi=1e4)
 

@@ -353,6 +353,9 @@ class FormationScaler:
         self.s = float(np.clip(s, self.s_min, 1.0))
         self.s_dot = 0.0
         self._heading = np.array([1.0, 0.0, 0.0])
+        self._w = math.inf
+        self._target = 1.0
+        self._measured = False
 
     def state(self, target: float = 1.0, half_width_m: float = math.inf) -> ScaleState:
         """The current ScaleState (d, ḋ and shape at the current s, ṡ)."""
@@ -408,7 +411,9 @@ class FormationScaler:
         width = np.where(keep, width, np.inf)
         return float(width.min())
 
-    def update(self, p_v: np.ndarray, v_v: np.ndarray, t: float, dt: float) -> ScaleState:
+    def update(
+        self, p_v: np.ndarray, v_v: np.ndarray, t: float, dt: float, measure: bool = True
+    ) -> ScaleState:
         """One tick: decide the target from the obstacles at time t and advance s by dt.
 
         Args:
@@ -416,14 +421,21 @@ class FormationScaler:
             v_v: (3,) waypoint velocity, m/s.
             t: time, s (obstacle positions are taken at t).
             dt: tick, s.
+            measure: re-measure the free width ahead (else keep the last target; the filter still runs).
 
         Returns:
             The ScaleState after the tick.
         """
-        w = self.free_half_width(p_v, v_v, t)
-        target = (
-            1.0 if not math.isfinite(w) else float(np.clip((w - self.margin_m) / self.r1, self.s_min, 1.0))
-        )
+        if measure or not self._measured:
+            self._measured = True
+            w = self.free_half_width(p_v, v_v, t)
+            self._w = w
+            self._target = (
+                1.0
+                if not math.isfinite(w)
+                else float(np.clip((w - self.margin_m) / self.r1, self.s_min, 1.0))
+            )
+        w, target = self._w, self._target
         sd_des = float(np.clip(self.gain * (target - self.s), -self.max_rate, self.max_rate))
         sd = self.s_dot + float(np.clip(sd_des - self.s_dot, -self.max_accel * dt, self.max_accel * dt))
         s_new = float(np.clip(self.s + sd * dt, self.s_min, 1.0))

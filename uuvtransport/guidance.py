@@ -23,7 +23,18 @@ from .config import Scenario
 from .controllers import Reference
 from .formation import EDGES, FormationGeometry, FormationScaler
 from .names import DOUBLE_HOOK_HALF_SPACING_M
-from .planner import Circular, IFFPlanner, Linear, Obstacle, PiecewiseLinear, PlannedPath, Static
+from .planner import (
+    Circular,
+    IFFPlanner,
+    Linear,
+    Obstacle,
+    ObstacleField,
+    PiecewiseLinear,
+    PlannedPath,
+    Static,
+)
+
+_WIDTH_PERIOD_S = 0.25  # s, how often the scaler re-measures the free width ahead
 
 __all__ = ["planner_obstacle", "formation_geometry", "formation_radius", "Guidance", "plan_offline"]
 
@@ -108,6 +119,9 @@ class Guidance:
         )
         self.edges = EDGES.copy()
         self.obstacles = obstacles
+        self._field = ObstacleField(obstacles)  # the real (not inflated) obstacles, for their states
+        self._width_every = max(1, round(_WIDTH_PERIOD_S * sc.sim.control_rate_hz))
+        self._tick = 0
         self.p = np.asarray(p.start_m, dtype=float).copy()
         self.v = np.zeros(3)
         self._first = True
@@ -123,7 +137,10 @@ class Guidance:
         lag = float(np.linalg.norm(self.p - payload))
         p_now = self.p
         p_next, v = self.planner.step(p_now, t, dt, lag_m=lag)
-        st = self.scaler.update(p_now, v, t, dt)
+        # The free width ahead looks seconds ahead and changes slowly: measure it every
+        # _WIDTH_PERIOD_S and let the rate-limited scale filter run every tick.
+        st = self.scaler.update(p_now, v, t, dt, measure=self._tick % self._width_every == 0)
+        self._tick += 1
         self.p, self.v = p_next, v
         return Reference(
             waypoint=p_now,

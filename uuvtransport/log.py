@@ -196,6 +196,7 @@ class RunLog:
         self._writer.add_metadata("scenario", {"toml": scenario_toml})
         self._frames = list(frames)
         self._closed = False
+        self._obstacle_cache: dict[str, tuple[tuple[Any, ...], bytes]] = {}
 
     @property
     def counts(self) -> dict[str, int]:
@@ -203,10 +204,11 @@ class RunLog:
         return dict(self._counts)
 
     def _write(self, topic: str, t: float, msg: Any) -> None:
+        self._write_bytes(topic, t, msg.SerializeToString())
+
+    def _write_bytes(self, topic: str, t: float, data: bytes) -> None:
         ns = int(round(t * 1e9))
-        self._writer.add_message(
-            self._channels[topic], log_time=ns, data=msg.SerializeToString(), publish_time=ns
-        )
+        self._writer.add_message(self._channels[topic], log_time=ns, data=data, publish_time=ns)
         self._counts[topic] += 1
 
     def tf(self, t: float, pos: np.ndarray, quat: np.ndarray) -> None:
@@ -330,22 +332,29 @@ class RunLog:
         velocity: np.ndarray,
     ) -> None:
         """`/uuvtransport/obstacles`: per obstacle centre m, sizes m, exponents, velocity m/s."""
-        m = MESSAGES["Obstacles"](
-            t=t,
-            obstacles=[
-                {
-                    "name": n,
-                    "center": {"x": c[0], "y": c[1], "z": c[2]},
-                    "size": {"x": s[0], "y": s[1], "z": s[2]},
-                    "exponents": {"x": e[0], "y": e[1], "z": e[2]},
-                    "velocity": {"x": v[0], "y": v[1], "z": v[2]},
-                }
-                for n, c, s, e, v in zip(
-                    names, center.tolist(), size.tolist(), exponents.tolist(), velocity.tolist(), strict=True
-                )
-            ],
-        )
-        self._write("/uuvtransport/obstacles", t, m)
+        # Protobuf fields concatenate: the message is its `t` followed by one length-delimited
+        # record per obstacle, so each obstacle's record is serialised once and reused while its
+        # state is unchanged (static obstacles: always).
+        chunks = [MESSAGES["Obstacles"](t=t).SerializeToString()]
+        for n, c, s, e, v in zip(
+            names, center.tolist(), size.tolist(), exponents.tolist(), velocity.tolist(), strict=True
+        ):
+            key = (n, *c, *s, *e, *v)
+            chunk = self._obstacle_cache.get(n)
+            if chunk is None or chunk[0] != key:
+                one = MESSAGES["Obstacles"](
+                    obstacles=[{
+                        "name": n,
+                        "center": {"x": c[0], "y": c[1], "z": c[2]},
+                        "size": {"x": s[0], "y": s[1], "z": s[2]},
+                        "exponents": {"x": e[0], "y": e[1], "z": e[2]},
+                        "velocity": {"x": v[0], "y": v[1], "z": v[2]},
+                    }]
+                )  # fmt: skip
+                chunk = (key, one.SerializeToString())
+                self._obstacle_cache[n] = chunk
+            chunks.append(chunk[1])
+        self._write_bytes("/uuvtransport/obstacles", t, b"".join(chunks))
 
     def event(self, t: float, message: str, level: str = "info", name: str = "uuvtransport") -> None:
         """`/uuvtransport/events`: a `foxglove.Log` line."""

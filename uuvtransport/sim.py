@@ -201,10 +201,10 @@ class _Metrics:
 
 
 def _clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> float:
-    """Smallest distance from a vehicle or the payload to an obstacle, m.
+    """Smallest distance from a vehicle or the payload to an obstacle, m (negative: penetration).
 
-    Pairs whose bounding spheres are more than 2 m apart count by that bound (a lower bound of the
-    true distance); closer pairs get MuJoCo's exact geom distance.
+    Pairs whose bounding spheres are 2 m or more apart count by that gap (a lower bound of the
+    true distance, and at least 2 m); closer pairs get MuJoCo's exact convex distance.
     """
     g, o = scene.collision_geoms, scene.obstacle_geoms
     radius = model.geom_rbound
@@ -213,10 +213,11 @@ def _clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> floa
         - radius[g][:, None]
         - radius[o][None]
     )
-    best = float(coarse.min())
+    near = coarse < 2.0
+    best = float(coarse[~near].min()) if (~near).any() else math.inf
     fromto = np.zeros(6)
-    for a, b in zip(*np.nonzero(coarse < 2.0), strict=True):
-        best = min(best, mujoco.mj_geomDistance(model, data, int(g[a]), int(o[b]), 2.5, fromto))
+    for a, b in zip(*np.nonzero(near), strict=True):
+        best = min(best, mujoco.mj_geomDistance(model, data, int(g[a]), int(o[b]), 2.0, fromto))
     return best
 
 
@@ -244,6 +245,7 @@ def run(
     command_line: str = "",
     controller: Controller | None = None,
     on_tick: Callable[[float, mujoco.MjModel, mujoco.MjData], None] | None = None,
+    video: str | Path | None = None,
 ) -> RunResult:
     """Run a scenario headless.
 
@@ -259,6 +261,7 @@ def run(
         command_line: recorded in the `run` metadata.
         controller: overrides the one `controller.kind` names.
         on_tick: called after every control tick with (t, model, data); for tests and tools.
+        video: also render an MP4 there as the run goes (off-screen, EGL; see render.VideoWriter).
 
     Returns:
         The summary and the paths written.
@@ -337,6 +340,12 @@ def run(
     def on_signal(signum: int, frame: Any) -> None:  # noqa: ARG001
         raise Interrupted(signal.Signals(signum).name)
 
+    writer = None
+    if video is not None:
+        from .render import VideoWriter  # lazily: plain runs need no GL
+
+        writer = VideoWriter(model, video)
+        writer.on_tick(0.0, model, data)
     old_term = signal.signal(signal.SIGTERM, on_signal) if _main_thread() else None
     wall0 = time.perf_counter()
     try:
@@ -425,6 +434,8 @@ def run(
                 break
             if on_tick is not None:
                 on_tick(float(data.time), model, data)
+            if writer is not None:
+                writer.on_tick(float(data.time), model, data)
             if bar is not None and (tick + 1) % ticks_per_s == 0:
                 bar.update(1)
         if status == "timeout" and broken.any():
@@ -445,6 +456,8 @@ def run(
         if bar is not None:
             bar.close()
         wall = time.perf_counter() - wall0
+        if writer is not None:
+            writer.close()
         summary = _summary(metrics, sc, data, status, reason, wall, seed, goal, scene)
         mcap_path = summary_path = None
         if out is not None and log is not None and mcap_tmp is not None:

@@ -1,0 +1,79 @@
+"""Frames per second of `mujoco.Renderer.render()` alone vs the whole `render()` pipeline (log -> MP4).
+
+    .venv/bin/python benchmarks/bench_render.py [RUN.mcap] [--width 640 --height 480 --frames 300]
+
+Without RUN.mcap it first makes a 10 s single_lift run in a temporary folder. "Renderer alone"
+poses the scene once from the log and times `update_scene` + `render` (shadows and reflections
+off, follow camera); "pipeline" is `uuvtransport.render.render` end to end: reading the log,
+rebuilding the model, posing and `mj_forward` per frame, rendering, H.264 encoding.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from uuvtransport.log import read_run
+from uuvtransport.render import _fit_distance, _follow, _Poser, make_renderer, render
+from uuvtransport.replay import record_scene
+
+
+def _make_run(tmp: Path) -> Path:
+    from uuvtransport.config import load_scenario
+    from uuvtransport.sim import run
+
+    run(load_scenario("single_lift"), tmp, duration=10.0, progress=False)
+    return tmp / "run.mcap"
+
+
+def bench_renderer(mcap: Path, width: int, height: int, frames: int) -> float:
+    """Frames/s of update_scene + render alone, scene posed at the log's middle tick."""
+    record = read_run(mcap)
+    sc, scene = record_scene(record, mcap)
+    model = scene.model
+    data = mujoco.MjData(model)
+    centres = _Poser(record, sc, scene)(model, data, float(record.t[len(record.t) // 2]))
+    cam = mujoco.MjvCamera()
+    _follow(cam, centres, _fit_distance(model, 3.0))
+    renderer = make_renderer(model, width, height)
+    try:
+        for _ in range(10):  # warm-up: first frames compile shaders and upload meshes
+            renderer.update_scene(data, camera=cam)
+            renderer.render()
+        t0 = time.perf_counter()
+        for _ in range(frames):
+            renderer.update_scene(data, camera=cam)
+            img = renderer.render()
+        dt = time.perf_counter() - t0
+        assert float(np.std(img)) > 1.0, "blank frame"
+    finally:
+        renderer.close()
+    return frames / dt
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("mcap", nargs="?", type=Path)
+    ap.add_argument("--width", type=int, default=640)
+    ap.add_argument("--height", type=int, default=480)
+    ap.add_argument("--frames", type=int, default=300)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        mcap = args.mcap if args.mcap is not None else _make_run(Path(tmp))
+        alone = bench_renderer(mcap, args.width, args.height, args.frames)
+        stats = render(mcap, Path(tmp) / "bench.mp4", args.width, args.height, fps=30, progress=False)
+    print(f"{args.width}x{args.height}, MUJOCO_GL={__import__('os').environ.get('MUJOCO_GL')}")
+    print(f"  Renderer.render() alone : {alone:7.1f} frames/s")
+    print(
+        f"  render() pipeline       : {stats.fps:7.1f} frames/s ({stats.frames} frames in "
+        f"{stats.seconds:.2f} s; {stats.frames / stats.render_seconds:.1f} frames/s inside Renderer.render)"
+    )
+
+
+if __name__ == "__main__":
+    main()
