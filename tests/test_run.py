@@ -26,6 +26,7 @@ CONTRACT_TOPICS = {
     "/uuvtransport/formation",
     "/uuvtransport/control",
     "/uuvtransport/events",
+    "/uuvtransport/scene",  # an extension: foxglove.SceneUpdate with the bodies' shapes, for Foxglove
 }
 SUMMARY_KEYS = {
     "status",
@@ -101,6 +102,10 @@ def test_mcap_decodes_with_standard_readers(short_run):
     ]
     cables = [p for t, _, p in msgs if t == "/uuvtransport/cables"]
     assert all(len(c.tension) == 4 and min(c.tension) >= 0 for c in cables)
+    scene = [p for t, _, p in msgs if t == "/uuvtransport/scene"]
+    ids = {e.id for e in scene[0].entities}
+    assert {"uuv_1", "uuv_4", "payload"} <= ids and {f"obstacle/{o.name}" for o in sc.obstacles} <= ids
+    assert all(len(p.entities[0].lines[0].points) == 8 for p in scene[1:])  # the four cables each log tick
     obstacles = next(p for t, _, p in msgs if t == "/uuvtransport/obstacles")
     assert [o.name for o in obstacles.obstacles] == [o.name for o in sc.obstacles]
     times = [lt for t, lt, _ in msgs if t == "/uuvtransport/state"]
@@ -259,3 +264,70 @@ def test_cli_run_check_and_export_from_any_folder(tmp_path):
     mujoco.mj_resetDataKeyframe(model, data, 0)
     mujoco.mj_step(model, data, nstep=200)
     assert all(w.number == 0 for w in data.warning)
+
+
+def test_rerun_checker_reports_every_topic_ok(short_run):
+    import shutil
+
+    exe = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+    if not Path(exe).exists():
+        pytest.skip("the rerun CLI (rerun-sdk) is not installed")
+    _, _, out = short_run
+    p = subprocess.run(
+        [exe, "mcap", "check", "--full", str(out / "run.mcap")], capture_output=True, text=True, timeout=120
+    )
+    assert p.returncode == 0, p.stderr
+    rows = [
+        line.split() for line in p.stdout.splitlines() if line.strip().startswith(("ok", "warn", "error"))
+    ]
+    assert {r[3] for r in rows} == CONTRACT_TOPICS
+    assert all(r[0] == "ok" for r in rows), p.stdout
+
+
+def test_sigterm_leaves_a_valid_log(tmp_path):
+    import signal
+    import time
+
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "uuvtransport.cli",
+            "run",
+            "single_lift",
+            "--out",
+            str(tmp_path),
+            "--duration",
+            "600",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.time() + 60
+    while not (tmp_path / ".run.mcap.partial").exists() and time.time() < deadline:
+        time.sleep(0.1)
+    time.sleep(1.5)
+    p.send_signal(signal.SIGTERM)
+    p.communicate(timeout=60)
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["status"] == "interrupted" and "SIGTERM" in s["reason"]
+    msgs, meta, _ = _read(tmp_path / "run.mcap")
+    assert json.loads(meta["summary"]["json"])["status"] == "interrupted"
+    assert max(lt for _, lt, _ in msgs) > 0
+
+
+def test_exception_in_the_loop_closes_the_log(tmp_path):
+    sc = load_scenario("single_lift")
+
+    def boom(t, m, d):
+        if t > 1.0:
+            raise RuntimeError("sensor fault")
+
+    with pytest.raises(RuntimeError):
+        run(sc, tmp_path, duration=3.0, progress=False, on_tick=boom)
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["status"] == "error" and "sensor fault" in s["reason"]
+    msgs, meta, _ = _read(tmp_path / "run.mcap")
+    assert json.loads(meta["summary"]["json"])["status"] == "error"
+    assert any(t == "/uuvtransport/state" for t, _, _ in msgs)

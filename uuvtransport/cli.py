@@ -62,7 +62,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     for k, v in rows:
         print(f"  {k:<{width}}  {v}")
     print(f"  {'wrote':<{width}}  {result.mcap_path}, {result.summary_path}")
-    return 0
+    # a diverged run is a failure of the tool, not an outcome of the scenario: say so in the exit status
+    return 1 if s["status"] == "diverged" else 0
 
 
 def _fmt(x: float | None, unit: str) -> str:

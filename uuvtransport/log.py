@@ -23,7 +23,9 @@ from typing import IO, Any
 
 import numpy as np
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
 from foxglove_schemas_protobuf.Log_pb2 import Log
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from google.protobuf.descriptor import FileDescriptor
 from mcap.writer import CompressionType, Writer
@@ -128,6 +130,7 @@ TOPICS: dict[str, Any] = {
     "/uuvtransport/control": MESSAGES["Control"],
     "/uuvtransport/obstacles": MESSAGES["Obstacles"],
     "/uuvtransport/events": Log,
+    "/uuvtransport/scene": SceneUpdate,
 }
 
 LOG_LEVEL = {"info": Log.Level.INFO, "warning": Log.Level.WARNING, "error": Log.Level.ERROR}
@@ -355,6 +358,56 @@ class RunLog:
                 self._obstacle_cache[n] = chunk
             chunks.append(chunk[1])
         self._write_bytes("/uuvtransport/obstacles", t, b"".join(chunks))
+
+    def scene_setup(
+        self,
+        t: float,
+        *,
+        ellipsoids: Sequence[tuple[str, str, np.ndarray, tuple[float, float, float, float]]],
+        meshes: Sequence[
+            tuple[str, str, np.ndarray, np.ndarray, np.ndarray, tuple[float, float, float, float]]
+        ],
+    ) -> None:
+        """`/uuvtransport/scene` (foxglove.SceneUpdate): the bodies' shapes, once, for Foxglove's 3-D panel.
+
+        Args:
+            t: s.
+            ellipsoids: (frame_id, entity id, full sizes (3,) m, rgba) drawn at their frame's origin; the
+                frames are those of `/tf`, so Foxglove moves them with the logged poses.
+            meshes: (frame_id, entity id, position (3,) m in that frame, vertices (v, 3) m, faces (f, 3),
+                rgba): obstacle surfaces.
+        """
+        stamp = _stamp(t)
+        entities: list[dict[str, Any]] = []
+        for frame, eid, size, rgba in ellipsoids:
+            sx, sy, sz = (float(v) for v in size)
+            entities.append({
+                "timestamp": stamp, "frame_id": frame, "id": eid, "frame_locked": True,
+                "spheres": [{"pose": {"orientation": {"w": 1.0}}, "size": {"x": sx, "y": sy, "z": sz},
+                             "color": dict(zip("rgba", rgba, strict=True))}],
+            })  # fmt: skip
+        for frame, eid, pos, verts, faces, rgba in meshes:
+            entities.append({
+                "timestamp": stamp, "frame_id": frame, "id": eid, "frame_locked": True,
+                "triangles": [{"pose": {"position": _vec(np.asarray(pos, dtype=float)),
+                                        "orientation": {"w": 1.0}},
+                               "points": _vecs(np.asarray(verts, dtype=float)),
+                               "indices": np.asarray(faces, dtype=int).ravel().tolist(),
+                               "color": dict(zip("rgba", rgba, strict=True))}],
+            })  # fmt: skip
+        self._write("/uuvtransport/scene", t, SceneUpdate(entities=entities))
+
+    def scene_cables(self, t: float, *, tow: np.ndarray, hook: np.ndarray, rgba: np.ndarray) -> None:
+        """`/uuvtransport/scene`: the four cables as line segments, (4, 3) ends in m and (4, 4) colours."""
+        pts = np.empty((2 * len(tow), 3))
+        pts[0::2], pts[1::2] = tow, hook
+        colors = [dict(zip("rgba", c, strict=True)) for c in np.repeat(rgba, 2, axis=0).tolist()]
+        entity = {
+            "timestamp": _stamp(t), "frame_id": "world", "id": "cables", "frame_locked": False,
+            "lines": [{"type": LinePrimitive.Type.LINE_LIST, "pose": {"orientation": {"w": 1.0}},
+                       "thickness": 0.02, "points": _vecs(pts), "colors": colors}],
+        }  # fmt: skip
+        self._write("/uuvtransport/scene", t, SceneUpdate(entities=[entity]))
 
     def event(self, t: float, message: str, level: str = "info", name: str = "uuvtransport") -> None:
         """`/uuvtransport/events`: a `foxglove.Log` line."""

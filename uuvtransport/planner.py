@@ -68,6 +68,8 @@ __all__ = [
 ]
 
 _TINY = 1e-150  # floor for |r| before log: keeps |r|^(2e-1) finite for 0 < e < 1/2
+_FLIP_XY = np.array([1.0, -1.0])  # (n_y, n_x) -> (n_y, -n_x): eq. 21's tangent from the normal
+_MINUS_PLUS = np.array([[-1.0], [1.0]])  # eq. 19's signs of the normal and the tangential term
 
 
 class PlanningError(ValueError):
@@ -379,21 +381,64 @@ class ObstacleField:
         self.lam = np.array([o.lam for o in self.obstacles], dtype=float)
         self._c0 = np.array([o.center for o in self.obstacles], dtype=float).reshape(k, 3)
         self._lin_v = np.zeros((k, 3))
+        # Circular motions as (index, orbit x, orbit y, radius, phase at t = 0, rate): the radius and phase
+        # are computed once, exactly as `Circular._polar` does, so the centres are the same numbers.
+        self._circ: list[tuple[int, float, float, float, float, float]] = []
         self._other: list[int] = []
         for i, o in enumerate(self.obstacles):
-            if isinstance(o.motion, Linear):
-                self._lin_v[i] = o.motion.velocity_m_s
-            elif not isinstance(o.motion, Static):
+            m = o.motion
+            if isinstance(m, Linear):
+                self._lin_v[i] = m.velocity_m_s
+            elif isinstance(m, Circular):
+                r, ph = m._polar(np.asarray(o.center, dtype=float))
+                ox, oy = float(m.orbit_center[0]), float(m.orbit_center[1])
+                self._circ.append((i, ox, oy, r, ph, float(m.angular_rate_rad_s)))
+            elif not isinstance(m, Static):
                 self._other.append(i)
-        self.any_moving = bool(np.any(self._lin_v != 0.0) or self._other)
+        self.any_moving = bool(np.any(self._lin_v != 0.0) or self._circ or self._other)
         # Precomputed for the hot path (IFFPlanner._terms).
         self._w = 2.0 * self.expo
         self._inv_size = 1.0 / self.size if k else self.size
         self._w_over_size = self._w * self._inv_size
         self._wm1 = self._w - 1.0
+        # (2, K, 3): one exp gives both |r_i|^(2e_i) (Γ's terms) and |r_i|^(2e_i - 1) (∇Γ's).
+        self._w_pair = np.stack([self._w, self._wm1])
+        # (2, K): ρ0 and σ0 stacked, so both powers of eq. 19 come from one exp.
+        self._rs0 = np.stack([self.rho0, self.sigma0])
         self._eq = np.all(self.expo == self.expo[:, :1], axis=1) if k else np.zeros(0, bool)
         self._neq = np.flatnonzero(~self._eq)
+        self._w_neq = self._w[self._neq]
         self._w0 = self._w[:, 0].copy()
+
+    def _at(self, p: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """`evaluate`'s work at p (3,) for centres c (K, 3): rel, Γ, log Γ (floored), ∇Γ and the distance.
+
+        No errstate of its own: the callers hold one (entering it costs as much as several ufuncs).
+        """
+        rel = p - c
+        r = rel * self._inv_size
+        w = self._w
+        lar = np.log(np.maximum(np.abs(r), _TINY))
+        e = np.exp(self._w_pair * lar)  # e[0] = |r_i|^(2e_i), e[1] = |r_i|^(2e_i - 1)
+        terms = e[0]
+        gam = terms.sum(axis=1)
+        grad = self._w_over_size * e[1] * np.sign(r)
+        lg = np.log(np.maximum(gam, 1e-300))
+        # Centre-ray distance (see _ray_log_lambda): the first Newton step from u = 0 uses the terms
+        # already at hand and is exact for equal exponents (λ* = Γ^(-1/2e)); one more step for the
+        # others leaves |Γ(ray point) - 1| at ~1e-3 (the hot path only feeds it to eq. 22-23, whose
+        # exp(1 - 1/x) does not need more).
+        u = -lg * gam / np.maximum((w * terms).sum(axis=1), 1e-300)
+        j = self._neq
+        if j.size:
+            wj, uj = self._w_neq, u[j]
+            z = wj * (uj[:, None] + lar[j])
+            np.minimum(z, 700.0, out=z)
+            ez = np.exp(z)
+            sm = ez.sum(axis=1)
+            u[j] = uj - np.log(sm) * sm / (wj * ez).sum(axis=1)
+        ds = np.sqrt((rel * rel).sum(axis=1)) * (1.0 - np.exp(u))
+        return rel, gam, lg, grad, ds
 
     def evaluate(
         self, p: np.ndarray, t: float
@@ -401,42 +446,21 @@ class ObstacleField:
         """At one point p (3,) m and time t s, for every obstacle: centres (K, 3), rel = p - c (K, 3),
         Γ (K,) (eq. 12), ∇Γ (K, 3) (eq. 20) and the centre-ray surface distance (K,) m."""
         c = self.centers(t)
-        rel = p[None, :] - c
-        r = rel * self._inv_size
-        w = self._w
         with np.errstate(all="ignore"):
-            lar = np.log(np.maximum(np.abs(r), _TINY))
-            terms = np.exp(w * lar)  # |r_i|^(2e_i)
-            gam = terms[:, 0] + terms[:, 1] + terms[:, 2]
-            grad = self._w_over_size * np.exp(self._wm1 * lar) * np.sign(r)
-            lg = np.log(np.maximum(gam, 1e-300))
-            # Centre-ray distance (see _ray_log_lambda): the first Newton step from u = 0 uses the terms
-            # already at hand and is exact for equal exponents (λ* = Γ^(-1/2e)); one more step for the
-            # others leaves |Γ(ray point) - 1| at ~1e-3 (the hot path only feeds it to eq. 22-23, whose
-            # exp(1 - 1/x) does not need more).
-            wt = w * terms
-            u = -lg * gam / np.maximum(wt[:, 0] + wt[:, 1] + wt[:, 2], 1e-300)
-            if self._neq.size:
-                j = self._neq
-                wj, lj, uj = w[j], lar[j], u[j]
-                for _ in range(1):
-                    z = wj * (uj[:, None] + lj)
-                    np.minimum(z, 700.0, out=z)
-                    e = np.exp(z)
-                    sm = e[:, 0] + e[:, 1] + e[:, 2]
-                    we = wj * e
-                    uj = uj - np.log(sm) * sm / (we[:, 0] + we[:, 1] + we[:, 2])
-                u[j] = uj
-            lam = np.exp(u)
-        ds = np.sqrt(rel[:, 0] ** 2 + rel[:, 1] ** 2 + rel[:, 2] ** 2) * (1.0 - lam)
+            rel, gam, _, grad, ds = self._at(np.asarray(p, dtype=float), c)
         return c, rel, gam, grad, ds
 
     def __len__(self) -> int:
         return len(self.obstacles)
 
     def centers(self, t: float) -> np.ndarray:
-        """(K, 3) centres at time t, m (static and linear vectorised; others looped)."""
+        """(K, 3) centres at time t, m (static and linear vectorised; circular from cached polar
+        coordinates, as `Circular.position`; others looped)."""
         c = self._c0 + self._lin_v * t
+        for i, ox, oy, r, ph, w in self._circ:
+            a = ph + w * t
+            c[i, 0] = ox + r * math.cos(a)
+            c[i, 1] = oy + r * math.sin(a)
         for i in self._other:
             c[i] = self.obstacles[i].position(t)
         return c
@@ -444,6 +468,10 @@ class ObstacleField:
     def velocities(self, t: float) -> np.ndarray:
         """(K, 3) centre velocities at time t, m/s."""
         v = self._lin_v.copy()
+        for i, _, _, r, ph, w in self._circ:
+            a = ph + w * t
+            v[i, 0] = -r * w * math.sin(a)
+            v[i, 1] = r * w * math.cos(a)
         for i in self._other:
             v[i] = self.obstacles[i].velocity(t)
         return v
@@ -591,20 +619,35 @@ class IFFPlanner:
             )
 
     # -- the flow ---------------------------------------------------------
+    #
+    # The hot path (`step`, once per control tick): K is ~12, so every numpy call costs about the same
+    # whatever its size. The centres are computed once per evaluation and handed down, |p - p_g| once
+    # per step, and one errstate is held around the whole evaluation (entering one costs as much as
+    # several ufuncs); `_terms_at` and `_flow_at` hold none of their own.
 
     def _terms(self, p: np.ndarray, t: float) -> dict[str, np.ndarray]:
         """Per-obstacle quantities at p (3,), time t: everything eq. 18-27 need, (K,) or (K, 3)."""
+        dp = p - self.goal
+        with np.errstate(all="ignore"):
+            return self._terms_at(p, self.field.centers(t), math.sqrt(float(dp @ dp)))
+
+    def _terms_at(self, p: np.ndarray, c: np.ndarray, dg: float) -> dict[str, np.ndarray]:
+        """`_terms` for centres c (K, 3) and dg = |p - p_g|; the caller holds an errstate."""
         f = self.field
-        c, rel, gam, grad, ds = f.evaluate(p, t)
-        gn = np.sqrt((grad * grad).sum(axis=1))
-        n_hat = grad / np.maximum(gn, 1e-300)[:, None]
+        k = len(f)
+        rel, gam, lg, grad, ds = f._at(p, c)
+        # nt[0] = n̂ (eq. 20, normalised), nt[1] = t̂ (eq. 21): stacked, so eq. 19's two terms are summed
+        # with eq. 24's weights by one product in `_flow_at`.
+        nt = np.empty((2, k, 3))
+        n_hat = nt[0]
+        np.divide(grad, np.maximum(np.sqrt((grad * grad).sum(axis=1)), 1e-300)[:, None], out=n_hat)
         # eq. 21: t = (∂Γ/∂y, -∂Γ/∂x, 0), built from the unit normal (only its direction enters eq. 19).
-        tan = np.zeros_like(n_hat)
-        tan[:, 0] = n_hat[:, 1]
-        tan[:, 1] = -n_hat[:, 0]
-        tn = np.sqrt(tan[:, 0] ** 2 + tan[:, 1] ** 2)
+        tan = np.empty((k, 3))
+        np.multiply(n_hat[:, 1::-1], _FLIP_XY, out=tan[:, :2])
+        tan[:, 2] = 0.0
+        tn = np.sqrt((tan[:, :2] * tan[:, :2]).sum(axis=1))
         degenerate = tn < 1e-9
-        if np.any(degenerate):
+        if np.count_nonzero(degenerate):
             # Vertical normal: t = 0. Use the horizontal direction from the centre towards the goal
             # (or +x if the goal is on the axis), made orthogonal to n: deterministic.
             fb = self.goal[None, :] - c[degenerate]
@@ -615,45 +658,43 @@ class IFFPlanner:
             fb = fb - (fb * nd).sum(axis=1)[:, None] * nd
             tan[degenerate] = fb
             tn[degenerate] = np.linalg.norm(fb, axis=1)
-        t_hat = tan / np.maximum(tn, 1e-300)[:, None]
+        np.divide(tan, np.maximum(tn, 1e-300)[:, None], out=nt[1])
         # eq. 22-23: ρ, σ shrink as d(p, goal)·d(p, surface) falls below 1 m²; inside or at the goal → 0.
-        dp = p - self.goal
-        dg = math.sqrt(float(dp @ dp))
         x = dg * ds
-        lg = np.log(np.maximum(gam, 1e-300))
         # Guarded |Γ|^(-1/ρ) = exp(-log Γ / ρ): the exponent is capped at 0 (exp(-inf) = 0 is fine),
         # so it neither overflows nor gives a NaN; outside (Γ > 1) it lies in [0, 1]. Inside, eq. 19
         # would reverse the normal component (and turn an outward flow inward); the cap makes it 1
         # there, the value on the surface, so the flow is continuous across Γ = 1.
-        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-            fac = np.exp(1.0 - 1.0 / np.maximum(x, 1e-300))  # x <= 0 (inside, at the goal) -> 0
-            # Floor: eq. 22 sends ρ → 0 faster than log Γ → 0 as the surface is approached, which would
-            # switch the modulation off in a layer ~0.1 / d(p, goal) m thick next to the surface; with
-            # ρ ≥ floor · ρ0 the flow stays continuous and exactly tangent at Γ = 1.
-            fac = np.maximum(fac, self.reactivity_floor)
-            rho = f.rho0 * fac
-            sig = f.sigma0 * fac
-            inv_p = np.exp(np.minimum(-lg / rho, 0.0))
-            inv_q = np.exp(np.minimum(-lg / sig, 0.0))
+        # x <= 0 (inside, at the goal) -> 0.
+        # Floor: eq. 22 sends ρ → 0 faster than log Γ → 0 as the surface is approached, which would
+        # switch the modulation off in a layer ~0.1 / d(p, goal) m thick next to the surface; with
+        # ρ ≥ floor · ρ0 the flow stays continuous and exactly tangent at Γ = 1.
+        fac = np.maximum(np.exp(1.0 - 1.0 / np.maximum(x, 1e-300)), self.reactivity_floor)
+        rs = f._rs0 * fac  # (2, K): ρ, σ
+        inv = np.exp(np.minimum(-lg / rs, 0.0))  # (2, K): |Γ|^(-1/ρ), |Γ|^(-1/σ)
         # eq. 18 weights, with Γ - 1 floored so that touching obstacles do not give 0/0.
-        gm1 = np.maximum(gam - 1.0, 1e-12)
-        k = len(f)
+        g1 = gam - 1.0
+        gm1 = np.maximum(g1, 1e-12)
         if k == 1:
             w = np.ones(1)
         else:
-            m = gm1[:, None] / (gm1[:, None] + gm1[None, :])  # m[i, k] = (Γ_i-1)/((Γ_i-1)+(Γ_k-1))
-            np.fill_diagonal(m, 1.0)
+            m = gm1[:, None] / (gm1[:, None] + gm1)  # m[i, k] = (Γ_i-1)/((Γ_i-1)+(Γ_k-1))
+            m.flat[:: k + 1] = 1.0  # the diagonal
             w = m.prod(axis=0)
             w = w / w.sum()
         return {
-            "c": c, "gamma": gam, "ds": ds, "n_hat": n_hat, "t_hat": t_hat,
-            "inv_p": inv_p, "inv_q": inv_q, "w": w, "rho": rho, "sigma": sig, "dg": np.array(dg),
+            "c": c, "gamma": gam, "ds": ds, "n_hat": n_hat, "t_hat": nt[1],
+            "inv_p": inv[0], "inv_q": inv[1], "w": w, "rho": rs[0], "sigma": rs[1], "dg": np.array(dg),
+            "nt": nt, "inv": inv, "g1": g1,
         }  # fmt: skip
 
     def sink(self, p: np.ndarray) -> np.ndarray:
         """Initial flow u(p) = -C0 (p - p_g) / |p - p_g| (eq. 14), (3,) m/s; zero at the goal."""
         d = np.asarray(p, dtype=float) - self.goal
-        n = float(np.linalg.norm(d))
+        return self._sink_at(d, float(np.linalg.norm(d)))
+
+    def _sink_at(self, d: np.ndarray, n: float) -> np.ndarray:
+        """`sink` for d = p - p_g (3,) and n = |d|."""
         if n <= 0.0:
             return np.zeros(3)
         speed = self.speed
@@ -662,24 +703,35 @@ class IFFPlanner:
         return -speed * d / n
 
     def _flow_from(self, p: np.ndarray, t: float) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        u = self.sink(p)
-        if not len(self.field):
+        d = p - self.goal
+        with np.errstate(all="ignore"):
+            return self._flow_at(p, t, d, math.sqrt(float(d @ d)))
+
+    def _flow_at(
+        self, p: np.ndarray, t: float, d: np.ndarray, dg: float
+    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """ū at p (3,), time t, with d = p - p_g and dg = |d|, and `_terms`; the caller holds an errstate."""
+        u = self._sink_at(d, dg)
+        f = self.field
+        if not len(f):
             return u, {}
-        q = self._terms(p, t)
+        q = self._terms_at(p, f.centers(t), dg)
         w = q["w"]
-        if self.field.any_moving:
+        # eq. 19 applied to ur = u - v_obs, summed with eq. 24's weights:
+        # H̄ ur = ur + Σ_k ω_k (-|Γ_k|^(-1/ρ_k) n̂_k + |Γ_k|^(-1/σ_k) t̂_k)(n̂_k · ur).
+        if f.any_moving:
             # eq. 27: the obstacles' velocity, felt more as Γ → 1 (λ sets how early).
-            v_k = self.field.velocities(t)
-            a = w * np.exp(-np.maximum(q["gamma"] - 1.0, 0.0) / self.field.lam)
-            v_obs = (a[:, None] * v_k).sum(axis=0)
+            v_k = f.velocities(t)
+            a = w * np.exp(-np.maximum(q["g1"], 0.0) / f.lam)
+            v_obs = a @ v_k
             q["v_k"] = v_k
+            ur = u - v_obs
+            cf = q["inv"] * ((q["n_hat"] @ ur) * w) * _MINUS_PLUS
+            ubar = ur + cf.reshape(-1) @ q["nt"].reshape(-1, 3) + v_obs  # eq. 26
         else:
             v_obs = np.zeros(3)
-        ur = u - v_obs
-        nu = q["n_hat"] @ ur  # (K,) n̂_k · (u - v_obs)
-        # eq. 19 applied to ur, summed with eq. 24's weights: H̄ ur = Σ ω_k H_k ur.
-        corr = -q["n_hat"] * (nu * q["inv_p"])[:, None] + q["t_hat"] * (nu * q["inv_q"])[:, None]
-        ubar = ur + w @ corr + v_obs  # eq. 26
+            cf = q["inv"] * ((q["n_hat"] @ u) * w) * _MINUS_PLUS
+            ubar = u + cf.reshape(-1) @ q["nt"].reshape(-1, 3)
         q["v_obs"] = v_obs
         return ubar, q
 
@@ -710,15 +762,19 @@ class IFFPlanner:
     # -- the guarded step ---------------------------------------------------
 
     def _project_out(self, p: np.ndarray, t: float) -> np.ndarray | None:
-        """Move p (3,) out of any obstacle it is inside at time t along the centre ray; None if it cannot."""
+        """Move p (3,) out of any obstacle it is inside at time t along the centre ray; None if it cannot.
+
+        The caller holds an errstate (Γ of a far point may overflow to inf, which is harmless here).
+        """
         f = self.field
         for _ in range(4):
             c = f.centers(t)
-            rel = p[None, :] - c
-            gam, _ = _gamma_parts(rel, f.size, f.expo)
-            inside = np.flatnonzero(gam < 1.0 + 1e-9)
-            if inside.size == 0:
+            rel = p - c
+            gam = (np.abs(rel / f.size) ** f._w).sum(axis=1)  # Γ (eq. 12), as `_gamma_parts`
+            inside = gam < 1.0 + 1e-9
+            if not np.count_nonzero(inside):
                 return p
+            inside = np.flatnonzero(inside)
             k = int(inside[np.argmin(gam[inside])])
             if np.linalg.norm(rel[k]) <= 0.0:
                 return None
@@ -739,35 +795,48 @@ class IFFPlanner:
             (p_v at t + dt (3,) m, v_v (3,) m/s = the displacement / dt; zero at the goal).
         """
         p = np.asarray(p_v, dtype=float)
-        if float(np.linalg.norm(p - self.goal)) <= self.goal_tolerance_m:
+        d = p - self.goal
+        dx, dy, dz = d.tolist()
+        dg = math.sqrt(dx * dx + dy * dy + dz * dz)  # |p - p_g|, used throughout the step
+        if dg <= self.goal_tolerance_m:
             return p.copy(), np.zeros(3)
-        ubar, q = self._flow_from(p, t)
-        v = ubar * wait_factor(lag_m, self.lag_ref_m)
-        if q:
-            # Guard (1): inside the shell, scale the inward normal component (relative to each
-            # obstacle's own velocity) by ds / shell, so it vanishes at the surface.
-            near = np.flatnonzero(q["ds"] < self.guard_shell_m)
-            if near.size:
-                vk = q.get("v_k")
-                for k in near:
-                    nk = q["n_hat"][k]
-                    vrel = v - (vk[k] if vk is not None else 0.0)
-                    vn = float(nk @ vrel)
-                    if vn < 0.0:
-                        keep = max(0.0, float(q["ds"][k])) / self.guard_shell_m
-                        v = v - (1.0 - keep) * vn * nk
-        # Do not step past the goal: land on it.
-        dg = float(np.linalg.norm(self.goal - p))
-        sp = float(np.linalg.norm(v)) * dt
-        if sp > dg and sp > 0.0:
-            v = v * (dg / sp)
-        p_next = p + v * dt
-        if q:
-            # Guard (2): a step that still ends inside is projected back out along the centre ray.
-            pn = self._project_out(p_next, t + dt)
-            if pn is None:
-                return p.copy(), np.zeros(3)
-            p_next = pn
+        with np.errstate(all="ignore"):
+            ubar, q = self._flow_at(p, t, d, dg)
+            wf = wait_factor(lag_m, self.lag_ref_m)
+            # The 3-vector arithmetic below is done on Python floats: cheaper than numpy calls at this size.
+            vx, vy, vz = (ubar * wf).tolist()
+            if q:
+                # Guard (1): inside the shell, scale the inward normal component (relative to each
+                # obstacle's own velocity) by ds / shell, so it vanishes at the surface.
+                ds = q["ds"]
+                near = ds < self.guard_shell_m
+                if np.count_nonzero(near):
+                    vk = q.get("v_k")
+                    n_hat = q["n_hat"]
+                    for k in np.flatnonzero(near).tolist():
+                        nx, ny, nz = n_hat[k].tolist()
+                        if vk is not None:
+                            ox, oy, oz = vk[k].tolist()
+                            vn = nx * (vx - ox) + ny * (vy - oy) + nz * (vz - oz)
+                        else:
+                            vn = nx * vx + ny * vy + nz * vz
+                        if vn < 0.0:
+                            keep = max(0.0, float(ds[k])) / self.guard_shell_m
+                            s = (1.0 - keep) * vn
+                            vx, vy, vz = vx - s * nx, vy - s * ny, vz - s * nz
+            # Do not step past the goal: land on it.
+            sp = math.sqrt(vx * vx + vy * vy + vz * vz) * dt
+            if sp > dg and sp > 0.0:
+                r = dg / sp
+                vx, vy, vz = vx * r, vy * r, vz * r
+            px, py, pz = p.tolist()
+            p_next = np.array([px + vx * dt, py + vy * dt, pz + vz * dt])
+            if q:
+                # Guard (2): a step that still ends inside is projected back out along the centre ray.
+                pn = self._project_out(p_next, t + dt)
+                if pn is None:
+                    return p.copy(), np.zeros(3)
+                p_next = pn
         return p_next, (p_next - p) / dt
 
     # -- whole paths --------------------------------------------------------

@@ -27,7 +27,7 @@ from .controllers import N_VEHICLES, BaselinePD, Command, Controller, Measuremen
 from .events import Schedule, describe
 from .guidance import Guidance, formation_geometry
 from .log import RunLog
-from .scene import CHILD_MASS, GRAVITY, InitialState, Scene, build_scene
+from .scene import CHILD_MASS, GRAVITY, InitialState, Scene, build_scene, superquadric_mesh
 
 __all__ = [
     "STATUSES",
@@ -286,13 +286,9 @@ def run(
     limits = np.array([sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm])
     metrics = _Metrics(tolerance=sc.formation.tolerance_m, limits=limits)
     act = scene.actuators.ravel()
-    obstacle_names = [o.name for o in sc.obstacles]
-    obstacle_size = np.array([o.size_m for o in sc.obstacles], dtype=float).reshape(-1, 3)
-    obstacle_exp = np.array([o.exponents for o in sc.obstacles], dtype=float).reshape(-1, 3)
     moving = scene.obstacle_mocap >= 0
     any_moving = bool(moving.any())
     has_obstacles = bool(sc.obstacles)
-    tf_bodies = np.concatenate([scene.vehicle_bodies, [scene.payload_body]])
     rest_length = np.full(N_VEHICLES, sc.cable.length_m)
     broken = np.zeros(N_VEHICLES, dtype=bool)
     schedule = Schedule(sc, seed)
@@ -309,6 +305,7 @@ def run(
 
     out = Path(out_dir) if out_dir is not None else None
     log: RunLog | None = None
+    recorder: _Recorder | None = None
     mcap_tmp = None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -326,8 +323,9 @@ def run(
             "controller": sc.controller.kind if controller is None else type(ctrl).__name__,
             "duration_s": duration,
         }
-        frames = [f"uuv_{i + 1}" for i in range(N_VEHICLES)] + ["payload", "waypoint"]
-        log = RunLog(mcap_tmp, run_meta, scenario_to_toml(sc), frames)
+        log = RunLog(mcap_tmp, run_meta, scenario_to_toml(sc), _Recorder.frames(sc))
+        recorder = _Recorder(log, sc, scene, meas_of)
+        recorder.setup(0.0, guidance.obstacle_state(0.0)[0])
         log.event(0.0, f"run started: scenario {sc.name}, seed {seed}, controller {run_meta['controller']}")
 
     bar = None
@@ -383,28 +381,9 @@ def run(
                 if metrics.collisions:
                     status, reason = "collision", f"contact with an obstacle at t = {t:.2f} s"
                     break
-            if log is not None and tick % sc.log_every == 0:
+            if recorder is not None and tick % sc.log_every == 0:
                 centers, vels = guidance.obstacle_state(t) if has_obstacles else (None, None)
-                _log_tick(
-                    log,
-                    t,
-                    scene,
-                    data,
-                    meas_of,
-                    meas,
-                    ref,
-                    cmd,
-                    tension,
-                    rest_length,
-                    broken,
-                    force,
-                    tf_bodies,
-                    obstacle_names,
-                    centers,
-                    obstacle_size,
-                    obstacle_exp,
-                    vels,
-                )
+                recorder.tick(t, data, meas, ref, cmd, tension, rest_length, broken, force, centers, vels)
             if float(np.linalg.norm(meas.payload_pos - goal)) <= sc.planner.goal_tolerance_m:
                 status, reason = "reached_goal", f"payload within {sc.planner.goal_tolerance_m} m of the goal"
                 break
@@ -558,74 +537,130 @@ def _update_contacts(
         m.min_clearance = min(m.min_clearance, _clearance(model, data, scene))
 
 
-def _log_tick(
-    log: RunLog,
-    t: float,
-    scene: Scene,
-    data: mujoco.MjData,
-    meas_of: Measurer,
-    meas: Measurement,
-    ref: Reference,
-    cmd: Command,
-    tension: np.ndarray,
-    rest_length: np.ndarray,
-    broken: np.ndarray,
-    force: np.ndarray,
-    tf_bodies: np.ndarray,
-    obstacle_names: list[str],
-    centers: np.ndarray | None,
-    obstacle_size: np.ndarray,
-    obstacle_exp: np.ndarray,
-    vels: np.ndarray | None,
-) -> None:
-    pos = np.vstack([data.xpos[tf_bodies], ref.waypoint[None]])
-    quat = np.vstack([data.xquat[tf_bodies], [[1.0, 0.0, 0.0, 0.0]]])
-    log.tf(t, pos, quat)
-    log.state(
-        t,
-        hand=meas.hand_pos,
-        body=meas.body_pos,
-        payload=meas.payload_pos,
-        payload_velocity=meas.payload_vel,
-        waypoint=ref.waypoint,
-        waypoint_velocity=ref.waypoint_vel,
-        hand_velocity=meas.hand_vel,
-        pitch=meas.theta,
-        heading=meas.phi,
-        roll=meas_of.roll(data),
-        payload_swing_deg=_swing_deg(meas),
-        current=np.asarray(scene.model.opt.wind),
-    )
-    p = np.vstack([meas.hand_pos, meas.payload_pos[None]])
-    actual = np.linalg.norm(p[ref.edges[:, 0]] - p[ref.edges[:, 1]], axis=1)
-    log.formation(t, edges=ref.edges, desired=ref.d, actual=actual, scale=ref.scale)
-    log.cables(
-        t,
-        tension=tension,
-        length=data.ten_length[scene.cables],
-        taut=tension > SLACK_TENSION_N,
-        broken=broken,
-        rest_length=rest_length,
-    )
-    # The true disturbance on each vehicle: its cable's pull (tension along the cable, towards the hook)
-    # plus the random force; the controller's design model knows neither.
-    tow = data.site_xpos[scene.tow_sites]
-    hook = data.site_xpos[scene.hook_sites]
-    u = hook - tow
-    u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-9)
-    log.control(
-        t,
-        tau_bar=cmd.tau_bar,
-        tau_hand=cmd.tau_hand,
-        phi_hat=cmd.phi_hat,
-        w_hat_norm=cmd.w_hat_norm,
-        disturbance_estimate=cmd.disturbance_estimate,
-        disturbance_true=tension[:, None] * u + force,
-    )
-    if obstacle_names and centers is not None and vels is not None:
-        log.obstacles(
-            t, names=obstacle_names, center=centers, size=obstacle_size, exponents=obstacle_exp, velocity=vels
+class _Recorder:
+    """Writes the contract's topics at each log tick, from the tick's measurement and reference.
+
+    Holds what does not change during a run (ids, names, sizes), so a log tick only formats
+    and writes.
+    """
+
+    def __init__(self, log: RunLog, sc: Scenario, scene: Scene, meas_of: Measurer) -> None:
+        self.log, self.scene, self.meas_of = log, scene, meas_of
+        self.tf_bodies = np.concatenate([scene.vehicle_bodies, [scene.payload_body]])
+        self.names = [o.name for o in sc.obstacles]
+        self.size = np.array([o.size_m for o in sc.obstacles], dtype=float).reshape(-1, 3)
+        self.exponents = np.array([o.exponents for o in sc.obstacles], dtype=float).reshape(-1, 3)
+        self.moving = scene.obstacle_mocap >= 0
+        # cables coloured blue (no load) to red (four times their share of the payload's weight)
+        self.tension_scale = max(4.0 * abs(sc.payload.net_weight_n) / N_VEHICLES, 1.0)
+
+    @staticmethod
+    def frames(sc: Scenario) -> list[str]:
+        """/tf child frames: the vehicles, the payload, the waypoint, then each moving obstacle."""
+        return (
+            [f"uuv_{i + 1}" for i in range(N_VEHICLES)]
+            + ["payload", "waypoint"]
+            + [f"obstacle/{o.name}" for o in sc.obstacles if o.motion != "static"]
         )
+
+    def setup(self, t: float, centers: np.ndarray) -> None:
+        """The scene's shapes for Foxglove (foxglove.SceneUpdate), once."""
+        m = self.scene.model
+        hull = 2 * m.geom_size[self.scene.collision_geoms]
+        ellipsoids = [
+            (f"uuv_{i + 1}", f"uuv_{i + 1}", hull[i], (0.95, 0.75, 0.1, 1.0)) for i in range(N_VEHICLES)
+        ]
+        ellipsoids.append(("payload", "payload", hull[N_VEHICLES], (0.85, 0.25, 0.2, 1.0)))
+        meshes = []
+        for k, name in enumerate(self.names):
+            verts, faces = superquadric_mesh(self.size[k], self.exponents[k], n_lat=12, n_lon=24)
+            if self.moving[k]:
+                meshes.append(
+                    (
+                        f"obstacle/{name}",
+                        f"obstacle/{name}",
+                        np.zeros(3),
+                        verts,
+                        faces,
+                        (0.55, 0.35, 0.6, 0.8),
+                    )
+                )
+            else:
+                meshes.append(("world", f"obstacle/{name}", centers[k], verts, faces, (0.45, 0.5, 0.55, 0.8)))
+        self.log.scene_setup(t, ellipsoids=ellipsoids, meshes=meshes)
+
+    def tick(
+        self,
+        t: float,
+        data: mujoco.MjData,
+        meas: Measurement,
+        ref: Reference,
+        cmd: Command,
+        tension: np.ndarray,
+        rest_length: np.ndarray,
+        broken: np.ndarray,
+        force: np.ndarray,
+        centers: np.ndarray | None,
+        vels: np.ndarray | None,
+    ) -> None:
+        log, scene = self.log, self.scene
+        pos = [data.xpos[self.tf_bodies], ref.waypoint[None]]
+        quat = [data.xquat[self.tf_bodies], [[1.0, 0.0, 0.0, 0.0]]]
+        if centers is not None and self.moving.any():
+            pos.append(centers[self.moving])
+            quat.append(np.tile([1.0, 0.0, 0.0, 0.0], (int(self.moving.sum()), 1)))
+        log.tf(t, np.vstack(pos), np.vstack(quat))
+        log.state(
+            t,
+            hand=meas.hand_pos,
+            body=meas.body_pos,
+            payload=meas.payload_pos,
+            payload_velocity=meas.payload_vel,
+            waypoint=ref.waypoint,
+            waypoint_velocity=ref.waypoint_vel,
+            hand_velocity=meas.hand_vel,
+            pitch=meas.theta,
+            heading=meas.phi,
+            roll=self.meas_of.roll(data),
+            payload_swing_deg=_swing_deg(meas),
+            current=np.asarray(scene.model.opt.wind),
+        )
+        p = np.vstack([meas.hand_pos, meas.payload_pos[None]])
+        actual = np.linalg.norm(p[ref.edges[:, 0]] - p[ref.edges[:, 1]], axis=1)
+        log.formation(t, edges=ref.edges, desired=ref.d, actual=actual, scale=ref.scale)
+        taut = tension > SLACK_TENSION_N
+        log.cables(
+            t,
+            tension=tension,
+            length=data.ten_length[scene.cables],
+            taut=taut,
+            broken=broken,
+            rest_length=rest_length,
+        )
+        # The true disturbance on each vehicle: its cable's pull (tension along the cable, towards the
+        # hook) plus the random force; the controller's design model knows neither.
+        tow = data.site_xpos[scene.tow_sites]
+        hook = data.site_xpos[scene.hook_sites]
+        u = hook - tow
+        u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-9)
+        log.control(
+            t,
+            tau_bar=cmd.tau_bar,
+            tau_hand=cmd.tau_hand,
+            phi_hat=cmd.phi_hat,
+            w_hat_norm=cmd.w_hat_norm,
+            disturbance_estimate=cmd.disturbance_estimate,
+            disturbance_true=tension[:, None] * u + force,
+        )
+        if self.names and centers is not None and vels is not None:
+            log.obstacles(
+                t, names=self.names, center=centers, size=self.size, exponents=self.exponents, velocity=vels
+            )
+        x = np.clip(tension / self.tension_scale, 0.0, 1.0)
+        rgba = np.stack([x, 0.2 * np.ones_like(x), 1.0 - x, np.ones_like(x)], axis=1)
+        rgba[~taut] = (0.6, 0.6, 0.6, 0.6)
+        rgba[broken] = (1.0, 0.0, 0.0, 0.3)
+        log.scene_cables(t, tow=tow, hook=hook, rgba=rgba)
 
 
 def _summary(
