@@ -155,6 +155,9 @@ class Cable:
         2000.0, "N", "Tension above which a cable is overloaded.", lo=0.0, lo_open=True, hi=1e7
     )
     breaks_on_overload: bool = _f(True, "", "Whether an overloaded cable breaks (else it is only counted).")
+    tension_threshold_n: float = _f(
+        100.0, "N", "Tension counted as high in the metrics (time above threshold).", lo=0.0, hi=1e7
+    )
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ from .controllers import N_VEHICLES, BaselinePD, Command, Controller, Measuremen
 from .events import Schedule, describe
 from .guidance import Guidance, formation_geometry
 from .log import RunLog
+from .metrics import reconfiguring, recovery_times, settling, tension_metrics
 from .scene import CHILD_MASS, GRAVITY, InitialState, Scene, build_scene, superquadric_mesh
 
 __all__ = [
@@ -185,7 +186,6 @@ class _Metrics:
     limits: np.ndarray
     times: list[float] = field(default_factory=list)
     max_err: list[float] = field(default_factory=list)
-    last_violation_t: float = 0.0
     sq_err_sum: float = 0.0
     sq_err_n: int = 0
     max_tension: float = 0.0
@@ -198,6 +198,10 @@ class _Metrics:
     in_contact: bool = False
     overloads: int = 0
     breaks: list[dict[str, Any]] = field(default_factory=list)
+    peaks: list[np.ndarray] = field(default_factory=list)  # per tick, the largest tension within it
+    tauts: list[np.ndarray] = field(default_factory=list)
+    scales: list[float] = field(default_factory=list)
+    events: list[dict[str, Any]] = field(default_factory=list)
 
 
 def _clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> float:
@@ -355,6 +359,7 @@ def run(
             if schedule.active:
                 st = schedule.at(t)
                 for e in schedule.fired(t):
+                    metrics.events.append({"type": e.type, "time_s": t, "vehicle": e.vehicle or None})
                     if log:
                         log.event(t, describe(e), "warning")
                     if e.type == "cable_break" and not broken[e.vehicle - 1]:
@@ -402,6 +407,7 @@ def run(
             else:
                 mujoco.mj_step(model, data, nstep=sc.substeps)
                 peak[:] = data.sensordata[sens]
+            metrics.peaks.append(peak.copy())
             # A bad acceleration makes MuJoCo reset the state silently; NaN or runaway speeds mean the same.
             vmax = float(np.abs(data.qvel).max())
             if data.warning[badqacc].number > warn0 or not math.isfinite(vmax) or vmax > _RUNAWAY_SPEED:
@@ -474,8 +480,6 @@ def _update_metrics(
     m.max_err.append(emax)
     m.sq_err_sum += float(err @ err)
     m.sq_err_n += err.size
-    if emax >= m.tolerance:
-        m.last_violation_t = t
     tmax = float(tension.max())
     if tmax > m.max_tension:
         m.max_tension = tmax
@@ -489,6 +493,8 @@ def _update_metrics(
             if log:
                 log.event(t, f"cable_{i + 1} taut again (tension {tension[i]:.1f} N)")
     m.taut = taut
+    m.tauts.append(taut)
+    m.scales.append(ref.scale)
     m.max_swing = max(m.max_swing, _swing_deg(meas))
     u = cmd.tau_bar / m.limits
     m.effort += float((u * u).sum()) * dt
@@ -676,11 +682,21 @@ def _summary(
 ) -> dict[str, Any]:
     times = np.asarray(m.times)
     errs = np.asarray(m.max_err)
-    settled = bool(errs.size) and bool(errs[-1] < m.tolerance)
-    settling = float(m.last_violation_t) if settled else None
-    after = errs[times > settling] if settling is not None else np.array([])
+    settle, err_after = settling(times, errs, m.tolerance) if times.size else (None, None)
     node = data.site_xpos[scene.node_site]
     clearance = m.min_clearance if math.isfinite(m.min_clearance) else None
+    n = min(len(m.peaks), len(times))  # the last tick may end before its physics step
+    reconfig = reconfiguring(times, np.asarray(m.scales)) if times.size else np.zeros(0, bool)
+    settle_rc, err_rc = settling(times, errs, m.tolerance, exclude=reconfig) if times.size else (None, None)
+    cables = (
+        tension_metrics(
+            times[:n], np.asarray(m.peaks[:n]), np.asarray(m.tauts[:n]), sc.cable.tension_threshold_n
+        )
+        if n > 1
+        else []
+    )
+    recov = recovery_times(times, errs, m.tolerance, [e["time_s"] for e in m.events]) if times.size else []
+    events = [{**e, "recovery_time_s": r} for e, r in zip(m.events, recov, strict=True)]
     return {
         "status": status,
         "reason": reason,
@@ -691,8 +707,8 @@ def _summary(
         "wall_time_s": wall,
         "steps": int(round(data.time / sc.sim.timestep_s)),
         "realtime_factor": float(data.time) / wall if wall > 0 else None,
-        "settling_time_s": settling,
-        "max_abs_edge_error_after_settling_m": float(after.max()) if after.size else None,
+        "settling_time_s": settle,
+        "max_abs_edge_error_after_settling_m": err_after,
         "rms_edge_error_m": math.sqrt(m.sq_err_sum / m.sq_err_n) if m.sq_err_n else None,
         "final_goal_distance_m": float(np.linalg.norm(node - goal)),
         "min_obstacle_clearance_m": clearance,
@@ -703,4 +719,9 @@ def _summary(
         "control_effort": m.effort,
         "cable_overloads": m.overloads,
         "cable_breaks": m.breaks,
+        "settling_time_outside_reconfig_s": settle_rc,
+        "max_abs_edge_error_outside_reconfig_m": err_rc,
+        "reconfiguration_time_s": float(reconfig.sum() * (times[1] - times[0])) if times.size > 1 else 0.0,
+        "cables": cables,
+        "events": events,
     }
