@@ -15,7 +15,6 @@ from uuvtransport.controllers import (
     Reference,
     VehicleDesign,
 )
-from uuvtransport.formation import rigidity_matrix
 
 __all__ = [
     "PaperGains",
@@ -35,36 +34,31 @@ __all__ = [
 
 
 # Index tables for `_frames`: base = (cθ, sθ, cφ, sφ, θ̇, φ̇, 1/(L c̃θ), icd, 1, 0), indices 0..9.
-# F rows e1, e2, e3: (cθcφ, cθsφ, sθ), (-sθcφ, -sθsφ, cθ), (-sφ, cφ, 0).
-_F_SIGN = np.array([1.0, 1.0, 1.0, -1.0, -1.0, 1.0, -1.0, 1.0, 0.0])[:, None]
-_F_A = np.array([0, 0, 1, 1, 1, 0, 3, 2, 9])
-_F_B = np.array([2, 3, 8, 2, 3, 8, 8, 8, 9])
-# SΩ + Ṡ, row-major: [0, θ̇, φ̇cθ], [-θ̇/L, 0, -φ̇sθ/L], [-φ̇cθ/(L c̃θ), φ̇sθ/(L c̃θ), icd]
-# (the signs and 1/L factors are applied at run time).
-_SO_A = np.array([9, 4, 5, 4, 9, 5, 5, 5, 7])
-_SO_B = np.array([9, 8, 0, 8, 9, 1, 0, 1, 8])
-_SO_C = np.array([9, 8, 8, 8, 9, 8, 6, 6, 8])
-# S = diag(1, 1/L, 1/(L c̃θ)) per row of F (1/L applied at run time).
-_S_A = np.array([8, 8, 6])
-
+# Every entry of F, SΩ + Ṡ and S is ± (a 1/L factor) × a product of three of these, so all 21 are made by
+# one gather and two products. Rows 0-8: F row-major, rows e1, e2, e3 = (cθcφ, cθsφ, sθ),
+# (-sθcφ, -sθsφ, cθ), (-sφ, cφ, 0). Rows 9-17: SΩ + Ṡ row-major, [0, θ̇, φ̇cθ],
+# [-θ̇/L, 0, -φ̇sθ/L], [-φ̇cθ/(L c̃θ), φ̇sθ/(L c̃θ), icd]. Rows 18-20: S = diag(1, 1/L, 1/(L c̃θ)).
+# (The signs and 1/L factors are in `_coefficients`.)
+_FRAME_IDX = np.array(
+    [
+        [0, 0, 1, 1, 1, 0, 3, 2, 9] + [9, 4, 5, 4, 9, 5, 5, 5, 7] + [8, 8, 6],
+        [2, 3, 8, 2, 3, 8, 8, 8, 9] + [9, 8, 0, 8, 9, 1, 0, 1, 8] + [8, 8, 8],
+        [8, 8, 8, 8, 8, 8, 8, 8, 8] + [9, 8, 8, 8, 9, 8, 6, 6, 8] + [8, 8, 8],
+    ]
+)
 
 
 @functools.lru_cache(maxsize=8)
-def _coefficients(L: float) -> tuple[np.ndarray, np.ndarray]:
-    """The signs and 1/L factors of SΩ + Ṡ and of S for `_frames` (cached: L is fixed per vehicle design)."""
+def _coefficients(L: float) -> np.ndarray:
+    """(21, 1) signs and 1/L factors of F, SΩ + Ṡ and S for `_frames` (cached: L is fixed per design)."""
     il = 1.0 / L
-    return (
-        np.array([[0.0], [1.0], [1.0], [-il], [0.0], [-il], [-1.0], [1.0], [1.0]]),
-        np.array([[1.0], [il], [1.0]]),
-    )
-
-
-@functools.lru_cache(maxsize=8)
-def _ones_zeros(k: int) -> tuple[np.ndarray, np.ndarray]:
-    """Read-only arrays of k ones and k zeros for `_frames`."""
-    one, zero = np.ones(k), np.zeros(k)
-    one.flags.writeable = zero.flags.writeable = False
-    return one, zero
+    c = np.array(
+        [1.0, 1.0, 1.0, -1.0, -1.0, 1.0, -1.0, 1.0, 0.0]
+        + [0.0, 1.0, 1.0, -il, 0.0, -il, -1.0, 1.0, 1.0]
+        + [1.0, il, 1.0]
+    )[:, None]
+    c.flags.writeable = False
+    return c
 
 
 @dataclass(frozen=True)
@@ -167,23 +161,32 @@ def _frames(
     skew Ω = [[0, θ̇, φ̇ cθ], [-θ̇, 0, -φ̇ sθ], [-φ̇ cθ, φ̇ sθ, 0]] (from ė1, ė2, ė3 above),
     so J̇ = (S Ω + Ṡ) F with Ṡ = diag(0, 0, d(1/c̃θ)/dt / L).
     """
-    # Every entry of F, SΩ + Ṡ and S is ± a product of a few of the per-vehicle scalars in `base`, so each
-    # matrix is built by one gather and a product instead of nine separate array expressions (the hot path).
-    ang = np.array([theta, phi])
-    ct, cp = np.cos(ang)
-    st, sp = np.sin(ang)
+    # Every entry of F, SΩ + Ṡ and S is ± a product of a few of the per-vehicle scalars in `base`, so all
+    # three are built by one gather and two products instead of ~20 separate array expressions (the hot
+    # path: at k = 4 each numpy call costs ~1 µs whatever its size).
+    k = theta.shape[0]
+    base = np.empty((10, k))
+    ang = base[0:4:2]  # rows cθ, cφ, then sθ, sφ
+    ang[0], ang[1] = theta, phi
+    np.sin(ang, out=base[1:4:2])
+    np.cos(ang, out=ang)
+    ct, st = base[0], base[1]
+    base[4], base[5] = theta_dot, phi_dot
+    base[8], base[9] = 1.0, 0.0
     ok = np.abs(ct) >= cos_floor
-    c = np.where(ok, ct, np.copysign(cos_floor, ct))
-    inv_lc = 1.0 / (L * c)
     # d(1/c̃θ)/dt / L = sθ θ̇ / (L cθ²), zero where the floor holds c̃θ constant
-    icd = np.where(ok, st * theta_dot * inv_lc / c, 0.0)
-    one, zero = _ones_zeros(ct.shape[0])
-    base = np.array([ct, st, cp, sp, theta_dot, phi_dot, inv_lc, icd, one, zero])
-    F = (_F_SIGN * base[_F_A] * base[_F_B]).T.reshape(-1, 3, 3)
-    so_coef, s_coef = _coefficients(float(L))
-    SO = (so_coef * base[_SO_A] * base[_SO_B] * base[_SO_C]).T.reshape(-1, 3, 3)
-    Jd = SO @ F
-    J = F * (s_coef * base[_S_A]).T.reshape(-1, 3, 1)
+    if np.count_nonzero(ok) == k:  # no floor active (the usual case): two np.where saved
+        np.divide(1.0, L * ct, out=base[6])
+        np.divide(st * theta_dot * base[6], ct, out=base[7])
+    else:
+        c = np.where(ok, ct, np.copysign(cos_floor, ct))
+        np.divide(1.0, L * c, out=base[6])
+        base[7] = np.where(ok, st * theta_dot * base[6] / c, 0.0)
+    g = base[_FRAME_IDX]  # (3, 21, k)
+    e = (_coefficients(float(L)) * g[0] * g[1] * g[2]).T  # (k, 21)
+    F = e[:, 0:9].reshape(k, 3, 3)
+    Jd = e[:, 9:18].reshape(k, 3, 3) @ F
+    J = F * e[:, 18:21, None]
     return F, Jd, J, ct
 
 
@@ -259,11 +262,33 @@ def solve_pseudo_inverse(R: np.ndarray, x: np.ndarray, rcond: float = 1e-8) -> t
     G = R @ R.T
     if G.shape[0] == 0:
         return np.zeros(R.shape[1]), False
+    y, degenerate = _solve_gram(G, x, rcond)
+    return R.T @ y, degenerate
+
+
+def _solve_gram(G: np.ndarray, x: np.ndarray, rcond: float) -> tuple[np.ndarray, bool]:
+    """(R Rᵀ)⁻¹ x for the Gram matrix G = R Rᵀ (m, m), m ≥ 1, flagged and damped as `solve_pseudo_inverse`.
+
+    A cheap certificate first (eigvalsh costs as much as the rest of the solve): G is positive
+    semi-definite, so λ_max ≤ tr G and λ_min ≥ 1 / |G⁻¹|_F; 1 / |G⁻¹|_F > rcond · tr G therefore proves
+    λ_min > rcond · λ_max, i.e. "not degenerate", the decision the eigenvalues would give. Only when the
+    certificate fails (near degenerate, or G singular) are the eigenvalues computed and the decision taken
+    exactly as before.
+    """
+    try:
+        Gi = np.linalg.inv(G)
+    except np.linalg.LinAlgError:
+        Gi = None
+    if Gi is not None:
+        gi = Gi.reshape(-1)
+        bound = rcond * max(float(G.trace()), 1e-300)
+        if float(gi @ gi) * (bound * bound) < 1.0:  # |G⁻¹|_F < 1 / (rcond tr G); NaN and inf fail
+            return Gi @ x, False
     lam = np.linalg.eigvalsh(G)
     degenerate = bool(lam[0] <= rcond * max(lam[-1], 1e-300))
     if degenerate:
         G = G + (rcond * max(lam[-1], 1.0)) * np.eye(G.shape[0])
-    return R.T @ np.linalg.solve(G, x), degenerate
+    return np.linalg.solve(G, x), degenerate
 
 
 def reference_velocity(
@@ -295,9 +320,16 @@ def reference_velocity(
         v_f (n, 3) m/s, z (m,) m², R (m, 3n) m, the edge lengths |p_i - p_j| (m,) m, and whether
         R Rᵀ was degenerate.
     """
-    R = rigidity_matrix(p, edges)
-    diff = p[edges[:, 0]] - p[edges[:, 1]]
-    dist2 = np.einsum("ij,ij->i", diff, diff)
+    e0, e1 = edges[:, 0], edges[:, 1]
+    diff = p[e0] - p[e1]
+    # R(p) as `rigidity_matrix` builds it (the same numbers), from the edge vectors already at hand
+    m, n = edges.shape[0], p.shape[0]
+    R3 = np.zeros((m, n, 3))
+    rows = np.arange(m)
+    R3[rows, e0] = diff
+    R3[rows, e1] = -diff
+    R = R3.reshape(m, 3 * n)
+    dist2 = (diff * diff).sum(axis=1)
     z = dist2 - d * d
     y, degenerate = solve_pseudo_inverse(R, d * d_dot - k_v * z)
     v_d = waypoint_vel + k_m * (waypoint - p[leader])
@@ -518,6 +550,7 @@ class AdaptiveNNLaw:
         self.inv_lv = 1.0 / float(nn_speed_scale_mps)
         self.L = float(design.hand_offset_m)
         self.limits = design.limits
+        self._neg_limits = -np.asarray(design.limits, dtype=float)
         self.vf_dot = DirtyDerivative(vf_filter_tau_s)
         self.reset(seed)
 
@@ -604,7 +637,9 @@ class AdaptiveNNLaw:
             chi[:, 4:7] = v[rows] * self.inv_lv
             chi[:, 7:10] = vt * self.inv_lv
             # clipped: the sigmoid is flat beyond ±50 anyway, and exp must not overflow on a diverging state
-            psi = 1.0 / (1.0 + np.exp(-np.clip((chi[:, None, :] @ self.V)[:, 0, :], -50.0, 50.0)))
+            # (np.minimum/np.maximum: np.clip's Python wrapper costs several µs at this size)
+            pre = (chi[:, None, :] @ self.V)[:, 0, :]
+            psi = 1.0 / (1.0 + np.exp(-np.minimum(np.maximum(pre, -50.0), 50.0)))
             tau_w_hat = (psi[:, None, :] @ self.w_hat)[:, 0, :]
         else:
             psi = None
@@ -620,13 +655,13 @@ class AdaptiveNNLaw:
         tb[:, 1] *= self.L
         tb[:, 2] *= self.L * ct
         guard = np.abs(theta) > self.pitch_guard
-        if guard.any():
+        if np.count_nonzero(guard):
             restore = (
                 -self.pitch_kp * (theta - np.copysign(self.pitch_guard, theta)) - self.pitch_kd * eta[:, 1]
             )
             pitch = np.where(theta > 0.0, np.minimum(tb[:, 1], restore), np.maximum(tb[:, 1], restore))
             tb[:, 1] = np.where(guard, pitch, tb[:, 1])
-        clipped = np.clip(tb, -self.limits, self.limits)
+        clipped = np.minimum(np.maximum(tb, self._neg_limits), self.limits)  # as np.clip, cheaper
         saturated = guard | (clipped != tb).any(axis=1)
         if enabled is not None:
             clipped[~enabled] = 0.0

@@ -35,8 +35,16 @@ from .planner import (
 )
 
 _WIDTH_PERIOD_S = 0.25  # s, how often the scaler re-measures the free width ahead
+_HULL_RADIUS_M = 0.08  # uuv.xml: the hull's radius
 
-__all__ = ["planner_obstacle", "formation_geometry", "formation_radius", "Guidance", "plan_offline"]
+__all__ = [
+    "planner_obstacle",
+    "reach_down",
+    "formation_geometry",
+    "formation_radius",
+    "Guidance",
+    "plan_offline",
+]
 
 
 def planner_obstacle(o: ObstacleConfig) -> Obstacle:
@@ -59,6 +67,33 @@ def planner_obstacle(o: ObstacleConfig) -> Obstacle:
         rho0=o.rho0,
         sigma0=o.sigma0,
         lam=o.reaction_lambda,
+        motion=motion,
+    )
+
+
+def reach_down(o: Obstacle, depth_m: float) -> Obstacle:
+    """The obstacle stretched downwards by depth_m: its bottom lowered, its top kept.
+
+    The planner and the scaler plan for the payload node, while the vehicles fly up to `depth_m`
+    above it; an obstacle the node would pass under at less than that height would meet the
+    vehicles. Stretching each obstacle down (centre lowered by depth/2, c grown by depth/2) keeps
+    the node that much further below, and lets the scaler's rays at the node's height see it.
+    """
+    if depth_m <= 0:
+        return o
+    shift = np.array([0.0, 0.0, -0.5 * depth_m])
+    motion = o.motion
+    if isinstance(motion, PiecewiseLinear):
+        motion = PiecewiseLinear(motion.times_s, tuple(tuple(np.asarray(p) + shift) for p in motion.points))
+    a, b, c = o.size
+    return Obstacle(
+        name=o.name,
+        center=tuple(np.asarray(o.center) + shift),
+        size=(a, b, c + 0.5 * depth_m),
+        exponents=o.exponents,
+        rho0=o.rho0,
+        sigma0=o.sigma0,
+        lam=o.lam,
         motion=motion,
     )
 
@@ -98,10 +133,13 @@ class Guidance:
     def __init__(self, sc: Scenario) -> None:
         self.geometry = formation_geometry(sc)
         obstacles = tuple(planner_obstacle(o) for o in sc.obstacles)
+        # the vehicles ride above the node: at most the square's height at the smallest scale, plus a hull
+        depth = self.geometry.height(sc.formation.scale_min) + _HULL_RADIUS_M
+        planning = tuple(reach_down(o, depth) for o in obstacles)
         p = sc.planner
         self.planner = IFFPlanner(
             goal=np.asarray(p.goal_m, dtype=float),
-            obstacles=obstacles,
+            obstacles=planning,
             speed_m_s=p.speed_m_s,
             goal_tolerance_m=min(0.05, p.goal_tolerance_m),
             formation_radius_m=formation_radius(sc, self.geometry),
@@ -112,7 +150,7 @@ class Guidance:
         self.planner.check_start(np.asarray(p.start_m, dtype=float), 0.0)
         self.scaler = FormationScaler(
             self.geometry,
-            obstacles,
+            planning,
             margin_m=p.margin_m,
             s_min=sc.formation.scale_min,
             max_rate_per_s=sc.formation.scale_rate_max,

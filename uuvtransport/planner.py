@@ -401,8 +401,8 @@ class ObstacleField:
         self._inv_size = 1.0 / self.size if k else self.size
         self._w_over_size = self._w * self._inv_size
         self._wm1 = self._w - 1.0
-        # (2, K, 3): one exp gives both |r_i|^(2e_i) (Γ's terms) and |r_i|^(2e_i - 1) (∇Γ's).
-        self._w_pair = np.stack([self._w, self._wm1])
+        # (2, K, 3): one exp gives both |r_i|^(2e_i - 1) (∇Γ's terms) and |r_i|^(2e_i) (Γ's).
+        self._w_pair = np.stack([self._wm1, self._w])
         # (2, K): ρ0 and σ0 stacked, so both powers of eq. 19 come from one exp.
         self._rs0 = np.stack([self.rho0, self.sigma0])
         self._eq = np.all(self.expo == self.expo[:, :1], axis=1) if k else np.zeros(0, bool)
@@ -410,25 +410,33 @@ class ObstacleField:
         self._w_neq = self._w[self._neq]
         self._w0 = self._w[:, 0].copy()
 
-    def _at(self, p: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """`evaluate`'s work at p (3,) for centres c (K, 3): rel, Γ, log Γ (floored), ∇Γ and the distance.
+    def _at(
+        self, p: np.ndarray, c: np.ndarray, gt: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """`evaluate`'s work at p (3,) for centres c (K, 3): rel (K, 3), Γ (K,), log Γ (floored, (K,)),
+        ∇Γ (K, 3) and the centre-ray distance (K,). ∇Γ is written into `gt` (K, 3) when given.
 
         No errstate of its own: the callers hold one (entering it costs as much as several ufuncs).
         """
+        k = c.shape[0]
         rel = p - c
         r = rel * self._inv_size
-        w = self._w
         lar = np.log(np.maximum(np.abs(r), _TINY))
-        e = np.exp(self._w_pair * lar)  # e[0] = |r_i|^(2e_i), e[1] = |r_i|^(2e_i - 1)
-        terms = e[0]
-        gam = terms.sum(axis=1)
-        grad = self._w_over_size * e[1] * np.sign(r)
+        # One exp and one row sum serve several quantities (the hot path: each numpy call costs ~1 µs
+        # at this size whatever it does): buf = |r_i|^(2e_i - 1), |r_i|^(2e_i), 2e_i |r_i|^(2e_i), rel_i².
+        buf = np.empty((4, k, 3))
+        np.exp(self._w_pair * lar, out=buf[:2])
+        np.multiply(self._w, buf[1], out=buf[2])
+        np.multiply(rel, rel, out=buf[3])
+        s = buf[1:].sum(axis=2)  # (3, K): Γ, Σ 2e_i |r_i|^(2e_i), |rel|²
+        gam = s[0]
+        grad = np.multiply(self._w_over_size * buf[0], np.sign(r), out=gt)
         lg = np.log(np.maximum(gam, 1e-300))
         # Centre-ray distance (see _ray_log_lambda): the first Newton step from u = 0 uses the terms
         # already at hand and is exact for equal exponents (λ* = Γ^(-1/2e)); one more step for the
         # others leaves |Γ(ray point) - 1| at ~1e-3 (the hot path only feeds it to eq. 22-23, whose
         # exp(1 - 1/x) does not need more).
-        u = -lg * gam / np.maximum((w * terms).sum(axis=1), 1e-300)
+        u = -lg * gam / np.maximum(s[1], 1e-300)
         j = self._neq
         if j.size:
             wj, uj = self._w_neq, u[j]
@@ -437,7 +445,7 @@ class ObstacleField:
             ez = np.exp(z)
             sm = ez.sum(axis=1)
             u[j] = uj - np.log(sm) * sm / (wj * ez).sum(axis=1)
-        ds = np.sqrt((rel * rel).sum(axis=1)) * (1.0 - np.exp(u))
+        ds = np.sqrt(s[2]) * (1.0 - np.exp(u))
         return rel, gam, lg, grad, ds
 
     def evaluate(
@@ -629,24 +637,37 @@ class IFFPlanner:
         """Per-obstacle quantities at p (3,), time t: everything eq. 18-27 need, (K,) or (K, 3)."""
         dp = p - self.goal
         with np.errstate(all="ignore"):
-            return self._terms_at(p, self.field.centers(t), math.sqrt(float(dp @ dp)))
+            q = self._terms_at(p, self.field.centers(t), math.sqrt(float(dp @ dp)))
+        gt, sc = q["gt"], q["sc"]
+        q["n_hat"] = gt[0] / q["gnf"][:, None]
+        q["t_hat"] = gt[1] * sc[1][:, None]
+        return q
 
     def _terms_at(self, p: np.ndarray, c: np.ndarray, dg: float) -> dict[str, np.ndarray]:
-        """`_terms` for centres c (K, 3) and dg = |p - p_g|; the caller holds an errstate."""
+        """`_terms` for centres c (K, 3) and dg = |p - p_g|, less n̂ and t̂; the caller holds an errstate.
+
+        n̂ and t̂ are left unnormalised (the hot path needs them only summed): gt[0] = ∇Γ and
+        gt[1] = eq. 21's tangent (∂Γ/∂y, -∂Γ/∂x, 0) (or the fallback below), with
+        n̂ = gt[0] / gnf and t̂ = gt[1] · sc[1]; sc[0] = -1 / gnf carries eq. 19's minus sign.
+        """
         f = self.field
         k = len(f)
-        rel, gam, lg, grad, ds = f._at(p, c)
-        # nt[0] = n̂ (eq. 20, normalised), nt[1] = t̂ (eq. 21): stacked, so eq. 19's two terms are summed
-        # with eq. 24's weights by one product in `_flow_at`.
-        nt = np.empty((2, k, 3))
-        n_hat = nt[0]
-        np.divide(grad, np.maximum(np.sqrt((grad * grad).sum(axis=1)), 1e-300)[:, None], out=n_hat)
-        # eq. 21: t = (∂Γ/∂y, -∂Γ/∂x, 0), built from the unit normal (only its direction enters eq. 19).
-        tan = np.empty((k, 3))
-        np.multiply(n_hat[:, 1::-1], _FLIP_XY, out=tan[:, :2])
+        gt = np.empty((2, k, 3))
+        rel, gam, lg, grad, ds = f._at(p, c, gt[0])
+        # eq. 21: t = (∂Γ/∂y, -∂Γ/∂x, 0), taken from ∇Γ (only its direction enters eq. 19).
+        tan = gt[1]
+        np.multiply(grad[:, 1::-1], _FLIP_XY, out=tan[:, :2])
         tan[:, 2] = 0.0
-        tn = np.sqrt((tan[:, :2] * tan[:, :2]).sum(axis=1))
+        sq = grad * grad
+        nn = np.empty((2, k))
+        np.add(sq[:, 0], sq[:, 1], out=nn[1])
+        np.add(nn[1], sq[:, 2], out=nn[0])
+        np.sqrt(nn, out=nn)  # |∇Γ|, |t|
+        sc = np.empty((2, k))
+        gnf = np.maximum(nn[0], 1e-300, out=sc[0])
+        tn = nn[1] / gnf  # |t| of the unit normal's tangent
         degenerate = tn < 1e-9
+        np.multiply(gnf, np.maximum(tn, 1e-300), out=sc[1])
         if np.count_nonzero(degenerate):
             # Vertical normal: t = 0. Use the horizontal direction from the centre towards the goal
             # (or +x if the goal is on the axis), made orthogonal to n: deterministic.
@@ -654,11 +675,12 @@ class IFFPlanner:
             fb[:, 2] = 0.0
             fbn = np.linalg.norm(fb, axis=1)
             fb[fbn < 1e-9] = (1.0, 0.0, 0.0)
-            nd = n_hat[degenerate]
+            nd = grad[degenerate] / gnf[degenerate][:, None]
             fb = fb - (fb * nd).sum(axis=1)[:, None] * nd
             tan[degenerate] = fb
-            tn[degenerate] = np.linalg.norm(fb, axis=1)
-        np.divide(tan, np.maximum(tn, 1e-300)[:, None], out=nt[1])
+            sc[1][degenerate] = np.maximum(np.linalg.norm(fb, axis=1), 1e-300)
+        gnf = gnf.copy()
+        np.divide(_MINUS_PLUS, sc, out=sc)  # -1 / |∇Γ|, 1 / |t|
         # eq. 22-23: ρ, σ shrink as d(p, goal)·d(p, surface) falls below 1 m²; inside or at the goal → 0.
         x = dg * ds
         # Guarded |Γ|^(-1/ρ) = exp(-log Γ / ρ): the exponent is capped at 0 (exp(-inf) = 0 is fine),
@@ -683,9 +705,9 @@ class IFFPlanner:
             w = m.prod(axis=0)
             w = w / w.sum()
         return {
-            "c": c, "gamma": gam, "ds": ds, "n_hat": n_hat, "t_hat": nt[1],
+            "c": c, "gamma": gam, "ds": ds, "gt": gt, "gnf": gnf, "sc": sc,
             "inv_p": inv[0], "inv_q": inv[1], "w": w, "rho": rs[0], "sigma": rs[1], "dg": np.array(dg),
-            "nt": nt, "inv": inv, "g1": g1,
+            "inv": inv, "g1": g1,
         }  # fmt: skip
 
     def sink(self, p: np.ndarray) -> np.ndarray:
@@ -719,19 +741,24 @@ class IFFPlanner:
         w = q["w"]
         # eq. 19 applied to ur = u - v_obs, summed with eq. 24's weights:
         # H̄ ur = ur + Σ_k ω_k (-|Γ_k|^(-1/ρ_k) n̂_k + |Γ_k|^(-1/σ_k) t̂_k)(n̂_k · ur).
-        if f.any_moving:
+        moving = f.any_moving
+        if moving:
             # eq. 27: the obstacles' velocity, felt more as Γ → 1 (λ sets how early).
             v_k = f.velocities(t)
             a = w * np.exp(-np.maximum(q["g1"], 0.0) / f.lam)
             v_obs = a @ v_k
             q["v_k"] = v_k
             ur = u - v_obs
-            cf = q["inv"] * ((q["n_hat"] @ ur) * w) * _MINUS_PLUS
-            ubar = ur + cf.reshape(-1) @ q["nt"].reshape(-1, 3) + v_obs  # eq. 26
         else:
             v_obs = np.zeros(3)
-            cf = q["inv"] * ((q["n_hat"] @ u) * w) * _MINUS_PLUS
-            ubar = u + cf.reshape(-1) @ q["nt"].reshape(-1, 3)
+            ur = u
+        gt = q["gt"]
+        # ω_k (n̂_k · ur) = ω_k (∇Γ_k · ur) / |∇Γ_k|; the coefficients of gt[0] and gt[1] then carry
+        # -|Γ_k|^(-1/ρ_k) / |∇Γ_k| and |Γ_k|^(-1/σ_k) / |t_k| (sc, inv: see `_terms_at`).
+        cf = q["inv"] * q["sc"] * ((gt[0] @ ur) * (w / q["gnf"]))
+        ubar = ur + cf.reshape(-1) @ gt.reshape(-1, 3)
+        if moving:
+            ubar = ubar + v_obs  # eq. 26
         q["v_obs"] = v_obs
         return ubar, q
 
@@ -812,9 +839,11 @@ class IFFPlanner:
                 near = ds < self.guard_shell_m
                 if np.count_nonzero(near):
                     vk = q.get("v_k")
-                    n_hat = q["n_hat"]
+                    grad, gnf = q["gt"][0], q["gnf"]
                     for k in np.flatnonzero(near).tolist():
-                        nx, ny, nz = n_hat[k].tolist()
+                        gk = float(gnf[k])
+                        gx, gy, gz = grad[k].tolist()
+                        nx, ny, nz = gx / gk, gy / gk, gz / gk  # n̂_k
                         if vk is not None:
                             ox, oy, oz = vk[k].tolist()
                             vn = nx * (vx - ox) + ny * (vy - oy) + nz * (vz - oz)
