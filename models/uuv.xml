@@ -35,16 +35,16 @@
         <geom contype="2" conaffinity="3" group="3" density="0"/>
       </default>
       <site group="4" size="0.02"/>
-      <!-- Limits: surge 40 N, pitch and yaw 6 N·m (see README, "Vehicle"). -->
+      <!-- Limits: surge 40 N, pitch 15 N·m, yaw 10 N·m (see README, "The model"). -->
       <default class="surge">
         <general ctrlrange="-40 40" gear="1 0 0 0 0 0"/>
       </default>
       <default class="pitch">
         <!-- pitch about the body -y axis is nose up for positive torque -->
-        <general ctrlrange="-6 6" gear="0 0 0 0 -1 0"/>
+        <general ctrlrange="-15 15" gear="0 0 0 0 -1 0"/>
       </default>
       <default class="yaw">
-        <general ctrlrange="-6 6" gear="0 0 0 0 0 1"/>
+        <general ctrlrange="-10 10" gear="0 0 0 0 0 1"/>
       </default>
     </default>
   </default>

@@ -74,6 +74,7 @@ class PaperGains:
         s: S = s·I, the NN weight metric (eq. 50).
         phi_hat0: initial value of every entry of ϕ̂.
         w_hat0: initial value of every entry of Ŵ.
+        k_o: orientation gain, 1/s: an addition to eq. 48, 0 in the paper (see `reference_velocity`).
     """
 
     k_a: float = 5.0
@@ -84,6 +85,7 @@ class PaperGains:
     s: float = 1.0
     phi_hat0: float = 0.0
     w_hat0: float = 0.0
+    k_o: float = 0.0
 
 
 def design_phi(design: VehicleDesign) -> np.ndarray:
@@ -301,12 +303,22 @@ def reference_velocity(
     leader: int,
     k_v: float,
     k_m: float,
+    shape: np.ndarray | None = None,
+    k_o: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
     """The fictitious hand velocity v_f of eq. 47-48 for all nodes.
 
     z_ij = |p_i - p_j|² - d_ij², dv_ij = d_ij ḋ_ij,
     v_d = 1_n ⊗ (v_v + k_m (p_v - p_leader))            (eq. 48)
     v_f = R⁺(p) (-k_v z + dv) + v_d                      (eq. 47)
+
+    Orientation (an addition, k_o = 0 gives the paper's law): distances fix the formation's
+    shape but not its orientation, and a rotation of the whole framework about the leader is a
+    trivial motion that eq. 47-48 never corrects (R maps it to zero). In the idealised plant
+    nothing excites it; with cables and drag the square slowly tilts until vehicles must pitch
+    far to hold it. With k_o > 0 every node also gets k_o (p_leader + p*_i - p_i), the offset of
+    its desired place relative to the measured leader: near the desired shape that offset is a
+    rigid rotation, which it turns back, while translation stays with e_v.
 
     Args:
         p: (n, 3) node positions, m.
@@ -333,7 +345,10 @@ def reference_velocity(
     z = dist2 - d * d
     y, degenerate = solve_pseudo_inverse(R, d * d_dot - k_v * z)
     v_d = waypoint_vel + k_m * (waypoint - p[leader])
-    return y.reshape(p.shape) + v_d, z, R, np.sqrt(dist2), degenerate
+    v_f = y.reshape(p.shape) + v_d
+    if shape is not None and k_o > 0.0:
+        v_f += k_o * (p[leader] + shape - p)
+    return v_f, z, R, np.sqrt(dist2), degenerate
 
 
 class DirtyDerivative:
@@ -580,6 +595,7 @@ class AdaptiveNNLaw:
         d_dot: np.ndarray,
         dt: float,
         enabled: np.ndarray | None = None,
+        shape: np.ndarray | None = None,
     ) -> LawOutput:
         """One control tick.
 
@@ -591,6 +607,7 @@ class AdaptiveNNLaw:
             edges: (m, 2) node pairs; d, d_dot: (m,) lengths (m) and rates (m/s).
             dt: tick length, s (integrates ϕ̂, Ŵ and the v̇_f filter).
             enabled: (k,) bool for the actuated nodes, or None for all.
+            shape: (n, 3) desired node positions relative to the leader, m (used when gains.k_o > 0).
 
         Returns:
             The tick's `LawOutput`.
@@ -618,7 +635,7 @@ class AdaptiveNNLaw:
 
         # eq. 47-48, 39
         v_f, z, R, dist, degenerate = reference_velocity(
-            p, edges, d, d_dot, waypoint, waypoint_vel, self.leader, g.k_v, g.k_m
+            p, edges, d, d_dot, waypoint, waypoint_vel, self.leader, g.k_v, g.k_m, shape, g.k_o
         )
         v_f_dot = self.vf_dot.update(v_f, dt)
         v_tilde = v - v_f
@@ -775,6 +792,7 @@ class AdaptiveNNController:
             ref.d_dot,
             dt,
             None if active.all() else active,
+            ref.shape,
         )
         self.last = out
         w = self.law.w_hat

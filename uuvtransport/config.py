@@ -113,8 +113,15 @@ class Vehicle:
     max_surge_n: float = _f(
         40.0, "N", "Surge force limit (actuator ctrlrange).", lo=0.0, lo_open=True, hi=1000.0
     )
-    max_pitch_nm: float = _f(6.0, "N·m", "Pitch torque limit.", lo=0.0, lo_open=True, hi=500.0)
-    max_yaw_nm: float = _f(6.0, "N·m", "Yaw torque limit.", lo=0.0, lo_open=True, hi=500.0)
+    max_pitch_nm: float = _f(
+        15.0,
+        "N·m",
+        "Pitch torque limit (it must beat the cables' pull at the bow: 0.5 m × tension).",
+        lo=0.0,
+        lo_open=True,
+        hi=500.0,
+    )
+    max_yaw_nm: float = _f(10.0, "N·m", "Yaw torque limit.", lo=0.0, lo_open=True, hi=500.0)
     max_pitch_deg: float = _f(
         60.0, "deg", "Pitch the controllers keep away from (J singular at 90°).", lo=5.0, hi=85.0
     )
@@ -223,7 +230,17 @@ class Controller:
     k_v: float = _f(1.0, "", "k_v of eq. 47.", lo=0.0, hi=1e4)
     k_m: float = _f(0.5, "", "k_m of eq. 48.", lo=0.0, hi=1e4)
     k_c: float = _f(1.0, "", "k_c of eq. 50.", lo=0.0, hi=1e4)
+    k_o: float = _f(
+        0.0,
+        "1/s",
+        "Orientation keeping, an addition to eq. 48 (0: the paper's law); see adaptive_nn.",
+        lo=0.0,
+        hi=100.0,
+    )
     adapt_gain: float = _f(10.0, "", "Λ = this × I (eq. 49).", lo=0.0, hi=1e6)
+    adapt_leak: float = _f(
+        0.0, "1/s", "σ-modification -σ ϕ̂ added to eq. 49 (0: the paper's law).", lo=0.0, hi=100.0
+    )
     nn_gain: float = _f(
         1.0, "", "S⁻¹ = this × I, the NN learning rate (eq. 50).", lo=0.0, lo_open=True, hi=1e6
     )

@@ -61,8 +61,8 @@ class VehicleDesign:
     )
     hand_offset_m: float = 0.5
     max_surge_n: float = 40.0
-    max_pitch_nm: float = 6.0
-    max_yaw_nm: float = 6.0
+    max_pitch_nm: float = 15.0
+    max_yaw_nm: float = 10.0
     max_pitch_rad: float = float(np.deg2rad(60.0))
 
     @property

@@ -88,8 +88,12 @@ def make_controller(sc: Scenario) -> Controller:
 
     c = sc.controller
     # Λ = adapt_gain · I (eq. 49); S⁻¹ = nn_gain · I (eq. 50), so S = I / nn_gain
-    gains = PaperGains(k_a=c.k_a, k_v=c.k_v, k_m=c.k_m, k_c=c.k_c, lam=c.adapt_gain, s=1.0 / c.nn_gain)
-    return AdaptiveNNController(design, gains, use_nn=kind != "paper_no_nn", adapt=kind != "paper_no_adapt")
+    gains = PaperGains(
+        k_a=c.k_a, k_v=c.k_v, k_m=c.k_m, k_c=c.k_c, lam=c.adapt_gain, s=1.0 / c.nn_gain, k_o=c.k_o
+    )
+    return AdaptiveNNController(
+        design, gains, use_nn=kind != "paper_no_nn", adapt=kind != "paper_no_adapt", phi_leak=c.adapt_leak
+    )
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
