@@ -31,8 +31,11 @@ def _inputs(n_states: int, seed: int) -> tuple[list[Measurement], Reference]:
     meas = []
     for _ in range(n_states):
         plant = IdealisedPlant(
-            VehicleDesign(), SHAPE + rng.uniform(-0.5, 0.5, (5, 3)), rng.uniform(-0.5, 0.5, 5),
-            rng.uniform(-np.pi, np.pi, 5), rng.normal(0.0, 0.3, (5, 3)),
+            VehicleDesign(),
+            SHAPE + rng.uniform(-0.5, 0.5, (5, 3)),
+            rng.uniform(-0.5, 0.5, 5),
+            rng.uniform(-np.pi, np.pi, 5),
+            rng.normal(0.0, 0.3, (5, 3)),
         )
         meas.append(plant.measurement())
     return meas, ref

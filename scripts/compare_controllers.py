@@ -22,6 +22,8 @@ SCENARIOS = ["single_lift", "double_lift", "dense_disturbance", "dynamic_obstacl
 KINDS = ["paper", "baseline", "paper_no_nn", "paper_no_adapt"]
 COLUMNS = [
     ("status", "status", "{}"),
+    ("formation_time_s", "formed (s)", "{:.1f}"),
+    ("fraction_out_of_tolerance", "out of tol. after (%)", "{:.1%}"),
     ("settling_time_outside_reconfig_s", "settling (s)", "{:.1f}"),
     ("max_abs_edge_error_outside_reconfig_m", "max abs(e) after settling (m)", "{:.3f}"),
     ("rms_edge_error_m", "RMS e (m)", "{:.3f}"),
@@ -47,7 +49,7 @@ def _one(job: tuple[str, str, str]) -> dict[str, Any]:
 
 
 def _cell(value: Any, fmt: str) -> str:
-    return "n/a" if value is None else fmt.format(value)
+    return "n/a" if value is None else fmt.format(value).replace("%", " %")
 
 
 def table_markdown(rows: list[dict[str, Any]]) -> str:

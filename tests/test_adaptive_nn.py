@@ -55,8 +55,13 @@ def _random_states(rng: np.random.Generator, k: int) -> tuple[np.ndarray, ...]:
 
 @settings(max_examples=200, deadline=None)
 @given(
-    theta=angles, phi=headings, v=small, wt=small, wp=small,
-    mu=st.tuples(small, small, small), mu_dot=st.tuples(small, small, small),
+    theta=angles,
+    phi=headings,
+    v=small,
+    wt=small,
+    wp=small,
+    mu=st.tuples(small, small, small),
+    mu_dot=st.tuples(small, small, small),
 )
 def test_regressor_reproduces_hand_point_dynamics(theta, phi, v, wt, wp, mu, mu_dot) -> None:
     """Y ϕ == M μ̇ + C μ + D ṗ (eq. 7-9) for the design's true ϕ."""
@@ -210,8 +215,17 @@ def _idealised_run(
     for i in range(int(round(duration / dt))):
         t = i * dt
         out = law.step(
-            plant.hand_pos, plant.hand_vel, plant.theta, plant.phi, plant.eta, WAYPOINT_VEL * t, WAYPOINT_VEL,
-            EDGES, D, np.zeros(9), dt,
+            plant.hand_pos,
+            plant.hand_vel,
+            plant.theta,
+            plant.phi,
+            plant.eta,
+            WAYPOINT_VEL * t,
+            WAYPOINT_VEL,
+            EDGES,
+            D,
+            np.zeros(9),
+            dt,
         )
         M, _, _ = hand_dynamics(plant.theta, plant.phi, plant.eta, design, law.cos_floor)
         # eq. 43 with the true ϕ (known here) and W = 0 (no disturbance), so W̃ = -Ŵ
@@ -227,8 +241,14 @@ def _idealised_run(
         max_bar = max(max_bar, float((np.abs(out.tau_bar) / design.limits).max()))
         plant.step(out.tau_bar, dt)
     return {
-        "settle": settle, "lyap": np.array(lyap), "track": np.array(track), "err": np.array(errs),
-        "max_bar": max_bar, "phi_hat": law.phi_hat.copy(), "w_hat": law.w_hat.copy(), "sat": np.array(sat),
+        "settle": settle,
+        "lyap": np.array(lyap),
+        "track": np.array(track),
+        "err": np.array(errs),
+        "max_bar": max_bar,
+        "phi_hat": law.phi_hat.copy(),
+        "w_hat": law.w_hat.copy(),
+        "sat": np.array(sat),
     }
 
 
@@ -285,8 +305,13 @@ def test_ablations_run_and_stay_finite(use_nn: bool, adapt: bool) -> None:
 def _reference(active: np.ndarray | None = None) -> Reference:
     kw = {} if active is None else {"active": active}
     return Reference(
-        waypoint=np.zeros(3), waypoint_vel=WAYPOINT_VEL, edges=EDGES, d=D, d_dot=np.zeros(9),
-        shape=SHAPE - SHAPE[4], **kw,
+        waypoint=np.zeros(3),
+        waypoint_vel=WAYPOINT_VEL,
+        edges=EDGES,
+        d=D,
+        d_dot=np.zeros(9),
+        shape=SHAPE - SHAPE[4],
+        **kw,
     )
 
 
@@ -295,7 +320,10 @@ def _measurement(
 ) -> Measurement:
     th = rng.uniform(-0.5, 0.5, 5) if theta is None else np.concatenate([theta, [0.0]])
     plant = IdealisedPlant(
-        DESIGN, SHAPE + rng.uniform(-offset, offset, (5, 3)), th, rng.uniform(-np.pi, np.pi, 5),
+        DESIGN,
+        SHAPE + rng.uniform(-offset, offset, (5, 3)),
+        th,
+        rng.uniform(-np.pi, np.pi, 5),
         rng.normal(0.0, 1.0, (5, 3)),
     )
     return plant.measurement()

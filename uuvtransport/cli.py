@@ -168,6 +168,12 @@ def _planner_obstacles(sc):  # noqa: ANN001, ANN202 - small adapter
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `uuvtransport` console script."""
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["regression"]:
+        # the suite has its own options (uuvtransport.regression); hand them over whole
+        from .regression import main as regression_main
+
+        return int(regression_main(argv[1:]))
     parser = _Parser(prog="uuvtransport", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -210,6 +216,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("mcap")
     p.add_argument("-o", "--output", required=True)
     p.set_defaults(func=_cmd_plot)
+
+    sub.add_parser("regression", help="the cable-tension regression suite (see uuvtransport regression -h)")
 
     p = sub.add_parser("plan", help="draw the planned path among the obstacles (PNG)")
     p.add_argument("scenario")

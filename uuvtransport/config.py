@@ -218,7 +218,11 @@ class Planner:
 
 @dataclass(frozen=True)
 class Controller:
-    """Formation controller selection and gains (method.md §3, §4; paper Sec. 5)."""
+    """Formation controller selection and gains (method.md §3, §4; paper Sec. 5).
+
+    The defaults are tuned for the simulated vehicle (README, "Controller"); the paper's own values
+    are k_a = 5, k_v = 1, adapt_leak = 0.
+    """
 
     kind: str = _f(
         "baseline",
@@ -226,8 +230,8 @@ class Controller:
         "'paper', 'baseline' (PD), 'paper_no_nn', 'paper_no_adapt'.",
         choices=("paper", "baseline", "paper_no_nn", "paper_no_adapt"),
     )
-    k_a: float = _f(5.0, "", "k_a of eq. 46.", lo=0.0, hi=1e4)
-    k_v: float = _f(1.0, "", "k_v of eq. 47.", lo=0.0, hi=1e4)
+    k_a: float = _f(10.0, "N·s/m", "k_a of eq. 46 (the paper: 5).", lo=0.0, hi=1e4)
+    k_v: float = _f(2.0, "", "k_v of eq. 47 (the paper: 1).", lo=0.0, hi=1e4)
     k_m: float = _f(0.5, "", "k_m of eq. 48.", lo=0.0, hi=1e4)
     k_c: float = _f(1.0, "", "k_c of eq. 50.", lo=0.0, hi=1e4)
     k_o: float = _f(
@@ -239,7 +243,7 @@ class Controller:
     )
     adapt_gain: float = _f(10.0, "", "Λ = this × I (eq. 49).", lo=0.0, hi=1e6)
     adapt_leak: float = _f(
-        0.0, "1/s", "σ-modification -σ ϕ̂ added to eq. 49 (0: the paper's law).", lo=0.0, hi=100.0
+        0.3, "1/s", "σ-modification -σ ϕ̂ added to eq. 49 (the paper: 0).", lo=0.0, hi=100.0
     )
     nn_gain: float = _f(
         1.0, "", "S⁻¹ = this × I, the NN learning rate (eq. 50).", lo=0.0, lo_open=True, hi=1e6

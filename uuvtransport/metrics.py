@@ -16,6 +16,7 @@ __all__ = [
     "RECOVERY_HOLD_S",
     "RECONFIG_GRACE_S",
     "settling",
+    "formation_time",
     "tension_metrics",
     "recovery_times",
     "reconfiguring",
@@ -50,6 +51,32 @@ def settling(
     ts = float(tt[above[-1] + 1]) if above.size else float(tt[0])
     after = ee[tt >= ts]
     return ts, float(after.max()) if after.size else None
+
+
+def formation_time(
+    t: np.ndarray, max_err: np.ndarray, tolerance: float, exclude: np.ndarray | None = None
+) -> tuple[float | None, float | None, float | None]:
+    """When the formation first forms, and how long it is out of tolerance afterwards.
+
+    Args:
+        t: (T,) s, uniformly spaced.
+        max_err: (T,) largest |e_ij| per tick, m.
+        tolerance: m.
+        exclude: (T,) bool, ticks that do not count (planned reconfigurations), or None.
+
+    Returns:
+        (first time every |e_ij| < tolerance s, time out of tolerance after it s, that time as a
+        fraction of the counted time after it); (None, None, None) if it never forms.
+    """
+    ok = max_err < tolerance
+    if not ok.any() or len(t) < 2:
+        return None, None, None
+    k0 = int(np.argmax(ok))
+    dt = float(t[1] - t[0])
+    counted = np.ones(len(t) - k0, dtype=bool) if exclude is None else ~exclude[k0:]
+    out = (~ok[k0:]) & counted
+    n = int(counted.sum())
+    return float(t[k0]), float(out.sum() * dt), float(out.sum() / n) if n else 0.0
 
 
 def reconfiguring(t: np.ndarray, scale: np.ndarray, grace_s: float = RECONFIG_GRACE_S) -> np.ndarray:

@@ -27,7 +27,7 @@ from .controllers import N_VEHICLES, BaselinePD, Command, Controller, Measuremen
 from .events import Schedule, describe
 from .guidance import Guidance, formation_geometry
 from .log import RunLog
-from .metrics import reconfiguring, recovery_times, settling, tension_metrics
+from .metrics import formation_time, reconfiguring, recovery_times, settling, tension_metrics
 from .scene import CHILD_MASS, GRAVITY, InitialState, Scene, build_scene, superquadric_mesh
 
 __all__ = [
@@ -188,8 +188,7 @@ class _Metrics:
 
     tolerance: float
     limits: np.ndarray
-    times: list[float] = field(default_factory=list)
-    max_err: list[float] = field(default_factory=list)
+    n_ticks: int
     sq_err_sum: float = 0.0
     sq_err_n: int = 0
     max_tension: float = 0.0
@@ -202,9 +201,22 @@ class _Metrics:
     in_contact: bool = False
     overloads: int = 0
     breaks: list[dict[str, Any]] = field(default_factory=list)
-    peaks: list[np.ndarray] = field(default_factory=list)  # per tick, the largest tension within it
-    tauts: list[np.ndarray] = field(default_factory=list)
-    scales: list[float] = field(default_factory=list)
+    # Per-tick history, preallocated once (an hour at 20 Hz is ~5 MB): appending to lists grew memory
+    # by ~30 MB per simulated hour in the soak run.
+    k: int = 0  # ticks recorded
+    n_peaks: int = 0
+    times: np.ndarray = field(init=False)
+    max_err: np.ndarray = field(init=False)
+    peaks: np.ndarray = field(init=False)  # (n, 4) the largest tension within each tick, N
+    tauts: np.ndarray = field(init=False)
+    scales: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        n = self.n_ticks
+        self.times, self.max_err, self.scales = np.zeros(n), np.zeros(n), np.ones(n)
+        self.peaks = np.zeros((n, N_VEHICLES))
+        self.tauts = np.zeros((n, N_VEHICLES), dtype=bool)
+
     events: list[dict[str, Any]] = field(default_factory=list)
 
 
@@ -292,7 +304,7 @@ def run(
     n_ticks = int(math.ceil(duration / dt_ctrl - 1e-9))
     goal = np.asarray(sc.planner.goal_m, dtype=float)
     limits = np.array([sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm])
-    metrics = _Metrics(tolerance=sc.formation.tolerance_m, limits=limits)
+    metrics = _Metrics(tolerance=sc.formation.tolerance_m, limits=limits, n_ticks=n_ticks)
     act = scene.actuators.ravel()
     moving = scene.obstacle_mocap >= 0
     any_moving = bool(moving.any())
@@ -411,7 +423,8 @@ def run(
             else:
                 mujoco.mj_step(model, data, nstep=sc.substeps)
                 peak[:] = data.sensordata[sens]
-            metrics.peaks.append(peak.copy())
+            metrics.peaks[metrics.n_peaks] = peak
+            metrics.n_peaks += 1
             # A bad acceleration makes MuJoCo reset the state silently; NaN or runaway speeds mean the same.
             vmax = float(np.abs(data.qvel).max())
             if data.warning[badqacc].number > warn0 or not math.isfinite(vmax) or vmax > _RUNAWAY_SPEED:
@@ -480,8 +493,9 @@ def _update_metrics(
     diff = p[ref.edges[:, 0]] - p[ref.edges[:, 1]]
     err = np.sqrt((diff * diff).sum(axis=1)) - ref.d
     emax = float(np.abs(err).max())
-    m.times.append(t)
-    m.max_err.append(emax)
+    k = m.k
+    m.times[k] = t
+    m.max_err[k] = emax
     m.sq_err_sum += float(err @ err)
     m.sq_err_n += err.size
     tmax = float(tension.max())
@@ -497,8 +511,9 @@ def _update_metrics(
             if log:
                 log.event(t, f"cable_{i + 1} taut again (tension {tension[i]:.1f} N)")
     m.taut = taut
-    m.tauts.append(taut)
-    m.scales.append(ref.scale)
+    m.tauts[k] = taut
+    m.scales[k] = ref.scale
+    m.k = k + 1
     m.max_swing = max(m.max_swing, _swing_deg(meas))
     u = cmd.tau_bar / m.limits
     m.effort += float((u * u).sum()) * dt
@@ -684,20 +699,19 @@ def _summary(
     goal: np.ndarray,
     scene: Scene,
 ) -> dict[str, Any]:
-    times = np.asarray(m.times)
-    errs = np.asarray(m.max_err)
+    times = m.times[: m.k]
+    errs = m.max_err[: m.k]
     settle, err_after = settling(times, errs, m.tolerance) if times.size else (None, None)
     node = data.site_xpos[scene.node_site]
     clearance = m.min_clearance if math.isfinite(m.min_clearance) else None
-    n = min(len(m.peaks), len(times))  # the last tick may end before its physics step
-    reconfig = reconfiguring(times, np.asarray(m.scales)) if times.size else np.zeros(0, bool)
+    n = min(m.n_peaks, m.k)  # the last tick may end before its physics step
+    reconfig = reconfiguring(times, m.scales[: m.k]) if times.size else np.zeros(0, bool)
     settle_rc, err_rc = settling(times, errs, m.tolerance, exclude=reconfig) if times.size else (None, None)
     cables = (
-        tension_metrics(
-            times[:n], np.asarray(m.peaks[:n]), np.asarray(m.tauts[:n]), sc.cable.tension_threshold_n
-        )
-        if n > 1
-        else []
+        tension_metrics(times[:n], m.peaks[:n], m.tauts[:n], sc.cable.tension_threshold_n) if n > 1 else []
+    )
+    first_ok, out_time, out_frac = (
+        formation_time(times, errs, m.tolerance, exclude=reconfig) if times.size else (None, 0.0, 0.0)
     )
     recov = recovery_times(times, errs, m.tolerance, [e["time_s"] for e in m.events]) if times.size else []
     events = [{**e, "recovery_time_s": r} for e, r in zip(m.events, recov, strict=True)]
@@ -725,6 +739,9 @@ def _summary(
         "cable_breaks": m.breaks,
         "settling_time_outside_reconfig_s": settle_rc,
         "max_abs_edge_error_outside_reconfig_m": err_rc,
+        "formation_time_s": first_ok,
+        "time_out_of_tolerance_s": out_time,
+        "fraction_out_of_tolerance": out_frac,
         "reconfiguration_time_s": float(reconfig.sum() * (times[1] - times[0])) if times.size > 1 else 0.0,
         "cables": cables,
         "events": events,

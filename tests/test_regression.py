@@ -1,0 +1,262 @@
+"""The cable-tension regression suite (issue 6): fast cases by default, the whole suite as `slow`.
+
+Also shows that the suite can fail (a weakened controller breaks named cases' bounds), that a case
+is deterministic (same seed: same summary and bit-identical log), and that the bounds files say
+where each number came from.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import shutil
+import tomllib
+
+import numpy as np
+import pytest
+
+from uuvtransport.config import Scenario, load_scenario
+from uuvtransport.log import read_run
+from uuvtransport.regression import (
+    FAST_MAX_DURATION_S,
+    GOAL_PROGRESS_MARGIN,
+    MARGINS,
+    cases_dir,
+    compare,
+    format_table,
+    list_cases,
+    main,
+    run_case,
+    run_suite,
+)
+from uuvtransport.sim import run
+
+CASES = list_cases()
+EVENT_TYPES = {
+    "payload_mass_step",
+    "current_change",
+    "current_gust",
+    "cable_length_change",
+    "cable_snatch",
+    "cable_break",
+    "thruster_gain",
+}
+
+
+def _bounds(case: str) -> dict:
+    return tomllib.loads((cases_dir() / f"{case}.bounds.toml").read_text())
+
+
+FAST = [c for c in CASES if _bounds(c).get("fast")]
+
+
+def _explain(result) -> str:
+    return "\n".join(
+        f"{r.metric}: measured {r.measured}, bound {r.bound} ({r.margin})" for r in result.failures
+    )
+
+
+# ------------------------------------------------------------------------------ the cases themselves
+
+
+@pytest.mark.parametrize("case", FAST)
+def test_fast_case_within_bounds(case):
+    result = run_case(case)
+    assert result.passed, f"{case} is outside its bounds:\n{_explain(result)}"
+
+
+@pytest.mark.slow
+def test_whole_suite_within_bounds(tmp_path):
+    out = tmp_path / "results.json"
+    suite = run_suite(json_path=out, jobs=2)
+    table = format_table(suite)
+    print(table)
+    assert suite.passed, table
+    data = json.loads(out.read_text())
+    assert data["passed"] and [c["case"] for c in data["cases"]] == CASES
+
+
+# ------------------------------------------------------------------------------ the suite's files
+
+
+def test_cases_cover_every_event_type_with_both_payloads():
+    scenarios = {c: load_scenario(cases_dir() / f"{c}.toml") for c in CASES}
+    seen = {e.type for sc in scenarios.values() for e in sc.events}
+    assert seen == EVENT_TYPES
+    assert any(sc.disturbance.amplitude_n > 0 for sc in scenarios.values())
+    assert {sc.payload.variant for sc in scenarios.values()} == {"single", "double"}
+    for c, sc in scenarios.items():
+        assert not sc.obstacles, c
+        assert 20.0 <= sc.duration_s <= 60.0, c
+        assert all(e.time_s >= 15.0 for e in sc.events), f"{c}: an event before the formation has settled"
+        assert sc.controller.kind == "paper", c
+        assert sc.description, c
+    assert {"snatch_single", "snatch_double", "cable_break_single", "cable_break_overload"} <= set(CASES)
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_bounds_file_states_where_each_number_came_from(case):
+    b = _bounds(case)
+    sc = load_scenario(cases_dir() / f"{case}.toml")
+    assert b["case"] == case and b["seed"] == sc.seed and b["duration_s"] == sc.duration_s
+    assert b["generated"] and b["generated_by"].endswith("--update-bounds")
+    assert isinstance(b["fast"], bool) and (not b["fast"] or sc.duration_s <= FAST_MAX_DURATION_S)
+    assert b["expect"]["status"] in ("timeout", "cable_broken")
+    assert (b["expect"]["status"] == "cable_broken") == bool(b["expect"]["cable_breaks"])
+    assert len([k for k in b["metrics"] if k.startswith("recovery_time_s.")]) == len(sc.events)
+    for name, m in b["metrics"].items():
+        assert {"measured", "margin", "bound"} <= set(m), name
+        if m["bound"] == "none":
+            assert m["measured"] == "none", name
+            continue
+        base = name.split(".")[0]
+        if base == "final_goal_distance_m":
+            a, c = GOAL_PROGRESS_MARGIN
+            start_goal = math.dist(sc.planner.start_m, sc.planner.goal_m)
+            expected = m["measured"] + a * (start_goal - m["measured"]) + c
+        else:
+            scale, slack, _ = MARGINS[base]
+            expected = m["measured"] * scale + slack
+        if base == "slack_intervals":
+            assert m["bound"] == math.floor(expected), name
+        else:
+            assert m["bound"] == pytest.approx(expected, abs=2e-4), name
+        assert m["bound"] > m["measured"], name
+
+
+def test_compare_judges_each_figure():
+    bounds = {
+        "expect": {"status": "timeout", "cable_breaks": []},
+        "metrics": {
+            "peak_tension_n": {"measured": 10.0, "bound": 17.5},
+            "recovery_time_s.1_cable_snatch": {"measured": 2.0, "bound": 3.5},
+            "recovery_time_s.2_thruster_gain": {"measured": "none", "bound": "none"},
+        },
+    }
+    good = {
+        "status": "timeout",
+        "cable_breaks": [],
+        "peak_tension_n": 17.5,
+        "recovery_time_s.1_cable_snatch": 3.0,
+        "recovery_time_s.2_thruster_gain": None,
+        "start_goal_distance_m": 87.0,
+    }
+    assert all(r.passed for r in compare("x", good, bounds))
+    bad = {
+        **good,
+        "status": "cable_broken",
+        "peak_tension_n": 17.6,
+        "recovery_time_s.1_cable_snatch": None,  # recovered then, not now
+    }
+    failed = {r.metric for r in compare("x", bad, bounds) if not r.passed}
+    assert failed == {"status", "peak_tension_n", "recovery_time_s.1_cable_snatch"}
+    missing = {k: v for k, v in good.items() if k != "peak_tension_n"} | {"new_figure_n": 1.0}
+    failed = {r.metric for r in compare("x", missing, bounds) if not r.passed}
+    assert failed == {"peak_tension_n", "new_figure_n"}
+
+
+def test_update_bounds_regenerates_and_keeps_settings(tmp_path):
+    for suffix in (".toml", ".bounds.toml"):
+        shutil.copy(cases_dir() / f"mass_step_down{suffix}", tmp_path / f"mass_step_down{suffix}")
+    p = tmp_path / "mass_step_down.bounds.toml"
+    old = tomllib.loads(p.read_text())
+    text = p.read_text().replace(f"settle_s = {old['settle_s']!r}", "settle_s = 16.0")
+    text = text.replace('status = "timeout"', 'status = "cable_broken"')  # a hand-stated outcome
+    for k in old["metrics"]:
+        text = text.replace(f"bound = {old['metrics'][k]['bound']!r}", "bound = 0.0", 1)
+    p.write_text(text)
+    assert not run_suite(directory=tmp_path, jobs=1).passed  # bounds of 0 and a wrong outcome
+    suite = run_suite(directory=tmp_path, update_bounds=True, jobs=1)
+    new = tomllib.loads(p.read_text())
+    assert new["settle_s"] == 16.0 and new["fast"] == old["fast"]
+    assert new["expect"]["status"] == "cable_broken"  # kept: outcomes are not regenerated away
+    assert [r.metric for r in suite.cases[0].failures] == ["status"]
+    assert all(new["metrics"][k]["bound"] != 0.0 for k in new["metrics"] if k.startswith("peak"))
+
+
+def test_command_line_prints_the_table_and_writes_json(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    assert main(["--json", str(out), "--out", str(tmp_path / "runs"), "-j", "1", "snatch_single"]) == 0
+    text = capsys.readouterr().out
+    assert "snatch_single" in text and "all within bounds" in text and "measured" in text
+    rows = json.loads(out.read_text())["cases"][0]["rows"]
+    assert {r["metric"] for r in rows} >= {"status", "peak_tension_n", "recovery_time_s.1_cable_snatch"}
+    assert (tmp_path / "runs" / "snatch_single" / "run.mcap").is_file()
+
+
+def test_command_line_refuses_an_unknown_case(capsys, tmp_path):
+    assert main(["--json", str(tmp_path / "r.json"), "no_such_case"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no_such_case" in err[0]
+    assert not (tmp_path / "r.json").exists()
+
+
+# ------------------------------------------------------------------------------ the suite can fail
+
+
+def _weak_baseline(sc: Scenario) -> Scenario:
+    """The PD baseline with low gains instead of the paper's controller."""
+    return dataclasses.replace(
+        sc, controller=dataclasses.replace(sc.controller, kind="baseline", baseline_kp=2.0, baseline_kd=3.0)
+    )
+
+
+def _weak_k_a(sc: Scenario) -> Scenario:
+    """The paper's controller with k_a cut by 10×."""
+    return dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, k_a=sc.controller.k_a / 10))
+
+
+def test_weakened_controller_fails_named_cases():
+    suite = run_suite(["snatch_single", "mass_step_up"], transform=_weak_baseline, jobs=1)
+    assert suite.failed_cases() == ["snatch_single", "mass_step_up"]
+    for c in suite.cases:
+        failed = {r.metric for r in c.failures}
+        assert {"max_edge_error_after_settle_m", "rms_edge_error_after_settle_m"} <= failed, c.case
+        assert "final_goal_distance_m" in failed, c.case
+
+
+@pytest.mark.slow
+def test_cutting_k_a_fails_named_cases():
+    suite = run_suite(transform=_weak_k_a, jobs=2)
+    failed = set(suite.failed_cases())
+    assert {"mass_step_up", "snatch_single", "current_gust", "combined_single"} <= failed, format_table(suite)
+
+
+# ------------------------------------------------------------------------------ determinism
+
+
+def _without_wall(s: dict) -> dict:
+    return {k: v for k, v in s.items() if k not in ("wall_time_s", "realtime_factor")}
+
+
+def test_same_seed_gives_identical_summary_and_log(tmp_path):
+    sc = load_scenario(cases_dir() / "combined_double.toml")  # events and random disturbances
+    a = run(sc, tmp_path / "a", progress=False)
+    b = run(sc, tmp_path / "b", progress=False)
+    assert _without_wall(a.summary) == _without_wall(b.summary)
+    ra, rb = read_run(a.mcap_path), read_run(b.mcap_path)
+    n = 0
+    for f in dataclasses.fields(ra):
+        x, y = getattr(ra, f.name), getattr(rb, f.name)
+        if isinstance(x, np.ndarray):
+            assert x.dtype == y.dtype and x.shape == y.shape, f.name
+            assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), f.name  # bit for bit
+            n += 1
+        elif f.name == "metadata":
+            for key in set(x) - {"summary", "run"}:
+                assert x[key] == y[key], key
+        else:
+            assert x == y, f.name
+    assert n >= 20
+    assert len(ra.t) == math.ceil(sc.duration_s * sc.sim.log_rate_hz - 1e-9)
+
+
+def test_results_do_not_depend_on_the_process_pool():
+    names = ["snatch_double", "cable_break_overload"]
+    pooled = run_suite(names, jobs=2)
+    alone = run_suite(names, jobs=1)
+    for p, q in zip(pooled.cases, alone.cases, strict=True):
+        assert p.case == q.case
+        assert [(r.metric, r.measured) for r in p.rows] == [(r.metric, r.measured) for r in q.rows]
+        assert _without_wall(p.summary) == _without_wall(q.summary)
