@@ -331,3 +331,16 @@ def test_exception_in_the_loop_closes_the_log(tmp_path):
     msgs, meta, _ = _read(tmp_path / "run.mcap")
     assert json.loads(meta["summary"]["json"])["status"] == "error"
     assert any(t == "/uuvtransport/state" for t, _, _ in msgs)
+
+
+def test_shipped_files_resolve_from_any_folder(tmp_path):
+    """Run from outside the repository, the package (installed or not) finds its models and scenarios."""
+    code = (
+        "import uuvtransport, uuvtransport.paths as p; "
+        "m = p.resource_path('models'); s = p.resource_path('scenarios'); "
+        "print(uuvtransport.__file__); print(m); "
+        "assert (m / 'uuv.xml').is_file() and (m / 'payload_double.xml').is_file(); "
+        "assert (s / 'single_lift.toml').is_file() and list((s / 'regression').glob('*.bounds.toml'))"
+    )
+    p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
