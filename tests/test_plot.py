@@ -6,7 +6,6 @@ import ast
 import dataclasses
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from uuvtransport.log import read_run
@@ -16,42 +15,19 @@ DURATION_S = 4.0
 PKG = Path(__file__).resolve().parent.parent / "uuvtransport"
 
 
-class _WithAdaptation:
-    """The scenario's controller, plus made-up ϕ̂, ‖Ŵ‖ and disturbance estimates (so those figures exist)."""
-
-    def __init__(self, inner):
-        self.inner = inner
-
-    def reset(self, seed):
-        self.inner.reset(seed)
-
-    def __call__(self, meas, ref, dt):
-        cmd = self.inner(meas, ref, dt)
-        return dataclasses.replace(
-            cmd,
-            phi_hat=np.tile(np.cos(meas.t + np.arange(12.0)), (4, 1)),
-            w_hat_norm=np.full(4, 0.2 * meas.t),
-            disturbance_estimate=0.5 * cmd.tau_hand,
-        )
-
-
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory) -> dict[str, Path]:
     from uuvtransport.config import load_scenario
-    from uuvtransport.sim import make_controller, run
+    from uuvtransport.sim import run
 
     # the baseline PD law logs no ϕ̂, Ŵ or estimate, whatever the shipped scenario's default law is
     sc = load_scenario("single_lift")
     sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, kind="baseline"))
     base = tmp_path_factory.mktemp("plot_runs")
     run(sc, base / "baseline", duration=DURATION_S, progress=False)
-    run(
-        sc,
-        base / "adaptive",
-        duration=DURATION_S,
-        progress=False,
-        controller=_WithAdaptation(make_controller(sc)),
-    )
+    # the paper's law logs ϕ̂, ‖Ŵ‖ and its disturbance estimate
+    paper = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, kind="paper"))
+    run(paper, base / "adaptive", duration=DURATION_S, progress=False)
     return {"baseline": base / "baseline" / "run.mcap", "adaptive": base / "adaptive" / "run.mcap"}
 
 

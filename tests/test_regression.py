@@ -16,7 +16,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from uuvtransport.config import Scenario, load_scenario
+from uuvtransport.config import Event, Scenario, load_scenario
 from uuvtransport.log import read_run
 from uuvtransport.regression import (
     FAST_MAX_DURATION_S,
@@ -33,15 +33,8 @@ from uuvtransport.regression import (
 from uuvtransport.sim import run
 
 CASES = list_cases()
-EVENT_TYPES = {
-    "payload_mass_step",
-    "current_change",
-    "current_gust",
-    "cable_length_change",
-    "cable_snatch",
-    "cable_break",
-    "thruster_gain",
-}
+# every event type the scenario schema offers
+EVENT_TYPES = set(next(f for f in dataclasses.fields(Event) if f.name == "type").metadata["choices"])
 
 
 def _bounds(case: str) -> dict:

@@ -17,35 +17,16 @@ from uuvtransport.replay import TIMELINE, record_scene, replay, site_world, tens
 DURATION_S = 4.0
 
 
-class _WithAdaptation:
-    """The scenario's controller, plus made-up ϕ̂, ‖Ŵ‖ and disturbance estimates (so those panels exist)."""
-
-    def __init__(self, inner):
-        self.inner = inner
-
-    def reset(self, seed):
-        self.inner.reset(seed)
-
-    def __call__(self, meas, ref, dt):
-        cmd = self.inner(meas, ref, dt)
-        return dataclasses.replace(
-            cmd,
-            phi_hat=np.tile(np.sin(meas.t + np.arange(12.0)), (4, 1)),
-            w_hat_norm=np.full(4, 0.1 * meas.t),
-            disturbance_estimate=0.5 * cmd.tau_hand,
-        )
-
-
 @pytest.fixture(scope="module")
 def mcap(tmp_path_factory) -> Path:
     from uuvtransport.config import load_scenario
-    from uuvtransport.sim import make_controller, run
+    from uuvtransport.sim import run
 
-    # the baseline PD law logs no ϕ̂, Ŵ or estimate, whatever the shipped scenario's default law is
+    # the paper's law, so that the ϕ̂, ‖Ŵ‖ and disturbance panels have data
     sc = load_scenario("single_lift")
-    sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, kind="baseline"))
+    sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, kind="paper"))
     out = tmp_path_factory.mktemp("replay_run")
-    run(sc, out, duration=DURATION_S, progress=False, controller=_WithAdaptation(make_controller(sc)))
+    run(sc, out, duration=DURATION_S, progress=False)
     return out / "run.mcap"
 
 
