@@ -578,6 +578,12 @@ class _Recorder:
         self.moving = scene.obstacle_mocap >= 0
         # cables coloured blue (no load) to red (four times their share of the payload's weight)
         self.tension_scale = max(4.0 * abs(sc.payload.net_weight_n) / N_VEHICLES, 1.0)
+        # /tf rows: the five bodies, the waypoint, the moving obstacles (filled in place each log tick)
+        n_frames = len(self.tf_bodies) + 1 + int(self.moving.sum())
+        self._pos = np.zeros((n_frames, 3))
+        self._quat = np.tile([1.0, 0.0, 0.0, 0.0], (n_frames, 1))
+        self._rgba = np.ones((N_VEHICLES, 4))
+        self._rgba[:, 1] = 0.2
 
     @staticmethod
     def frames(sc: Scenario) -> list[str]:
@@ -629,12 +635,14 @@ class _Recorder:
         vels: np.ndarray | None,
     ) -> None:
         log, scene = self.log, self.scene
-        pos = [data.xpos[self.tf_bodies], ref.waypoint[None]]
-        quat = [data.xquat[self.tf_bodies], [[1.0, 0.0, 0.0, 0.0]]]
-        if centers is not None and self.moving.any():
-            pos.append(centers[self.moving])
-            quat.append(np.tile([1.0, 0.0, 0.0, 0.0], (int(self.moving.sum()), 1)))
-        log.tf(t, np.vstack(pos), np.vstack(quat))
+        nb = len(self.tf_bodies)
+        pos, quat = self._pos, self._quat
+        pos[:nb] = data.xpos[self.tf_bodies]
+        quat[:nb] = data.xquat[self.tf_bodies]
+        pos[nb] = ref.waypoint
+        if centers is not None and nb + 1 < len(pos):
+            pos[nb + 1 :] = centers[self.moving]
+        log.tf(t, pos, quat)
         log.state(
             t,
             hand=meas.hand_pos,
@@ -651,8 +659,10 @@ class _Recorder:
             current=np.asarray(scene.model.opt.wind),
         )
         p = np.vstack([meas.hand_pos, meas.payload_pos[None]])
-        actual = np.linalg.norm(p[ref.edges[:, 0]] - p[ref.edges[:, 1]], axis=1)
-        log.formation(t, edges=ref.edges, desired=ref.d, actual=actual, scale=ref.scale)
+        diff = p[ref.edges[:, 0]] - p[ref.edges[:, 1]]
+        log.formation(
+            t, edges=ref.edges, desired=ref.d, actual=np.sqrt((diff * diff).sum(axis=1)), scale=ref.scale
+        )
         taut = tension > SLACK_TENSION_N
         log.cables(
             t,
@@ -667,7 +677,7 @@ class _Recorder:
         tow = data.site_xpos[scene.tow_sites]
         hook = data.site_xpos[scene.hook_sites]
         u = hook - tow
-        u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-9)
+        u /= np.maximum(np.sqrt((u * u).sum(axis=1)), 1e-9)[:, None]
         log.control(
             t,
             tau_bar=cmd.tau_bar,
@@ -681,8 +691,9 @@ class _Recorder:
             log.obstacles(
                 t, names=self.names, center=centers, size=self.size, exponents=self.exponents, velocity=vels
             )
-        x = np.clip(tension / self.tension_scale, 0.0, 1.0)
-        rgba = np.stack([x, 0.2 * np.ones_like(x), 1.0 - x, np.ones_like(x)], axis=1)
+        x = np.minimum(tension / self.tension_scale, 1.0)
+        rgba = self._rgba
+        rgba[:, 0], rgba[:, 1], rgba[:, 2], rgba[:, 3] = x, 0.2, 1.0 - x, 1.0
         rgba[~taut] = (0.6, 0.6, 0.6, 0.6)
         rgba[broken] = (1.0, 0.0, 0.0, 0.3)
         log.scene_cables(t, tow=tow, hook=hook, rgba=rgba)
