@@ -43,3 +43,16 @@ def test_only_the_log_module_touches_mcap():
     for path in PKG.glob("*.py"):
         if path.name != "log.py":
             assert not (_imports(path) & {"mcap", "mcap_protobuf"}), path.name
+
+
+def test_public_api_resolves_and_planner_import_needs_no_mujoco():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, uuvtransport.planner, uuvtransport.adaptive_nn, uuvtransport.formation; "
+        "assert 'mujoco' not in sys.modules and 'mcap' not in sys.modules; "
+        "import uuvtransport as u; [getattr(u, n) for n in u.__all__]"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr

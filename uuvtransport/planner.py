@@ -412,7 +412,7 @@ class ObstacleField:
 
     def _at(
         self, p: np.ndarray, c: np.ndarray, gt: np.ndarray | None = None
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """`evaluate`'s work at p (3,) for centres c (K, 3): rel (K, 3), Γ (K,), log Γ (floored, (K,)),
         ∇Γ (K, 3) and the centre-ray distance (K,). ∇Γ is written into `gt` (K, 3) when given.
 
