@@ -96,13 +96,6 @@ def make_controller(sc: Scenario) -> Controller:
     )
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (k, 3) arrays (np.cross costs 3× more at this size)."""
-    a1, a2, a3 = a[..., 0], a[..., 1], a[..., 2]
-    b1, b2, b3 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1], axis=-1)
-
-
 class Measurer:
     """Reads the plain-array `Measurement` from MuJoCo data, by the ids the scene looked up by name."""
 
@@ -110,40 +103,38 @@ class Measurer:
         self.s = scene
         self.L = hand_offset_m
         self._vd = scene.vehicle_dof[:, None] + np.arange(6)
-        self._pd = scene.payload_dof + np.arange(6)
+        self._node_vel = np.zeros(6)  # mj_objectVelocity's (angular, linear) at the payload node, world frame
 
     def __call__(self, data: mujoco.MjData) -> Measurement:
         s = self.s
-        xmat = data.xmat[s.vehicle_bodies].reshape(-1, 3, 3)
-        body = data.xpos[s.vehicle_bodies]
+        R = data.xmat[s.vehicle_bodies].reshape(-1, 3, 3)
         qv = data.qvel[self._vd]
         v = qv[:, :3]
-        w = np.einsum("kij,kj->ki", xmat, qv[:, 3:])  # a free joint's angular velocity is in the body frame
-        e1 = xmat[:, :, 0]
-        de1 = _cross(w, e1)
+        # e1 = R e_x, and with ω = R ω_b (a free joint's angular velocity is in the body frame),
+        # ė1 = ω × e1 = R (ω_b × e_x) = ω_bz R e_y - ω_by R e_z: no cross product needed
+        e1 = R[:, :, 0]
+        de1 = R[:, :, 1] * qv[:, 5:6] - R[:, :, 2] * qv[:, 4:5]
         # the hand point is L ahead on the forward axis, so its velocity is v + L ė1 (eq. 3)
         hand_vel = v + self.L * de1
-        theta = np.arcsin(np.clip(e1[:, 2], -1.0, 1.0))
-        phi = np.arctan2(e1[:, 1], e1[:, 0])
-        ct = np.maximum(np.sqrt(e1[:, 0] ** 2 + e1[:, 1] ** 2), 1e-9)
-        eta = np.stack(
-            [(e1 * v).sum(axis=1), de1[:, 2] / ct, (e1[:, 0] * de1[:, 1] - e1[:, 1] * de1[:, 0]) / ct**2],
-            axis=-1,
-        )
-        node = data.site_xpos[s.node_site].copy()
-        pq = data.qvel[self._pd]
-        pw = data.xmat[s.payload_body].reshape(3, 3) @ pq[3:]
-        node_vel = pq[:3] + _cross(pw, node - data.xpos[s.payload_body])
+        ex, ey, ez = e1[:, 0], e1[:, 1], e1[:, 2]
+        theta = np.arcsin(np.minimum(np.maximum(ez, -1.0), 1.0))
+        phi = np.arctan2(ey, ex)
+        c2 = np.maximum(ex * ex + ey * ey, 1e-18)  # cos²θ
+        eta = np.empty((len(ex), 3))
+        eta[:, 0] = (e1 * v).sum(axis=1)
+        eta[:, 1] = de1[:, 2] / np.sqrt(c2)
+        eta[:, 2] = (ex * de1[:, 1] - ey * de1[:, 0]) / c2
+        mujoco.mj_objectVelocity(s.model, data, mujoco.mjtObj.mjOBJ_SITE, s.node_site, self._node_vel, 0)
         return Measurement(
             t=float(data.time),
-            hand_pos=data.site_xpos[s.hand_sites].copy(),
+            hand_pos=data.site_xpos[s.hand_sites],
             hand_vel=hand_vel,
-            body_pos=body.copy(),
+            body_pos=data.xpos[s.vehicle_bodies],
             theta=theta,
             phi=phi,
             eta=eta,
-            payload_pos=node,
-            payload_vel=node_vel,
+            payload_pos=data.site_xpos[s.node_site].copy(),
+            payload_vel=self._node_vel[3:].copy(),
         )
 
     def roll(self, data: mujoco.MjData) -> np.ndarray:
@@ -211,7 +202,10 @@ class _Metrics:
     tauts: np.ndarray = field(init=False)
     scales: np.ndarray = field(init=False)
 
+    nodes: np.ndarray = field(init=False)  # (5, 3) scratch: hand points and the payload node
+
     def __post_init__(self) -> None:
+        self.nodes = np.zeros((N_VEHICLES + 1, 3))
         n = self.n_ticks
         self.times, self.max_err, self.scales = np.zeros(n), np.zeros(n), np.ones(n)
         self.peaks = np.zeros((n, N_VEHICLES))
@@ -243,9 +237,10 @@ def _clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> floa
 
 def _swing_deg(meas: Measurement) -> float:
     """Angle between the vertical and the line from the vehicles' centroid to the payload node, deg."""
-    down = meas.payload_pos - meas.hand_pos.mean(axis=0)
-    n = float(np.linalg.norm(down))
-    return math.degrees(math.acos(min(1.0, max(-1.0, -down[2] / n)))) if n > 1e-9 else 0.0
+    h = meas.hand_pos.sum(axis=0) * (1.0 / N_VEHICLES)
+    x, y, z = (meas.payload_pos - h).tolist()
+    n = math.sqrt(x * x + y * y + z * z)
+    return math.degrees(math.acos(min(1.0, max(-1.0, -z / n)))) if n > 1e-9 else 0.0
 
 
 def write_summary(path: Path, summary: dict[str, Any]) -> None:
@@ -303,6 +298,7 @@ def run(
     dt_ctrl = sc.sim.timestep_s * sc.substeps
     n_ticks = int(math.ceil(duration / dt_ctrl - 1e-9))
     goal = np.asarray(sc.planner.goal_m, dtype=float)
+    goal_xyz = goal.tolist()
     limits = np.array([sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm])
     metrics = _Metrics(tolerance=sc.formation.tolerance_m, limits=limits, n_ticks=n_ticks)
     act = scene.actuators.ravel()
@@ -405,7 +401,7 @@ def run(
             if recorder is not None and tick % sc.log_every == 0:
                 centers, vels = guidance.obstacle_state(t) if has_obstacles else (None, None)
                 recorder.tick(t, data, meas, ref, cmd, tension, rest_length, broken, force, centers, vels)
-            if float(np.linalg.norm(meas.payload_pos - goal)) <= sc.planner.goal_tolerance_m:
+            if math.dist(meas.payload_pos.tolist(), goal_xyz) <= sc.planner.goal_tolerance_m:
                 status, reason = "reached_goal", f"payload within {sc.planner.goal_tolerance_m} m of the goal"
                 break
 
@@ -489,10 +485,12 @@ def _update_metrics(
     log: RunLog | None,
 ) -> None:
     t = meas.t
-    p = np.vstack([meas.hand_pos, meas.payload_pos[None]])
+    p = m.nodes
+    p[:N_VEHICLES] = meas.hand_pos
+    p[N_VEHICLES] = meas.payload_pos
     diff = p[ref.edges[:, 0]] - p[ref.edges[:, 1]]
     err = np.sqrt((diff * diff).sum(axis=1)) - ref.d
-    emax = float(np.abs(err).max())
+    emax = float(max(err.max(), -err.min()))
     k = m.k
     m.times[k] = t
     m.max_err[k] = emax
