@@ -34,29 +34,29 @@ __all__ = [
 
 
 # Index tables for `_frames`: base = (cθ, sθ, cφ, sφ, θ̇, φ̇, 1/(L c̃θ), icd, 1, 0), indices 0..9.
-# Every entry of F, SΩ + Ṡ and S is ± (a 1/L factor) × a product of three of these, so all 21 are made by
-# one gather and two products. Rows 0-8: F row-major, rows e1, e2, e3 = (cθcφ, cθsφ, sθ),
-# (-sθcφ, -sθsφ, cθ), (-sφ, cφ, 0). Rows 9-17: SΩ + Ṡ row-major, [0, θ̇, φ̇cθ],
-# [-θ̇/L, 0, -φ̇sθ/L], [-φ̇cθ/(L c̃θ), φ̇sθ/(L c̃θ), icd]. Rows 18-20: S = diag(1, 1/L, 1/(L c̃θ)).
-# (The signs and 1/L factors are in `_coefficients`.)
+# Every entry of F, S and SΩ + Ṡ is ± (a 1/L factor) × a product of three of these, so all 27 are made by
+# one gather and two products. Entries 0-8: F row-major, rows e1, e2, e3 = (cθcφ, cθsφ, sθ),
+# (-sθcφ, -sθsφ, cθ), (-sφ, cφ, 0). Entries 9-17: S = diag(1, 1/L, 1/(L c̃θ)) row-major (zeros off the
+# diagonal). Entries 18-26: SΩ + Ṡ row-major, [0, θ̇, φ̇cθ], [-θ̇/L, 0, -φ̇sθ/L],
+# [-φ̇cθ/(L c̃θ), φ̇sθ/(L c̃θ), icd]. (The signs and 1/L factors are in `_coefficients`.)
 _FRAME_IDX = np.array(
     [
-        [0, 0, 1, 1, 1, 0, 3, 2, 9] + [9, 4, 5, 4, 9, 5, 5, 5, 7] + [8, 8, 6],
-        [2, 3, 8, 2, 3, 8, 8, 8, 9] + [9, 8, 0, 8, 9, 1, 0, 1, 8] + [8, 8, 8],
-        [8, 8, 8, 8, 8, 8, 8, 8, 8] + [9, 8, 8, 8, 9, 8, 6, 6, 8] + [8, 8, 8],
+        [0, 0, 1, 1, 1, 0, 3, 2, 9] + [8, 9, 9, 9, 8, 9, 9, 9, 6] + [9, 4, 5, 4, 9, 5, 5, 5, 7],
+        [2, 3, 8, 2, 3, 8, 8, 8, 9] + [8, 8, 8, 8, 8, 8, 8, 8, 8] + [9, 8, 0, 8, 9, 1, 0, 1, 8],
+        [8, 8, 8, 8, 8, 8, 8, 8, 8] + [8, 8, 8, 8, 8, 8, 8, 8, 8] + [9, 8, 8, 8, 9, 8, 6, 6, 8],
     ]
 )
 
 
 @functools.lru_cache(maxsize=8)
 def _coefficients(L: float) -> np.ndarray:
-    """(21, 1) signs and 1/L factors of F, SΩ + Ṡ and S for `_frames` (cached: L is fixed per design)."""
+    """(27,) signs and 1/L factors of F, S and SΩ + Ṡ for `_frames` (cached: L is fixed per design)."""
     il = 1.0 / L
     c = np.array(
         [1.0, 1.0, 1.0, -1.0, -1.0, 1.0, -1.0, 1.0, 0.0]
+        + [1.0, 0.0, 0.0, 0.0, il, 0.0, 0.0, 0.0, 1.0]
         + [0.0, 1.0, 1.0, -il, 0.0, -il, -1.0, 1.0, 1.0]
-        + [1.0, il, 1.0]
-    )[:, None]
+    )
     c.flags.writeable = False
     return c
 
@@ -145,8 +145,8 @@ def hand_jacobians(
     Returns:
         J, J̇: each (k, 3, 3), rows as above (1/m and 1/(m·s) in the angular rows).
     """
-    F, Jd, J, _ = _frames(theta, phi, theta_dot, phi_dot, L, cos_floor)
-    return J, Jd
+    _, JJ, _ = _frames(theta, phi, theta_dot, phi_dot, L, cos_floor)
+    return JJ[:, 0:3], JJ[:, 3:6]
 
 
 def _frames(
@@ -156,40 +156,44 @@ def _frames(
     phi_dot: np.ndarray,
     L: float,
     cos_floor: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The frame F = [e1ᵀ; e2ᵀ; e3ᵀ] (k, 3, 3), J̇, J and cos θ (k,), with few numpy calls (the hot path).
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The frame F = [e1ᵀ; e2ᵀ; e3ᵀ] (k, 3, 3), [J; J̇] (k, 6, 3) and cos θ (k,), with few numpy calls.
 
     J = S F with S = diag(1, 1/L, 1/(L c̃θ)); the frame rotates as Ḟ = Ω F with the
     skew Ω = [[0, θ̇, φ̇ cθ], [-θ̇, 0, -φ̇ sθ], [-φ̇ cθ, φ̇ sθ, 0]] (from ė1, ė2, ė3 above),
-    so J̇ = (S Ω + Ṡ) F with Ṡ = diag(0, 0, d(1/c̃θ)/dt / L).
+    so J̇ = (S Ω + Ṡ) F with Ṡ = diag(0, 0, d(1/c̃θ)/dt / L), and [J; J̇] = [S; SΩ + Ṡ] F is one product
+    (S's zeros add exactly, so J is the same numbers as S's diagonal times F's rows).
     """
-    # Every entry of F, SΩ + Ṡ and S is ± a product of a few of the per-vehicle scalars in `base`, so all
+    # Every entry of F, S and SΩ + Ṡ is ± a product of a few of the per-vehicle scalars in `base`, so all
     # three are built by one gather and two products instead of ~20 separate array expressions (the hot
     # path: at k = 4 each numpy call costs ~1 µs whatever its size).
     k = theta.shape[0]
-    base = np.empty((10, k))
-    ang = base[0:4:2]  # rows cθ, cφ, then sθ, sφ
-    ang[0], ang[1] = theta, phi
-    np.sin(ang, out=base[1:4:2])
+    base = np.empty((k, 10))
+    ang = base[:, 0:4:2]  # columns cθ, cφ, then sθ, sφ
+    ang[:, 0], ang[:, 1] = theta, phi
+    np.sin(ang, out=base[:, 1:4:2])
     np.cos(ang, out=ang)
-    ct, st = base[0], base[1]
-    base[4], base[5] = theta_dot, phi_dot
-    base[8], base[9] = 1.0, 0.0
+    ct, st = base[:, 0], base[:, 1]
+    base[:, 4], base[:, 5] = theta_dot, phi_dot
+    base[:, 8:10] = _ONE_ZERO
     ok = np.abs(ct) >= cos_floor
     # d(1/c̃θ)/dt / L = sθ θ̇ / (L cθ²), zero where the floor holds c̃θ constant
     if np.count_nonzero(ok) == k:  # no floor active (the usual case): two np.where saved
-        np.divide(1.0, L * ct, out=base[6])
-        np.divide(st * theta_dot * base[6], ct, out=base[7])
+        np.divide(1.0, L * ct, out=base[:, 6])
+        np.divide(st * theta_dot * base[:, 6], ct, out=base[:, 7])
     else:
         c = np.where(ok, ct, np.copysign(cos_floor, ct))
-        np.divide(1.0, L * c, out=base[6])
-        base[7] = np.where(ok, st * theta_dot * base[6] / c, 0.0)
-    g = base[_FRAME_IDX]  # (3, 21, k)
-    e = (_coefficients(float(L)) * g[0] * g[1] * g[2]).T  # (k, 21)
+        np.divide(1.0, L * c, out=base[:, 6])
+        base[:, 7] = np.where(ok, st * theta_dot * base[:, 6] / c, 0.0)
+    g = base[:, _FRAME_IDX]  # (k, 3, 27)
+    e = _coefficients(float(L)) * g[:, 0] * g[:, 1] * g[:, 2]  # (k, 27)
     F = e[:, 0:9].reshape(k, 3, 3)
-    Jd = e[:, 9:18].reshape(k, 3, 3) @ F
-    J = F * e[:, 18:21, None]
-    return F, Jd, J, ct
+    JJ = e[:, 9:27].reshape(k, 6, 3) @ F
+    return F, JJ, ct.copy()
+
+
+_ONE_ZERO = np.array([1.0, 0.0])
+_ONE_ZERO.flags.writeable = False
 
 
 def hand_dynamics(
@@ -332,15 +336,62 @@ def reference_velocity(
         v_f (n, 3) m/s, z (m,) m², R (m, 3n) m, the edge lengths |p_i - p_j| (m,) m, and whether
         R Rᵀ was degenerate.
     """
+    return _reference_velocity(
+        p,
+        edges,
+        d,
+        d_dot,
+        waypoint,
+        waypoint_vel,
+        leader,
+        k_v,
+        k_m,
+        shape,
+        k_o,
+        _edge_tables(edges, p.shape[0]),
+    )
+
+
+def _edge_tables(edges: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Index tables that build R(p) for a fixed edge set with one gather, one subtraction and one scatter.
+
+    Returns:
+        gather (2, 2m): p[gather[0]] - p[gather[1]] stacks the edge vectors p_i - p_j over the reversed
+        ones p_j - p_i (exactly their negation); scatter (6m,): where those land in the flattened (m, 3n) R,
+        R[k, 3i:3i+3] = p_i - p_j and then R[k, 3j:3j+3] = -(p_i - p_j), as `rigidity_matrix` writes them.
+    """
     e0, e1 = edges[:, 0], edges[:, 1]
-    diff = p[e0] - p[e1]
-    # R(p) as `rigidity_matrix` builds it (the same numbers), from the edge vectors already at hand
+    gather = np.array([np.concatenate([e0, e1]), np.concatenate([e1, e0])], dtype=np.intp)
+    row0 = np.arange(edges.shape[0]) * (3 * n)
+    node = np.concatenate([row0 + 3 * e0, row0 + 3 * e1])
+    scatter = (node[:, None] + np.arange(3)).reshape(-1).astype(np.intp)
+    return gather, scatter
+
+
+def _reference_velocity(
+    p: np.ndarray,
+    edges: np.ndarray,
+    d: np.ndarray,
+    d_dot: np.ndarray,
+    waypoint: np.ndarray,
+    waypoint_vel: np.ndarray,
+    leader: int,
+    k_v: float,
+    k_m: float,
+    shape: np.ndarray | None,
+    k_o: float,
+    tables: tuple[np.ndarray, np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+    """`reference_velocity` with the edge set's `_edge_tables` given (the law caches them per edge set)."""
+    gather, scatter = tables
     m, n = edges.shape[0], p.shape[0]
-    R3 = np.zeros((m, n, 3))
-    rows = np.arange(m)
-    R3[rows, e0] = diff
-    R3[rows, e1] = -diff
-    R = R3.reshape(m, 3 * n)
+    pp = p[gather]
+    dd = pp[0] - pp[1]  # (2m, 3): p_i - p_j, then p_j - p_i
+    # R(p) as `rigidity_matrix` builds it (the same numbers), from the edge vectors already at hand
+    R = np.zeros(m * 3 * n)
+    R[scatter] = dd.reshape(-1)
+    R = R.reshape(m, 3 * n)
+    diff = dd[:m]
     dist2 = (diff * diff).sum(axis=1)
     z = dist2 - d * d
     y, degenerate = solve_pseudo_inverse(R, d * d_dot - k_v * z)
@@ -580,6 +631,10 @@ class AdaptiveNNLaw:
         self.vf_dot.reset()
         self._edge_key: bytes | None = None
         self._all_edges = np.ones(0, dtype=bool)
+        self._tables: tuple[np.ndarray, np.ndarray] = _edge_tables(np.zeros((0, 2), dtype=int), self.n)
+        self._chi = np.empty((k, self.nn_inputs + 1))  # NN input buffer; column 0 is the bias input
+        self._chi[:, 0] = 1.0
+        self._chi_v = self._chi[:, 4:10].reshape(k, 2, 3)  # a view: columns 4-9 as (ṗ, ṽ)
 
     def step(
         self,
@@ -616,90 +671,125 @@ class AdaptiveNNLaw:
         act = self.act
         rows = self._rows
         k = act.shape[0]
+        L = self.L
         edges = np.asarray(edges, dtype=int)
         d = np.asarray(d, dtype=float)
         d_dot = np.asarray(d_dot, dtype=float)
         edge_mask = self._all_edges if self._all_edges.shape[0] == edges.shape[0] else None
         if edge_mask is None:
             edge_mask = self._all_edges = np.ones(edges.shape[0], dtype=bool)
-        if enabled is not None and not enabled.all():
+        if enabled is not None and np.count_nonzero(enabled) < enabled.size:
             node_ok = np.ones(self.n, dtype=bool)
             node_ok[act[~enabled]] = False
             edge_mask = node_ok[edges[:, 0]] & node_ok[edges[:, 1]]
             edges, d, d_dot = edges[edge_mask], d[edge_mask], d_dot[edge_mask]
+        else:
+            enabled = None  # all enabled: the same law as no mask, without the masking work
         key = edge_mask.tobytes() + edges.tobytes()
         if key != self._edge_key:
             # a changed graph makes v_f jump: a derivative across the jump is meaningless
             self.vf_dot.reset()
             self._edge_key = key
+            self._tables = _edge_tables(edges, self.n)
 
         # eq. 47-48, 39
-        v_f, z, R, dist, degenerate = reference_velocity(
-            p, edges, d, d_dot, waypoint, waypoint_vel, self.leader, g.k_v, g.k_m, shape, g.k_o
+        v_f, z, R, dist, degenerate = _reference_velocity(
+            p, edges, d, d_dot, waypoint, waypoint_vel, self.leader, g.k_v, g.k_m, shape, g.k_o, self._tables
         )
         v_f_dot = self.vf_dot.update(v_f, dt)
-        v_tilde = v - v_f
-        Rz = (z @ R).reshape(self.n, 3)
+        # (μ̇, μ, ṗ, ṽ) = (v̇_f, v_f, v, v - v_f) stacked: one product with [J; J̇] gives all of eq. 9's
+        # a = J μ̇ + J̇ μ and b = J ṗ, and J ṽ for eq. 49
+        T = np.empty((4, self.n, 3))
+        T[0], T[1], T[2] = v_f_dot, v_f, v
+        v_tilde = np.subtract(v, v_f, out=T[3])
+        vt = v_tilde[rows]
+        vt_row = vt[:, None, :]  # (k, 1, 3)
 
         # eq. 5-9 for the actuated nodes
-        vt = v_tilde[rows]
-        F, Jd, J, ct = _frames(theta, phi, eta[:, 1], eta[:, 2], self.L, self.cos_floor)
-        Y = regressor(J, Jd, v[rows], v_f[rows], v_f_dot[rows])
+        F, JJ, ct = _frames(theta, phi, eta[:, 1], eta[:, 2], L, self.cos_floor)
+        J = JJ[:, 0:3]
+        P = JJ @ T[:, rows].transpose(1, 2, 0)  # (k, 6, 4)
+        a = P[:, 0:3, 0] + P[:, 3:6, 1]
+        b = P[:, 0:3, 2]
+        # Y ϕ̂ (eq. 9, with Y as `regressor` lays it out) = Jᵀ (a ⊙ ϕ̂_1:3 + D̂ b), D̂ = ϕ̂_4:12 as 3 × 3
+        ph = self.phi_hat
+        h = (ph[:, 3:12].reshape(k, 3, 3) @ b[:, :, None])[:, :, 0]
+        h += a * ph[:, 0:3]
 
-        # method.md §4: τ̂_w = Ŵᵀ ψ(Vᵀχ)
+        # eq. 46, τ = -k_a ṽ + Y ϕ̂ - Rᵀz - τ̂_w, with the NN's τ̂_w = Ŵᵀ ψ(Vᵀχ) (method.md §4)
+        tau = (h[:, None, :] @ J)[:, 0, :]
+        tau -= g.k_a * vt
+        tau -= (z @ R).reshape(self.n, 3)[rows]
         if self.use_nn:
-            chi = np.empty((k, self.nn_inputs + 1))
-            chi[:, 0] = 1.0
-            chi[:, 1:4] = (p[rows] - p[self.leader]) * self.inv_lp
-            chi[:, 4:7] = v[rows] * self.inv_lv
-            chi[:, 7:10] = vt * self.inv_lv
+            chi = self._chi  # column 0 holds the bias input 1
+            np.subtract(p[rows], p[self.leader], out=chi[:, 1:4])
+            chi[:, 1:4] *= self.inv_lp
+            self._chi_v[...] = T[2:4, rows].transpose(1, 0, 2)  # chi[:, 4:10] = (ṗ, ṽ)
+            if self.inv_lv != 1.0:
+                chi[:, 4:10] *= self.inv_lv
             # clipped: the sigmoid is flat beyond ±50 anyway, and exp must not overflow on a diverging state
             # (np.minimum/np.maximum: np.clip's Python wrapper costs several µs at this size)
-            pre = (chi[:, None, :] @ self.V)[:, 0, :]
-            psi = 1.0 / (1.0 + np.exp(-np.minimum(np.maximum(pre, -50.0), 50.0)))
-            tau_w_hat = (psi[:, None, :] @ self.w_hat)[:, 0, :]
+            x = np.maximum(chi[:, None, :] @ self.V, -50.0)  # (k, 1, L) preactivations Vᵀχ
+            np.minimum(x, 50.0, out=x)
+            np.negative(x, out=x)
+            np.exp(x, out=x)
+            x += 1.0
+            psi = np.divide(1.0, x, out=x)
+            tau_w_hat = (psi @ self.w_hat)[:, 0, :]
+            tau -= tau_w_hat
         else:
             psi = None
             tau_w_hat = np.zeros((k, 3))
-
-        # eq. 46
-        tau = -g.k_a * vt + (Y @ self.phi_hat[:, :, None])[:, :, 0] - Rz[rows] - tau_w_hat
 
         # τ̄ = Aᵀτ = (e1·τ, L e2·τ, L cθ e3·τ) (after eq. 8; as controllers.tau_bar_from_hand_force, from
         # the frame already at hand), then the pitch guard and the actuator limits. The true cθ is used
         # here, so τ̄ realises τ exactly on the true vehicle; only the model inside Y is floored.
         tb = (F @ tau[:, :, None])[:, :, 0]
-        tb[:, 1] *= self.L
-        tb[:, 2] *= self.L * ct
+        tb[:, 1] *= L
+        tb[:, 2] *= L * ct
         guard = np.abs(theta) > self.pitch_guard
-        if np.count_nonzero(guard):
+        n_guard = np.count_nonzero(guard)
+        if n_guard:
             restore = (
                 -self.pitch_kp * (theta - np.copysign(self.pitch_guard, theta)) - self.pitch_kd * eta[:, 1]
             )
             pitch = np.where(theta > 0.0, np.minimum(tb[:, 1], restore), np.maximum(tb[:, 1], restore))
             tb[:, 1] = np.where(guard, pitch, tb[:, 1])
         clipped = np.minimum(np.maximum(tb, self._neg_limits), self.limits)  # as np.clip, cheaper
-        saturated = guard | (clipped != tb).any(axis=1)
+        ne = clipped != tb
+        saturated = guard | ne[:, 0] | ne[:, 1] | ne[:, 2]
         if enabled is not None:
             clipped[~enabled] = 0.0
         # the hand force the clipped τ̄ realises: τ = Jᵀτ̄ (eq. 8)
-        tau_hand = (J.transpose(0, 2, 1) @ clipped[:, :, None])[:, :, 0]
+        tau_hand = (clipped[:, None, :] @ J)[:, 0, :]
 
-        # eq. 49-50, explicit Euler; frozen where saturated or disabled
-        learn = np.ones(k, dtype=bool)
-        if self.freeze_when_saturated:
-            learn &= ~saturated
+        # eq. 49-50, explicit Euler; frozen where saturated or disabled. With nothing frozen the step is the
+        # scalar dt (dt·1 = dt exactly), else dt·learn per vehicle.
+        learn = ~saturated if self.freeze_when_saturated and np.count_nonzero(saturated) else None
         if enabled is not None:
-            learn &= enabled
+            learn = enabled if learn is None else learn & enabled
+        step = dt if learn is None else (dt * learn)[:, None]
         if self.adapt:
-            phi_dot = -g.lam * (vt[:, None, :] @ Y)[:, 0, :]
+            # ṽᵀY (eq. 9's layout) = (u ⊙ a, u ⊗ b) with u = J ṽ
+            u = P[:, 0:3, 3]
+            phi_dot = np.empty((k, 12))
+            np.multiply(u, a, out=phi_dot[:, 0:3])
+            phi_dot[:, 3:12] = (u[:, :, None] * b[:, None, :]).reshape(k, 9)
+            phi_dot *= -g.lam
             if self.phi_leak:
                 phi_dot -= self.phi_leak * self.phi_hat
-            self.phi_hat += (dt * learn)[:, None] * phi_dot
+            phi_dot *= step
+            self.phi_hat += phi_dot
         if psi is not None:
-            vt_norm = np.sqrt(np.einsum("ij,ij->i", vt, vt))
-            w_dot = (psi[:, :, None] * vt[:, None, :] - (g.k_c * vt_norm)[:, None, None] * self.w_hat) / g.s
-            self.w_hat += (dt * learn)[:, None, None] * w_dot
+            # Ŵ̇ = (ψ ṽᵀ - k_c |ṽ| Ŵ) / s; |ṽ| as the (k, 1, 1) ṽᵀṽ
+            leak = np.sqrt(vt_row @ vt_row.transpose(0, 2, 1))
+            leak *= g.k_c
+            w_dot = psi.transpose(0, 2, 1) * vt_row
+            w_dot -= leak * self.w_hat
+            if g.s != 1.0:
+                w_dot /= g.s
+            w_dot *= step if learn is None else step[:, :, None]
+            self.w_hat += w_dot
 
         return LawOutput(
             tau_bar=clipped,

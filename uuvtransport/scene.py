@@ -171,6 +171,16 @@ def build_spec(sc: Scenario, initial: InitialState | None = None) -> mujoco.MjSp
     spec.worldbody.add_light(
         name="sun", pos=[0, 0, 100], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
     )
+    # water-coloured surroundings for the renderer (visual only)
+    spec.add_texture(
+        name="water",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.25, 0.45, 0.6],
+        rgb2=[0.02, 0.08, 0.15],
+        width=256,
+        height=1536,
+    )
 
     L = sc.vehicle.hand_offset_m
     limits = (sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm)
