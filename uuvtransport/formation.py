@@ -27,7 +27,7 @@ from typing import Literal
 
 import numpy as np
 
-from uuvtransport.planner import Obstacle, ObstacleField
+from uuvtransport.planner import _TINY, Obstacle, ObstacleField
 
 __all__ = [
     "EDGES",
@@ -53,6 +53,11 @@ EDGES.setflags(write=False)
 
 # Unit square corners (x, y) in the node order above; multiply by a = s·side/2.
 _CORNERS = np.array([[1.0, -1.0], [1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0]])
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    """float(np.clip(x, lo, hi)) for Python floats (lo ≤ hi), without the numpy call: NaN stays NaN."""
+    return min(max(x, lo), hi) if x == x else x
 
 
 class DegenerateFrameworkError(ValueError):
@@ -344,6 +349,16 @@ class FormationScaler:
         self._bound = np.linalg.norm(self.field.size, axis=1) if len(self.field) else np.zeros(0)
         n_ray = max(1, math.ceil(self._w_cap / self.ray_step_m))
         self._ray_t = self.ray_step_m * np.arange(1, n_ray + 1)  # (M,) distances along a ray
+        # Precomputed for free_half_width: the free distance for each index of the first blocked sample
+        # (M: none blocked, w_cap), the bounding boxes with a margin for rounding, the
+        # lookahead's sample indices and the rays for vertical travel.
+        self._free_of = np.concatenate([[0.0], self._ray_t[:-1], [self._w_cap]])
+        self._box = self.field.size * (1.0 + 1e-9) + 1e-9
+        self._reach = self._bound + self._w_cap
+        self._look_i = np.arange(0, self.n_lookahead).astype(float)
+        self._xy_lines = np.array([[1.0, 0, 0], [0, 1.0, 0]])
+        self._xy_dirs = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0]])
+        self._geo_s = math.nan  # the s that _geo_* hold the geometry's outputs for
         # Time the filter needs from 1 to s_min: ramp up to ṡ_max, cruise, and the gain's tail.
         self._t_shrink = (1.0 - self.s_min) / self.max_rate + self.max_rate / self.max_accel + 1.0 / self.gain
         self.reset()
@@ -359,9 +374,14 @@ class FormationScaler:
 
     def state(self, target: float = 1.0, half_width_m: float = math.inf) -> ScaleState:
         """The current ScaleState (d, ḋ and shape at the current s, ṡ)."""
-        g = self.geometry
+        s = self.s
+        if s != self._geo_s:
+            # The geometry's outputs depend on s only, which most ticks leave unchanged: cached.
+            g = self.geometry
+            self._geo_d, self._geo_dd, self._geo_shape = g.lengths(s), g.dlengths_ds(s), g.shape(s)
+            self._geo_s = s
         return ScaleState(
-            self.s, self.s_dot, g.lengths(self.s), g.dlengths_ds(self.s) * self.s_dot, g.shape(self.s),
+            s, self.s_dot, self._geo_d.copy(), self._geo_dd * self.s_dot, self._geo_shape.copy(),
             target, half_width_m,
         )  # fmt: skip
 
@@ -370,46 +390,96 @@ class FormationScaler:
         if not len(self.field):
             return math.inf
         v = np.asarray(v_v, dtype=float)
-        sp = float(np.linalg.norm(v))
+        sp = math.sqrt(float(v.dot(v)))  # as np.linalg.norm
         if sp > 1e-6:
             self._heading = v / sp
         hd = self._heading
         lat = np.array([-hd[1], hd[0], 0.0])
-        ln = float(np.linalg.norm(lat))
+        ln = math.sqrt(float(lat.dot(lat)))
         if ln > 1e-3:
-            dirs = np.stack([lat / ln, -lat / ln])
+            lines = (lat / ln)[None, :]  # the rays run both ways along each line
+            dirs = np.concatenate([lines, -lines])
         else:
-            dirs = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0]])
+            lines, dirs = self._xy_lines, self._xy_dirs
         ahead = sp * self._t_shrink + self.r1
-        ell = np.linspace(-self.r1, ahead, self.n_lookahead)
+        # np.linspace(-r1, ahead, n_lookahead), the same numbers
+        n_l = self.n_lookahead
+        if n_l > 1:
+            ell = self._look_i * ((ahead - -self.r1) / (n_l - 1)) + -self.r1
+            ell[-1] = ahead
+        else:
+            ell = np.full(n_l, -self.r1)
         q = np.asarray(p_v, dtype=float)[None, :] + ell[:, None] * hd[None, :]  # (L, 3)
         # Only obstacles whose bounding sphere (radius |(a, b, c)|: each |r_i| ≤ 1 inside) comes within
         # the ray reach of the lookahead segment can matter.
-        c = self.field.centers(t)
+        f = self.field
+        c = f.centers(t)
         a0, seg = q[0], q[-1] - q[0]
         ss = float(seg @ seg)
-        tau = np.clip(((c - a0) @ seg) / ss, 0.0, 1.0) if ss > 0 else np.zeros(len(c))
-        gap = np.linalg.norm(c - (a0[None, :] + tau[:, None] * seg[None, :]), axis=1)
-        idx = np.flatnonzero(gap <= self._bound + self._w_cap)
+        if ss > 0:
+            tau = np.minimum(np.maximum(((c - a0) @ seg) / ss, 0.0), 1.0)
+        else:
+            tau = np.zeros(len(c))
+        e = c - (a0[None, :] + tau[:, None] * seg[None, :])
+        gap = np.sqrt(np.add.reduce(e * e, axis=1))
+        idx = np.flatnonzero(gap <= self._reach)
         if idx.size == 0:
             return math.inf
-        # Rays: (L, D, M, 3) points; Γ for the nearby obstacles at once.
-        pts = q[:, None, None, :] + dirs[None, :, None, :] * self._ray_t[None, None, :, None]
-        allp = np.concatenate([q, pts.reshape(-1, 3)])
-        g = self.field.gamma(allp, t, idx)  # (L + L·D·M, K')
-        hit_q = np.any(g[: len(q)] <= 1.0, axis=1)
-        blocked = np.any(g[len(q) :] <= 1.0, axis=1).reshape(len(q), len(dirs), -1)
-        # Free distance per ray: the last clear sample before the first blocked one.
-        first = np.where(blocked.any(axis=2), blocked.argmax(axis=2), blocked.shape[2])  # (L, D)
-        free = np.where(first < blocked.shape[2], np.concatenate([[0.0], self._ray_t])[first], self._w_cap)
-        width = free.min(axis=1)  # (L,)
+        # Which (lookahead point, obstacle) pairs can meet: the obstacle's bounding box |x_i - c_i| ≤ size_i
+        # (each |r_i| ≤ 1 inside; grown by a margin for rounding) against each horizontal line segment
+        # q_l + σ · line, |σ| ≤ ray_t[-1]: the box's height must span q_l's, and projected on each of the
+        # separating axes (the line's horizontal normal, the line, x and y) box and segment must overlap.
+        # Γ is evaluated only for those pairs, at exactly the points and with exactly the operations of
+        # `ObstacleField.gamma`; every other sample lies outside the obstacle's box, where Γ > 1.
+        box = self._box[idx]
+        dv = q[:, None, :] - c[idx][None, :, :]  # (L, K', 3)
+        zok = np.abs(dv[:, :, 2]) <= box[:, 2]
+        dxy, bxy = dv[:, :, :2], box[:, :2]
+        mask = None
+        for ux, uy, _ in lines.tolist():
+            axes = np.array([[-uy, ux], [ux, uy], [1.0, 0.0], [0.0, 1.0]])
+            # (4, K'): the box's half-widths along the axes plus the segment's
+            reach = np.abs(axes) @ bxy.T + (self._ray_t[-1] * np.abs(axes @ (ux, uy)))[:, None]
+            mk = np.logical_and.reduce(np.abs(dxy @ axes.T) <= reach.T, axis=2)
+            mask = mk if mask is None else mask | mk
+        mask &= zok
+        n_l, n_d, n_m = len(q), len(dirs), len(self._ray_t)
+        li, ki = np.nonzero(mask)
+        n = li.size
+        if n:
+            ko = idx[ki]
+            pts = np.empty((n, 1 + n_d * n_m, 3))
+            ql = q[li]
+            pts[:, 0] = ql
+            dt_ = dirs[:, None, :] * self._ray_t[None, :, None]  # (D, M, 3), as the original's products
+            pts[:, 1:] = (ql[:, None, None, :] + dt_[None]).reshape(n, n_d * n_m, 3)
+            r = (pts - c[ko][:, None, :]) * f._inv_size[ko][:, None, :]
+            with np.errstate(divide="ignore", over="ignore"):
+                eg = np.exp(f._w[ko][:, None, :] * np.log(np.maximum(np.abs(r), _TINY)))
+            bp = (eg[..., 0] + eg[..., 1] + eg[..., 2]) <= 1.0  # (N, 1 + D·M)
+            own = np.zeros((n_l, n), dtype=bool)
+            own[li, np.arange(n)] = True
+            blk = own @ bp  # (L, 1 + D·M): any pair of point l blocked there
+            hit_q = blk[:, 0].tolist()
+            # Free distance per ray: the last clear sample before the first blocked one (a sentinel
+            # column, blocked, stands for "none": w_cap).
+            bx = np.ones((n_l, n_d, n_m + 1), dtype=bool)
+            bx[:, :, :n_m] = blk[:, 1:].reshape(n_l, n_d, n_m)
+            width = self._free_of[bx.argmax(axis=2)].min(axis=1).tolist()  # (L,)
+        else:
+            hit_q = [False] * n_l
+            width = [self._w_cap] * n_l
         # Points inside an obstacle are not on the path: drop them, and ahead of the waypoint stop at
         # the first one (the path bends there). Points behind only drop out themselves.
-        ahead_in = np.flatnonzero(hit_q & (ell > 0.0))
-        stop = int(ahead_in[0]) if ahead_in.size else len(q)
-        keep = ~hit_q & (np.arange(len(q)) < stop)
-        width = np.where(keep, width, np.inf)
-        return float(width.min())
+        best = math.inf
+        for hq, el, wd in zip(hit_q, ell.tolist(), width, strict=True):
+            if hq:
+                if el > 0.0:
+                    break
+                continue
+            if wd < best:
+                best = wd
+        return float(best)
 
     def update(
         self, p_v: np.ndarray, v_v: np.ndarray, t: float, dt: float, measure: bool = True
@@ -431,14 +501,12 @@ class FormationScaler:
             w = self.free_half_width(p_v, v_v, t)
             self._w = w
             self._target = (
-                1.0
-                if not math.isfinite(w)
-                else float(np.clip((w - self.margin_m) / self.r1, self.s_min, 1.0))
+                1.0 if not math.isfinite(w) else _clip((w - self.margin_m) / self.r1, self.s_min, 1.0)
             )
         w, target = self._w, self._target
-        sd_des = float(np.clip(self.gain * (target - self.s), -self.max_rate, self.max_rate))
-        sd = self.s_dot + float(np.clip(sd_des - self.s_dot, -self.max_accel * dt, self.max_accel * dt))
-        s_new = float(np.clip(self.s + sd * dt, self.s_min, 1.0))
+        sd_des = _clip(self.gain * (target - self.s), -self.max_rate, self.max_rate)
+        sd = self.s_dot + _clip(sd_des - self.s_dot, -self.max_accel * dt, self.max_accel * dt)
+        s_new = _clip(self.s + sd * dt, self.s_min, 1.0)
         self.s_dot = (s_new - self.s) / dt if dt > 0 else 0.0
         self.s = s_new
         return self.state(target, w)

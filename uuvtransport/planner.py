@@ -70,6 +70,12 @@ __all__ = [
 _TINY = 1e-150  # floor for |r| before log: keeps |r|^(2e-1) finite for 0 < e < 1/2
 _FLIP_XY = np.array([1.0, -1.0])  # (n_y, n_x) -> (n_y, -n_x): eq. 21's tangent from the normal
 _MINUS_PLUS = np.array([[-1.0], [1.0]])  # eq. 19's signs of the normal and the tangential term
+_MINUS_PLUS_ROW = np.array([-1.0, 1.0])  # the same, along a last axis
+_SUM_XYZ_XY = np.array([[1.0, 1.0], [1.0, 1.0], [1.0, 0.0]])  # (..., 3) @ it: the sums x+y+z and x+y
+_ONES3 = np.ones(3)
+# 0-d array constants for the hot path (a Python float argument costs a conversion per ufunc call)
+_C_TINY, _C_1E_300, _C_1E_12, _C_1E_9 = np.array(_TINY), np.array(1e-300), np.array(1e-12), np.array(1e-9)
+_C_ZERO, _C_ONE, _C_700 = np.array(0.0), np.array(1.0), np.array(700.0)
 
 
 class PlanningError(ValueError):
@@ -409,6 +415,30 @@ class ObstacleField:
         self._neq = np.flatnonzero(~self._eq)
         self._w_neq = self._w[self._neq]
         self._w0 = self._w[:, 0].copy()
+        self._has_lin = bool(np.any(self._lin_v != 0.0))
+        self._inv_rs0_t = (1.0 / self._rs0).T.copy()  # (K, 2): 1 / ρ0, 1 / σ0
+        self._all_neq = bool(k) and self._neq.size == k
+        self._neg_inv_lam = -1.0 / self.lam  # (K,): eq. 27's -1 / λ
+        # For `IFFPlanner.step`'s test whether a step can end inside an obstacle (see there): Γ ≥ 1 + 1e-7
+        # wherever some |r_i| ≥ _thr (as |r_i|^(2e_i) ≥ _thr^(min 2e) = 1 + 1e-7), the smallest semi-axis,
+        # and a bound on each centre's speed (inf for a motion it does not know).
+        self._thr = (1.0 + 1e-7) ** (1.0 / self._w.min(axis=1)) if k else np.zeros(0)
+        self._min_size = self.size.min(axis=1) if k else np.zeros(0)
+        speed = np.zeros(k)
+        for i, o in enumerate(self.obstacles):
+            m = o.motion
+            if isinstance(m, Linear):
+                speed[i] = float(np.linalg.norm(self._lin_v[i]))
+            elif isinstance(m, Circular):
+                r, _ = m._polar(np.asarray(o.center, dtype=float))
+                speed[i] = abs(r * float(m.angular_rate_rad_s))
+            elif isinstance(m, PiecewiseLinear):
+                ts, pts = np.asarray(m.times_s, dtype=float), np.asarray(m.points, dtype=float)
+                if ts.size > 1:
+                    speed[i] = float((np.linalg.norm(np.diff(pts, axis=0), axis=1) / np.diff(ts)).max())
+            elif not isinstance(m, Static):
+                speed[i] = math.inf
+        self._speed_bound = speed
 
     def _at(
         self, p: np.ndarray, c: np.ndarray, gt: np.ndarray | None = None
@@ -464,7 +494,7 @@ class ObstacleField:
     def centers(self, t: float) -> np.ndarray:
         """(K, 3) centres at time t, m (static and linear vectorised; circular from cached polar
         coordinates, as `Circular.position`; others looped)."""
-        c = self._c0 + self._lin_v * t
+        c = self._c0 + self._lin_v * t if self._has_lin else self._c0.copy()
         for i, ox, oy, r, ph, w in self._circ:
             a = ph + w * t
             c[i, 0] = ox + r * math.cos(a)
@@ -589,6 +619,7 @@ class IFFPlanner:
         if not 0.0 < reactivity_floor <= 1.0:
             raise ValueError("reactivity_floor must lie in (0, 1]")
         self.reactivity_floor = float(reactivity_floor)
+        self._c_floor = np.array(self.reactivity_floor)
         self.inflation_m = float(formation_radius_m * min_scale + margin_m)
         self.raw_obstacles: tuple[Obstacle, ...] = tuple(obstacles)
         self.obstacles: tuple[Obstacle, ...] = tuple(o.inflated(self.inflation_m) for o in obstacles)
@@ -732,35 +763,157 @@ class IFFPlanner:
     def _flow_at(
         self, p: np.ndarray, t: float, d: np.ndarray, dg: float
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """ū at p (3,), time t, with d = p - p_g and dg = |d|, and `_terms`; the caller holds an errstate."""
-        u = self._sink_at(d, dg)
+        """ū at p (3,), time t, with d = p - p_g and dg = |d|, and what `step` needs; the caller holds an
+        errstate.
+
+        The returned dict holds "ds" (centre-ray distances, (K,)), "grad" (∇Γ, (K, 3)), "gnf" (|∇Γ|
+        floored, (K,)), "ar" (|r_i| = |p - c|_i / size_i, (K, 3)) and "v_k" (the centre velocities (K, 3),
+        only with moving obstacles); it is empty without obstacles.
+        """
+        ux, uy, uz = self._sink_xyz(d, dg)
         f = self.field
-        if not len(f):
-            return u, {}
-        q = self._terms_at(p, f.centers(t), dg)
-        w = q["w"]
-        # eq. 19 applied to ur = u - v_obs, summed with eq. 24's weights:
-        # H̄ ur = ur + Σ_k ω_k (-|Γ_k|^(-1/ρ_k) n̂_k + |Γ_k|^(-1/σ_k) t̂_k)(n̂_k · ur).
-        moving = f.any_moving
-        if moving:
+        k = len(f)
+        if not k:
+            return np.array([ux, uy, uz]), {}
+        ubar, q = self._flow_xyz(p, t, dg, ux, uy, uz)
+        return np.array(ubar), q
+
+    def _sink_xyz(self, d: np.ndarray, n: float) -> tuple[float, float, float]:
+        """`_sink_at` as three Python floats."""
+        if n <= 0.0:
+            return 0.0, 0.0, 0.0
+        speed = self.speed
+        if self.arrival_radius_m > 0.0:
+            speed *= min(1.0, n / self.arrival_radius_m)
+        dx, dy, dz = d.tolist()
+        return -speed * dx / n, -speed * dy / n, -speed * dz / n
+
+    def _flow_xyz(
+        self, p: np.ndarray, t: float, dg: float, ux: float, uy: float, uz: float
+    ) -> tuple[tuple[float, float, float], dict[str, np.ndarray]]:
+        """ū (three floats) at p (3,), time t, for the sink u = (ux, uy, uz) and dg = |p - p_g|, with at
+        least one obstacle; the caller holds an errstate.
+
+        The same numbers as `_terms_at` and eq. 19, 24, 26-27 (up to rounding), fused for the hot path:
+        every numpy call costs ~0.3-1 µs at K ~ 12 whatever its size, so quantities share buffers, one
+        exp and one matrix product for all the row sums, and the constants are 0-d arrays (a Python
+        float argument costs a conversion per call). In particular eq. 21's tangent
+        t = (∂Γ/∂y, -∂Γ/∂x, 0) is linear in ∇Γ, so Σ_k c_k t_k is the same rotation of Σ_k c_k ∇Γ_k: no
+        tangent array is built (the degenerate fallback of `_terms_at` is added separately).
+        """
+        f = self.field
+        k = len(f)
+        c = f.centers(t)
+        rel = p - c
+        r = rel * f._inv_size
+        ar = np.abs(r)
+        lar = np.log(np.maximum(ar, _C_TINY))
+        # buf = |r_i|^(2e_i - 1), |r_i|^(2e_i), 2e_i |r_i|^(2e_i), rel_i², (∂Γ/∂x_i)², ∇Γ (eq. 20)
+        buf = np.empty((6, k, 3))
+        e01 = buf[:2]
+        np.multiply(f._w_pair, lar, out=e01)
+        np.exp(e01, out=e01)
+        grad = buf[5]
+        np.multiply(f._w_over_size, buf[0], out=grad)
+        np.multiply(grad, np.sign(r), out=grad)
+        np.multiply(f._w, buf[1], out=buf[2])
+        np.multiply(rel, rel, out=buf[3])
+        np.multiply(grad, grad, out=buf[4])
+        # Row sums over the axes, and over x, y only: [..., 0] = Γ, Σ 2e_i |r_i|^(2e_i), |rel|², |∇Γ|²;
+        # [3, :, 1] = |t|² (eq. 21's tangent).
+        sums = buf[1:5] @ _SUM_XYZ_XY  # (4, K, 2)
+        gam = sums[0, :, 0]
+        fl = np.maximum(sums[:2, :, 0], _C_1E_300)  # Γ, Σ 2e_i |r_i|^(2e_i), floored
+        nlg = np.log(fl[0])
+        np.negative(nlg, out=nlg)  # -log Γ (Γ floored)
+        # Centre-ray distance, as `ObstacleField._at`: one Newton step from u = 0 (exact for equal
+        # exponents), then one more for the others. It is taken for all obstacles (one call each instead
+        # of gathering the few) and kept only for those with unequal exponents.
+        u = nlg * gam / fl[1]
+        if f._neq.size:
+            z = f._w * (u[:, None] + lar)
+            np.minimum(z, _C_700, out=z)
+            ez = np.empty((2, k, 3))
+            np.exp(z, out=ez[0])
+            np.multiply(f._w, ez[0], out=ez[1])
+            sm = ez @ _ONES3  # (2, K): Σ e^z, Σ 2e_i e^z
+            un = u - np.log(sm[0]) * sm[0] / sm[1]
+            u = un if f._all_neq else np.where(f._eq, u, un)
+        sq = np.sqrt(sums[2:])  # [0, :, 0] = |rel|; [1] = |∇Γ|, |t| (K, 2)
+        ds = sq[0, :, 0] * (_C_ONE - np.exp(u))
+        nnf = np.maximum(sq[1], _C_1E_300)
+        gnf = nnf[:, 0]
+        tn = sq[1, :, 1] / gnf  # |t| of the unit normal's tangent
+        degenerate = tn < _C_1E_9
+        deg = np.count_nonzero(degenerate)
+        sc = np.divide(_MINUS_PLUS_ROW, nnf)  # (K, 2): -1 / |∇Γ|, 1 / |t| (eq. 19's sign, n̂ and t̂)
+        if deg:
+            # Vertical normal: as `_terms_at`, the horizontal direction from the centre towards the goal
+            # (or +x), made orthogonal to n.
+            fb = self.goal[None, :] - c[degenerate]
+            fb[:, 2] = 0.0
+            fbn = np.linalg.norm(fb, axis=1)
+            fb[fbn < 1e-9] = (1.0, 0.0, 0.0)
+            nd = grad[degenerate] / gnf[degenerate][:, None]
+            fb = fb - (fb * nd).sum(axis=1)[:, None] * nd
+            sc[degenerate, 1] = 1.0 / np.maximum(np.linalg.norm(fb, axis=1), 1e-300)
+        # eq. 22-23 with the floor, and the guarded powers |Γ|^(-1/ρ), |Γ|^(-1/σ): see `_terms_at`.
+        x = np.maximum(dg * ds, _C_1E_300)
+        np.reciprocal(x, out=x)
+        np.subtract(_C_ONE, x, out=x)
+        np.exp(x, out=x)
+        fac = np.maximum(x, self._c_floor, out=x)
+        inv = np.divide(nlg, fac)[:, None] * f._inv_rs0_t  # (K, 2)
+        np.minimum(inv, _C_ZERO, out=inv)
+        np.exp(inv, out=inv)
+        # eq. 18 weights, Γ - 1 floored. The diagonal of m is left at (Γ_k-1)/(2(Γ_k-1)) = 1/2 exactly
+        # (not 1): every product gains the same factor 1/2, which the normalisation removes.
+        g1 = gam - _C_ONE
+        if k == 1:
+            w = np.ones(1)
+        else:
+            gm1 = np.maximum(g1, _C_1E_12)
+            gc = gm1[:, None]
+            w = (gc / (gc + gm1)).prod(axis=0)
+            w /= w.sum()
+        q = {"ds": ds, "grad": grad, "gnf": gnf, "ar": ar}
+        if f.any_moving:
             # eq. 27: the obstacles' velocity, felt more as Γ → 1 (λ sets how early).
             v_k = f.velocities(t)
-            a = w * np.exp(-np.maximum(q["g1"], 0.0) / f.lam)
-            v_obs = a @ v_k
+            a = np.maximum(g1, _C_ZERO)
+            a *= f._neg_inv_lam
+            np.exp(a, out=a)
+            a *= w
+            ox, oy, oz = (a @ v_k).tolist()
             q["v_k"] = v_k
-            ur = u - v_obs
+            ux, uy, uz = ux - ox, uy - oy, uz - oz
+        # eq. 19 applied to ur = u - v_obs, summed with eq. 24's weights:
+        # H̄ ur = ur + Σ_k ω_k (-|Γ_k|^(-1/ρ_k) n̂_k + |Γ_k|^(-1/σ_k) t̂_k)(n̂_k · ur).
+        inv *= sc
+        b = grad @ np.array([ux, uy, uz])
+        b *= w
+        b /= gnf
+        inv *= b[:, None]  # (K, 2) coefficients of ∇Γ_k and of t_k
+        if deg:
+            (nx, ny, nz), (tx, ty, _) = self._with_fallback(inv, grad, degenerate, fb)
         else:
-            v_obs = np.zeros(3)
-            ur = u
-        gt = q["gt"]
-        # ω_k (n̂_k · ur) = ω_k (∇Γ_k · ur) / |∇Γ_k|; the coefficients of gt[0] and gt[1] then carry
-        # -|Γ_k|^(-1/ρ_k) / |∇Γ_k| and |Γ_k|^(-1/σ_k) / |t_k| (sc, inv: see `_terms_at`).
-        cf = q["inv"] * q["sc"] * ((gt[0] @ ur) * (w / q["gnf"]))
-        ubar = ur + cf.reshape(-1) @ gt.reshape(-1, 3)
-        if moving:
-            ubar = ubar + v_obs  # eq. 26
-        q["v_obs"] = v_obs
+            (nx, ny, nz), (tx, ty, _) = (inv.T @ grad).tolist()
+        ubar = (ux + nx + ty, uy + ny - tx, uz + nz)
+        if f.any_moving:
+            ubar = (ubar[0] + ox, ubar[1] + oy, ubar[2] + oz)  # eq. 26
         return ubar, q
+
+    @staticmethod
+    def _with_fallback(
+        cf: np.ndarray, grad: np.ndarray, degenerate: np.ndarray, fb: np.ndarray
+    ) -> list[list[float]]:
+        """`cf.T @ grad` (2, 3) for cf (K, 2), the degenerate obstacles' tangents fb put in pre-rotated."""
+        extra = cf[degenerate, 1] @ fb  # Σ c_k t_k for the fallback tangents
+        cf[degenerate, 1] = 0.0
+        (nx, ny, nz), (tx, ty, tz) = (cf.T @ grad).tolist()
+        ex, ey, ez = extra.tolist()
+        # the caller adds (ty, -tx, 0): fold the fallback's (ex, ey, ez) into that rotation and nz
+        return [[nx, ny, nz + ez], [tx - ey, ty + ex, tz]]
 
     def flow(self, p: np.ndarray, t: float = 0.0) -> np.ndarray:
         """The modulated flow ū at p (3,) m, time t s (eq. 24; eq. 26-27 with moving obstacles), (3,) m/s."""
@@ -827,42 +980,57 @@ class IFFPlanner:
         dg = math.sqrt(dx * dx + dy * dy + dz * dz)  # |p - p_g|, used throughout the step
         if dg <= self.goal_tolerance_m:
             return p.copy(), np.zeros(3)
-        with np.errstate(all="ignore"):
-            ubar, q = self._flow_at(p, t, d, dg)
-            wf = wait_factor(lag_m, self.lag_ref_m)
-            # The 3-vector arithmetic below is done on Python floats: cheaper than numpy calls at this size.
-            vx, vy, vz = (ubar * wf).tolist()
-            if q:
-                # Guard (1): inside the shell, scale the inward normal component (relative to each
-                # obstacle's own velocity) by ds / shell, so it vanishes at the surface.
-                ds = q["ds"]
-                near = ds < self.guard_shell_m
-                if np.count_nonzero(near):
-                    vk = q.get("v_k")
-                    grad, gnf = q["gt"][0], q["gnf"]
-                    for k in np.flatnonzero(near).tolist():
-                        gk = float(gnf[k])
-                        gx, gy, gz = grad[k].tolist()
-                        nx, ny, nz = gx / gk, gy / gk, gz / gk  # n̂_k
-                        if vk is not None:
-                            ox, oy, oz = vk[k].tolist()
-                            vn = nx * (vx - ox) + ny * (vy - oy) + nz * (vz - oz)
-                        else:
-                            vn = nx * vx + ny * vy + nz * vz
-                        if vn < 0.0:
-                            keep = max(0.0, float(ds[k])) / self.guard_shell_m
-                            s = (1.0 - keep) * vn
-                            vx, vy, vz = vx - s * nx, vy - s * ny, vz - s * nz
-            # Do not step past the goal: land on it.
-            sp = math.sqrt(vx * vx + vy * vy + vz * vz) * dt
-            if sp > dg and sp > 0.0:
-                r = dg / sp
-                vx, vy, vz = vx * r, vy * r, vz * r
-            px, py, pz = p.tolist()
-            p_next = np.array([px + vx * dt, py + vy * dt, pz + vz * dt])
-            if q:
-                # Guard (2): a step that still ends inside is projected back out along the centre ray.
-                pn = self._project_out(p_next, t + dt)
+        ux, uy, uz = self._sink_xyz(d, dg)
+        f = self.field
+        if not len(f):
+            q: dict[str, np.ndarray] = {}
+            ubar = (ux, uy, uz)
+        else:
+            with np.errstate(all="ignore"):
+                ubar, q = self._flow_xyz(p, t, dg, ux, uy, uz)
+        wf = wait_factor(lag_m, self.lag_ref_m)
+        # The 3-vector arithmetic below is done on Python floats: cheaper than numpy calls at this size.
+        vx, vy, vz = ubar[0] * wf, ubar[1] * wf, ubar[2] * wf
+        if q:
+            # Guard (1): inside the shell, scale the inward normal component (relative to each
+            # obstacle's own velocity) by ds / shell, so it vanishes at the surface.
+            ds = q["ds"]
+            near = ds < self.guard_shell_m
+            if np.count_nonzero(near):
+                vk = q.get("v_k")
+                grad, gnf = q["grad"], q["gnf"]
+                for k in np.flatnonzero(near).tolist():
+                    gk = float(gnf[k])
+                    gx, gy, gz = grad[k].tolist()
+                    nx, ny, nz = gx / gk, gy / gk, gz / gk  # n̂_k
+                    if vk is not None:
+                        ox, oy, oz = vk[k].tolist()
+                        vn = nx * (vx - ox) + ny * (vy - oy) + nz * (vz - oz)
+                    else:
+                        vn = nx * vx + ny * vy + nz * vz
+                    if vn < 0.0:
+                        keep = max(0.0, float(ds[k])) / self.guard_shell_m
+                        s = (1.0 - keep) * vn
+                        vx, vy, vz = vx - s * nx, vy - s * ny, vz - s * nz
+        # Do not step past the goal: land on it.
+        sp = math.sqrt(vx * vx + vy * vy + vz * vz) * dt
+        if sp > dg and sp > 0.0:
+            r = dg / sp
+            vx, vy, vz = vx * r, vy * r, vz * r
+            sp = dg
+        px, py, pz = p.tolist()
+        p_next = np.array([px + vx * dt, py + vy * dt, pz + vz * dt])
+        if q:
+            # Guard (2): a step that still ends inside is projected back out along the centre ray.
+            # Skipped where it provably is a no-op: obstacle k's Γ = 1 surface lies within the box
+            # |x_i - c_i| < size_i, and outside the box by _thr in r units Γ ≥ 1 + 1e-7. If for every
+            # obstacle some axis has |x_i - c_i| ≥ _thr · size_i plus the step's length plus how far
+            # the centre can move in dt (plus 1e-6 m for rounding), p_next is outside every obstacle
+            # at t + dt and `_project_out` would return it unchanged.
+            slack = (q["ar"].max(axis=1) - f._thr) * f._min_size - f._speed_bound * dt
+            if not float(slack.min()) > sp + 1e-6:
+                with np.errstate(all="ignore"):
+                    pn = self._project_out(p_next, t + dt)
                 if pn is None:
                     return p.copy(), np.zeros(3)
                 p_next = pn
