@@ -1,6 +1,7 @@
 """The README's comparison table: every paper scenario under every controller, from real runs.
 
     python scripts/compare_controllers.py [--jobs 2] [--out runs/compare] [--readme README.md]
+    python scripts/compare_controllers.py --kinds paper --seeds 11 12 13 14   # spread over seeds
 
 Runs each of the four paper scenarios with `controller.kind` = paper, baseline, paper_no_nn and
 paper_no_adapt (each with its scenario's seed), writes every run's log and summary under --out,
@@ -35,14 +36,15 @@ COLUMNS = [
 ]
 
 
-def _one(job: tuple[str, str, str]) -> dict[str, Any]:
-    name, kind, out = job
+def _one(job: tuple[str, str, str, int | None]) -> dict[str, Any]:
+    name, kind, out, seed = job
     from uuvtransport.config import load_scenario
     from uuvtransport.sim import run
 
     sc = load_scenario(name)
     sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, kind=kind))
-    r = run(sc, Path(out) / f"{name}__{kind}", progress=False)
+    tag = f"{name}__{kind}" + ("" if seed is None else f"__seed{seed}")
+    r = run(sc, Path(out) / tag, seed=seed, progress=False)
     s = dict(r.summary)
     s["time_to_goal_s"] = s["sim_time_s"] if s["status"] == "reached_goal" else None
     return s
@@ -53,12 +55,12 @@ def _cell(value: Any, fmt: str) -> str:
 
 
 def table_markdown(rows: list[dict[str, Any]]) -> str:
-    head = "| scenario | controller | " + " | ".join(c[1] for c in COLUMNS) + " |"
-    sep = "|" + "---|" * (len(COLUMNS) + 2)
+    head = "| scenario | controller | seed | " + " | ".join(c[1] for c in COLUMNS) + " |"
+    sep = "|" + "---|" * (len(COLUMNS) + 3)
     lines = [head, sep]
     for r in rows:
         cells = [_cell(r.get(k), f) for k, _, f in COLUMNS]
-        lines.append(f"| {r['scenario']} | {r['controller']} | " + " | ".join(cells) + " |")
+        lines.append(f"| {r['scenario']} | {r['controller']} | {r['seed']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -69,10 +71,12 @@ def main() -> None:
     ap.add_argument("--readme", default=None)
     ap.add_argument("--scenarios", nargs="*", default=SCENARIOS)
     ap.add_argument("--kinds", nargs="*", default=KINDS)
+    ap.add_argument("--seeds", nargs="*", type=int, default=None, help="default: each scenario's own seed")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    jobs = [(n, k, str(out)) for n in args.scenarios for k in args.kinds]
+    seeds: list[int | None] = list(args.seeds) if args.seeds else [None]
+    jobs = [(n, k, str(out), sd) for n in args.scenarios for k in args.kinds for sd in seeds]
     with ProcessPoolExecutor(args.jobs) as ex:
         rows = list(ex.map(_one, jobs))
     (out / "table.json").write_text(json.dumps(rows, indent=1, default=float) + "\n")
@@ -82,10 +86,13 @@ def main() -> None:
     if args.readme:
         readme = Path(args.readme)
         text = readme.read_text()
-        block = f"<!-- compare:start -->\n{md}\n<!-- compare:end -->"
-        new, n = re.subn(r"<!-- compare:start -->.*?<!-- compare:end -->", block, text, flags=re.S)
+        marker = "compare" if not args.seeds else "seeds"
+        block = f"<!-- {marker}:start -->\n{md}\n<!-- {marker}:end -->"
+        new, n = re.subn(rf"<!-- {marker}:start -->.*?<!-- {marker}:end -->", block, text, flags=re.S)
         if n != 1:
-            raise SystemExit(f"{readme}: expected one <!-- compare:start --> ... <!-- compare:end --> block")
+            raise SystemExit(
+                f"{readme}: expected one <!-- {marker}:start --> ... <!-- {marker}:end --> block"
+            )
         readme.write_text(new)
         print(f"updated {readme}")
 
