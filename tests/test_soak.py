@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from uuvtransport.regression import format_soak, soak
+from uuvtransport.regression import format_soak, soak, soak_scenario
 
 
 class MemoryDrift(AssertionError):
@@ -22,7 +22,7 @@ def test_soak_an_hour_without_drift(tmp_path):
     for name in ("step_time", "log", "status"):
         ok, words = r.checks[name]
         assert ok, f"{name}: {words}"
-    assert r.log_ticks == 36000
+    assert r.log_ticks == round(3600.0 * soak_scenario().sim.log_rate_hz)
     ok, words = r.checks["memory"]
     if not ok:
         raise MemoryDrift(words)

@@ -78,7 +78,11 @@ class Sim:
         hi=1000.0,
     )
     log_rate_hz: float = _f(
-        10.0, "Hz", "Rate of the MCAP state topics; must divide the control rate.", lo=0.1, hi=1000.0
+        5.0,
+        "Hz",
+        "Rate of the MCAP state topics (10 Hz costs ~25 % of the loop); must divide the control rate.",
+        lo=0.1,
+        hi=1000.0,
     )
     cable_timeconst_s: float = _f(
         0.02,
