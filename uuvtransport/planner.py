@@ -571,6 +571,16 @@ def wait_factor(lag_m: float, lag_ref_m: float) -> float:
     return 1.0 / (1.0 + q * q)
 
 
+def _fallback_tangent(goal: np.ndarray, c: np.ndarray, grad: np.ndarray, gnf: np.ndarray) -> np.ndarray:
+    """Tangents where eq. 21 gives t = 0 (∇Γ vertical): the horizontal direction from each centre
+    c (k, 3) towards the goal (+x if the goal is on the axis), made orthogonal to n = grad / gnf."""
+    fb = goal[None, :] - c
+    fb[:, 2] = 0.0
+    fb[np.linalg.norm(fb, axis=1) < 1e-9] = (1.0, 0.0, 0.0)
+    nd = grad / gnf[:, None]
+    return fb - (fb * nd).sum(axis=1)[:, None] * nd
+
+
 class IFFPlanner:
     """Interfered fluid flow planner (Algorithm 1, eq. 14-27) with a guarded discrete step.
 
@@ -702,12 +712,7 @@ class IFFPlanner:
         if np.count_nonzero(degenerate):
             # Vertical normal: t = 0. Use the horizontal direction from the centre towards the goal
             # (or +x if the goal is on the axis), made orthogonal to n: deterministic.
-            fb = self.goal[None, :] - c[degenerate]
-            fb[:, 2] = 0.0
-            fbn = np.linalg.norm(fb, axis=1)
-            fb[fbn < 1e-9] = (1.0, 0.0, 0.0)
-            nd = grad[degenerate] / gnf[degenerate][:, None]
-            fb = fb - (fb * nd).sum(axis=1)[:, None] * nd
+            fb = _fallback_tangent(self.goal, c[degenerate], grad[degenerate], gnf[degenerate])
             tan[degenerate] = fb
             sc[1][degenerate] = np.maximum(np.linalg.norm(fb, axis=1), 1e-300)
         gnf = gnf.copy()
@@ -850,12 +855,7 @@ class IFFPlanner:
         if deg:
             # Vertical normal: as `_terms_at`, the horizontal direction from the centre towards the goal
             # (or +x), made orthogonal to n.
-            fb = self.goal[None, :] - c[degenerate]
-            fb[:, 2] = 0.0
-            fbn = np.linalg.norm(fb, axis=1)
-            fb[fbn < 1e-9] = (1.0, 0.0, 0.0)
-            nd = grad[degenerate] / gnf[degenerate][:, None]
-            fb = fb - (fb * nd).sum(axis=1)[:, None] * nd
+            fb = _fallback_tangent(self.goal, c[degenerate], grad[degenerate], gnf[degenerate])
             sc[degenerate, 1] = 1.0 / np.maximum(np.linalg.norm(fb, axis=1), 1e-300)
         # eq. 22-23 with the floor, and the guarded powers |Γ|^(-1/ρ), |Γ|^(-1/σ): see `_terms_at`.
         x = np.maximum(dg * ds, _C_1E_300)
