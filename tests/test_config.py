@@ -106,19 +106,29 @@ def test_reference_page_is_current():
 
 
 def test_every_field_is_documented_with_a_unit():
+    import typing
+
+    seen = []
+
     def walk(cls):
+        hints = typing.get_type_hints(cls)
         for f in dataclasses.fields(cls):
             if f.metadata.get("internal"):
                 continue
-            if dataclasses.is_dataclass(
-                f.default_factory if f.default_factory is not dataclasses.MISSING else None
-            ):
-                walk(f.default_factory)
+            tp = hints[f.name]
+            if dataclasses.is_dataclass(tp):  # a [table]
+                walk(tp)
                 continue
-            if "unit" not in f.metadata:
+            args = typing.get_args(tp)
+            if typing.get_origin(tp) is tuple and args and dataclasses.is_dataclass(args[0]):  # [[array]]
+                walk(args[0])
                 continue
-            assert f.metadata["doc"], f"{cls.__name__}.{f.name}"
+            # every leaf field: a unit ("" for dimensionless) and a meaning, for the reference page
+            assert "unit" in f.metadata and f.metadata["doc"], f"{cls.__name__}.{f.name}"
+            seen.append(f"{cls.__name__}.{f.name}")
 
+    walk(Scenario)
+    assert {"Sim.timestep_s", "Obstacle.center_m", "Event.time_s", "Controller.k_a"} <= set(seen)
     walk(Scenario)
     text = reference_markdown()
     for section in (
