@@ -225,7 +225,7 @@ class Controller:
     """Formation controller selection and gains (method.md §3, §4; paper Sec. 5).
 
     The defaults are tuned for the simulated vehicle (README, "Controller"); the paper's own values
-    are k_a = 5, k_v = 1, adapt_leak = 0.
+    are k_a = 5, k_v = 1, k_c = 1, adapt_leak = 0.
     """
 
     kind: str = _f(
@@ -234,10 +234,16 @@ class Controller:
         "'paper', 'baseline' (PD), 'paper_no_nn', 'paper_no_adapt'.",
         choices=("paper", "baseline", "paper_no_nn", "paper_no_adapt"),
     )
-    k_a: float = _f(10.0, "N·s/m", "k_a of eq. 46 (the paper: 5).", lo=0.0, hi=1e4)
+    k_a: float = _f(14.0, "N·s/m", "k_a of eq. 46 (the paper: 5).", lo=0.0, hi=1e4)
     k_v: float = _f(2.0, "", "k_v of eq. 47 (the paper: 1).", lo=0.0, hi=1e4)
     k_m: float = _f(0.5, "", "k_m of eq. 48.", lo=0.0, hi=1e4)
-    k_c: float = _f(1.0, "", "k_c of eq. 50.", lo=0.0, hi=1e4)
+    k_c: float = _f(
+        0.3,
+        "s/m",
+        "k_c of eq. 50 (the paper: 1); it caps the NN's steady output near |ψ|²/k_c (README, Controller).",
+        lo=0.0,
+        hi=1e4,
+    )
     k_o: float = _f(
         0.0,
         "1/s",
