@@ -27,11 +27,21 @@ def test_short_run_reaches_formation(tmp_path):
     assert np.abs(rec.error[late][taut][:, 5:]).max() < 0.01
 
 
-_NOT_HELD = pytest.mark.xfail(
+_NOT_STRICT = pytest.mark.xfail(
     strict=True,
-    reason="measured 10.6 % (dense_disturbance) and 16.1 % (dynamic_obstacles) of the time after forming "
-    "with some |e_ij| at 0.10-0.12 m: the paper's 'stays below 0.1 m' does not hold here (README, Results)",
+    reason="measured: one or two episodes (63-70 s in dense_disturbance, 209-212 s in dynamic_obstacles) "
+    "where the vehicle carrying most of the payload's load pitches to the 60 deg guard and an edge reaches "
+    "0.10-0.12 m, so the strict settling time comes late (README, Results)",
 )
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", PAPER)
+def test_errors_stay_within_tolerance_after_forming(name):
+    """The paper's "converge ... and stay", as a share: every |e_ij| < 0.1 m 97 % of the time after forming."""
+    s = run(load_scenario(name), None, progress=False).summary
+    assert s["formation_time_s"] < 5.0
+    assert s["fraction_out_of_tolerance"] < 0.03
 
 
 @pytest.mark.slow
@@ -40,14 +50,21 @@ _NOT_HELD = pytest.mark.xfail(
     [
         "single_lift",
         "double_lift",
-        pytest.param("dense_disturbance", marks=_NOT_HELD),
-        pytest.param("dynamic_obstacles", marks=_NOT_HELD),
+        pytest.param("dense_disturbance", marks=_NOT_STRICT),
+        pytest.param("dynamic_obstacles", marks=_NOT_STRICT),
     ],
 )
-def test_errors_stay_within_tolerance_after_forming(name, tmp_path):
-    """The paper's "converge ... and stay": every |e_ij| < 0.1 m 90 % of the time after first forming."""
+def test_errors_settle_within_5_s_and_stay(name):
+    """The paper's claim taken literally: after 5 s no |e_ij| reaches 0.1 m (outside reconfigurations)."""
     s = run(load_scenario(name), None, progress=False).summary
-    assert s["fraction_out_of_tolerance"] < 0.10
+    assert s["settling_time_outside_reconfig_s"] is not None
+    assert s["settling_time_outside_reconfig_s"] <= 5.0
+
+
+def _window_std(t: np.ndarray, x: np.ndarray, width_s: float) -> np.ndarray:
+    """(W, k) standard deviation of x (T, k) over consecutive windows of width_s seconds."""
+    edges = np.arange(t[0], t[-1] - width_s + 1e-9, width_s)
+    return np.array([x[(t >= a) & (t < a + width_s)].std(axis=0) for a in edges])
 
 
 @pytest.mark.slow
@@ -70,11 +87,15 @@ def test_paper_claims_hold_in_physics(name, tmp_path):
     u = np.abs(rec.tau_bar) / lim
     late = rec.t > rec.t[-1] / 2
     assert u[rec.t < 5].max() > 2.0 * np.median(u[late], axis=(0, 1)).max()
-    # ϕ̂ and Ŵ stay bounded: no drift over the path (with leakage they keep adapting to the path's
-    # changing load rather than settling to constants, unlike the paper's Figs. 9-15; README, Results)
+    # ϕ̂ and Ŵ stay bounded: no drift over the path
     for x in (np.abs(rec.phi_hat).max(axis=(1, 2)), rec.w_hat_norm.max(axis=1)):
         half = len(x) // 2
         assert x[half:].max() <= 1.5 * x[:half].max()
         assert np.isfinite(x).all()
+    # Ŵ settles (Figs. 9-15): over 20 s windows its spread after the first 40 s is a small part of the
+    # learning transient's (measured 3.5-15x smaller). ϕ̂ is not asserted to settle: with the
+    # σ-modification it keeps following the path's turns and climbs (README, Results).
+    spread = _window_std(rec.t, rec.w_hat_norm, 20.0)
+    assert np.median(spread[2:], axis=0).max() < 0.35 * spread[0].min()
     if name == "dense_disturbance":
         assert rec.scale.min() < 0.8 and rec.scale[-1] == pytest.approx(1.0)
