@@ -38,7 +38,7 @@ _NOT_STRICT = pytest.mark.xfail(
 @pytest.mark.slow
 @pytest.mark.parametrize("name", PAPER)
 def test_errors_stay_within_tolerance_after_forming(name):
-    """The paper's "converge ... and stay", as a share: every |e_ij| < 0.1 m 97 % of the time after forming."""
+    """The paper's "converge ... and stay" as a share: every |e_ij| < 0.1 m 97 % of the time after it."""
     s = run(load_scenario(name), None, progress=False).summary
     assert s["formation_time_s"] < 5.0
     assert s["fraction_out_of_tolerance"] < 0.03
