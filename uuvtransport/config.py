@@ -240,7 +240,7 @@ class Controller:
     k_c: float = _f(
         0.3,
         "s/m",
-        "k_c of eq. 50 (the paper: 1); it caps the NN's steady output near |ψ|²/k_c (README, Controller).",
+        "k_c of eq. 50 (the paper: 1); it caps the NN's steady output near ‖ψ‖²/k_c (README, Controller).",
         lo=0.0,
         hi=1e4,
     )
