@@ -748,9 +748,11 @@ def reference_markdown() -> str:
                 lo = "" if m.get("lo") is None else f"{'>' if m.get('lo_open') else '≥'} {m['lo']}"
                 hi = "" if m.get("hi") is None else f"≤ {m['hi']}"
                 rng = ", ".join(x for x in (lo, hi) if x)
+            # a bare | in a unit or a meaning (|ṡ|, "N | m") would split the Markdown cell
+            unit, doc = (str(x).replace("|", "\\|") for x in (m["unit"], m["doc"]))
             lines.append(
                 f"| `{f.name}` | `{_toml_value(default) if default is not None else '(see meaning)'}` "
-                f"| {m['unit']} | {rng} | {m['doc']} |"
+                f"| {unit} | {rng} | {doc} |"
             )
         lines.append("")
 
