@@ -151,8 +151,6 @@ def test_reference_rows_have_five_cells():
     """A bare | inside a unit or meaning (|e_ij|, "N | m") would split a row of the generated table."""
     import re
 
-    from uuvtransport.config import reference_markdown
-
     rows = [ln for ln in reference_markdown().splitlines() if ln.startswith("| `")]
     assert rows
     for row in rows:
