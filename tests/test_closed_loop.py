@@ -12,6 +12,19 @@ from uuvtransport.sim import run
 PAPER = ["single_lift", "double_lift", "dense_disturbance", "dynamic_obstacles"]
 
 
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    """name -> that scenario's full run (summary and log), run once for all the claims tests below."""
+    cache: dict[str, object] = {}
+
+    def get(name: str):
+        if name not in cache:
+            cache[name] = run(load_scenario(name), tmp_path_factory.mktemp(name), progress=False)
+        return cache[name]
+
+    return get
+
+
 def test_short_run_reaches_formation(tmp_path):
     sc = load_scenario("single_lift")
     r = run(sc, tmp_path, duration=15.0, progress=False)
@@ -37,9 +50,9 @@ _NOT_STRICT = pytest.mark.xfail(
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", PAPER)
-def test_errors_stay_within_tolerance_after_forming(name):
+def test_errors_stay_within_tolerance_after_forming(name, paper_run):
     """The paper's "converge ... and stay" as a share: every |e_ij| < 0.1 m 97 % of the time after it."""
-    s = run(load_scenario(name), None, progress=False).summary
+    s = paper_run(name).summary
     assert s["formation_time_s"] < 5.0
     assert s["fraction_out_of_tolerance"] < 0.03
 
@@ -54,9 +67,9 @@ def test_errors_stay_within_tolerance_after_forming(name):
         pytest.param("dynamic_obstacles", marks=_NOT_STRICT),
     ],
 )
-def test_errors_settle_within_5_s_and_stay(name):
+def test_errors_settle_within_5_s_and_stay(name, paper_run):
     """The paper's claim taken literally: after 5 s no |e_ij| reaches 0.1 m (outside reconfigurations)."""
-    s = run(load_scenario(name), None, progress=False).summary
+    s = paper_run(name).summary
     assert s["settling_time_outside_reconfig_s"] is not None
     assert s["settling_time_outside_reconfig_s"] <= 5.0
 
@@ -69,10 +82,10 @@ def _window_std(t: np.ndarray, x: np.ndarray, width_s: float) -> np.ndarray:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", PAPER)
-def test_paper_claims_hold_in_physics(name, tmp_path):
+def test_paper_claims_hold_in_physics(name, paper_run):
     """method.md §7's claims, measured from the simulator's own log (README: Results)."""
     sc = load_scenario(name)
-    r = run(sc, tmp_path, progress=False)
+    r = paper_run(name)
     s = r.summary
     assert s["status"] == "reached_goal", s["reason"]
     assert s["final_goal_distance_m"] <= 1.0

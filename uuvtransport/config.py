@@ -743,13 +743,13 @@ def reference_markdown() -> str:
             default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
             rng = ""
             if m.get("choices"):
-                rng = " \\| ".join(m["choices"])
+                rng = " | ".join(m["choices"])
             elif m.get("lo") is not None or m.get("hi") is not None:
                 lo = "" if m.get("lo") is None else f"{'>' if m.get('lo_open') else '≥'} {m['lo']}"
                 hi = "" if m.get("hi") is None else f"≤ {m['hi']}"
                 rng = ", ".join(x for x in (lo, hi) if x)
-            # a bare | in a unit or a meaning (|ṡ|, "N | m") would split the Markdown cell
-            unit, doc = (str(x).replace("|", "\\|") for x in (m["unit"], m["doc"]))
+            # a bare | in a cell (choices, |ṡ|, "N | m") would split it
+            unit, rng, doc = (str(x).replace("|", "\\|") for x in (m["unit"], rng, m["doc"]))
             lines.append(
                 f"| `{f.name}` | `{_toml_value(default) if default is not None else '(see meaning)'}` "
                 f"| {unit} | {rng} | {doc} |"
