@@ -19,6 +19,7 @@ from uuvtransport.adaptive_nn import (
     hand_jacobians,
     hand_matrix,
     lyapunov,
+    orientation_velocity,
     reference_velocity,
     regressor,
     solve_pseudo_inverse,
@@ -153,6 +154,45 @@ def test_reference_velocity_is_waypoint_velocity_at_the_desired_shape() -> None:
     np.testing.assert_allclose(z, 0.0, atol=1e-12)
     np.testing.assert_allclose(dist, D)
     np.testing.assert_allclose(v_f, np.broadcast_to(WAYPOINT_VEL + 0.5 * (wp - p[4]), (5, 3)), atol=1e-12)
+
+
+def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    k = axis / np.linalg.norm(axis)
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * K @ K
+
+
+def test_orientation_term_is_a_trivial_motion_that_turns_the_framework_back() -> None:
+    """The k_o addition: R(p) v_o = 0 for any framework, and for a tilted copy of the desired shape
+    it is the rotation back: ω along -axis, |ω| ≈ k_o × angle for small angles."""
+    rng = np.random.default_rng(6)
+    for _ in range(20):
+        p = SHAPE + rng.normal(0.0, 0.3, SHAPE.shape)
+        u = rng.normal(0.0, 1.0, SHAPE.shape)
+        v = orientation_velocity(p, u)
+        np.testing.assert_allclose(rigidity_matrix(p, EDGES) @ v.reshape(-1), 0.0, atol=1e-10)
+        np.testing.assert_allclose(v.mean(axis=0), 0.0, atol=1e-12)  # no translation
+    axis, angle, k_o = np.array([1.0, -1.0, 0.0]) / np.sqrt(2.0), 0.05, 0.7
+    tilted = (SHAPE - SHAPE.mean(axis=0)) @ _rotation(axis, angle).T + np.array([4.0, 5.0, 6.0])
+    at_rest = reference_velocity(tilted, EDGES, D, np.zeros(9), tilted[4], WAYPOINT_VEL, 4, 1.0, 0.5)[0]
+    v_f, z, *_ = reference_velocity(
+        tilted, EDGES, D, np.zeros(9), tilted[4], WAYPOINT_VEL, 4, 1.0, 0.5, SHAPE - SHAPE[4], k_o
+    )
+    np.testing.assert_allclose(z, 0.0, atol=1e-12)
+    r = tilted - tilted.mean(axis=0)
+    omega = np.linalg.lstsq(
+        np.concatenate([np.array([[0.0, q[2], -q[1]], [-q[2], 0.0, q[0]], [q[1], -q[0], 0.0]]) for q in r]),
+        (v_f - at_rest).reshape(-1),
+        rcond=None,
+    )[0]
+    np.testing.assert_allclose(omega / (k_o * angle), -axis, atol=0.01)
+    # the desired orientation itself gets nothing from the term
+    untilted = SHAPE + np.array([4.0, 5.0, 6.0])
+    a = reference_velocity(untilted, EDGES, D, np.zeros(9), untilted[4], WAYPOINT_VEL, 4, 1.0, 0.5)[0]
+    b = reference_velocity(
+        untilted, EDGES, D, np.zeros(9), untilted[4], WAYPOINT_VEL, 4, 1.0, 0.5, SHAPE - SHAPE[4], k_o
+    )[0]
+    np.testing.assert_allclose(a, b, atol=1e-12)
 
 
 def test_dirty_derivative_tracks_analytic_derivatives() -> None:

@@ -40,14 +40,6 @@ def test_short_run_reaches_formation(tmp_path):
     assert np.abs(rec.error[late][taut][:, 5:]).max() < 0.01
 
 
-_NOT_STRICT = pytest.mark.xfail(
-    strict=True,
-    reason="measured: one or two episodes (63-70 s in dense_disturbance, 209-212 s in dynamic_obstacles) "
-    "where the vehicle carrying most of the payload's load pitches to the 60 deg guard and an edge reaches "
-    "0.10-0.12 m, so the strict settling time comes late (README, Results)",
-)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("name", PAPER)
 def test_errors_stay_within_tolerance_after_forming(name, paper_run):
@@ -58,15 +50,7 @@ def test_errors_stay_within_tolerance_after_forming(name, paper_run):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "name",
-    [
-        "single_lift",
-        "double_lift",
-        pytest.param("dense_disturbance", marks=_NOT_STRICT),
-        pytest.param("dynamic_obstacles", marks=_NOT_STRICT),
-    ],
-)
+@pytest.mark.parametrize("name", PAPER)
 def test_errors_settle_within_5_s_and_stay(name, paper_run):
     """The paper's claim taken literally: after 5 s no |e_ij| reaches 0.1 m (outside reconfigurations)."""
     s = paper_run(name).summary

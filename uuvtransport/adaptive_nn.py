@@ -25,6 +25,7 @@ __all__ = [
     "regressor",
     "solve_pseudo_inverse",
     "reference_velocity",
+    "orientation_velocity",
     "DirtyDerivative",
     "lyapunov",
     "LawOutput",
@@ -74,7 +75,7 @@ class PaperGains:
         s: S = s·I, the NN weight metric (eq. 50).
         phi_hat0: initial value of every entry of ϕ̂.
         w_hat0: initial value of every entry of Ŵ.
-        k_o: orientation gain, 1/s: an addition to eq. 48, 0 in the paper (see `reference_velocity`).
+        k_o: orientation gain, 1/s: an addition to eq. 47 (a trivial motion), 0 in the paper (see `reference_velocity`).
     """
 
     k_a: float = 5.0
@@ -317,12 +318,16 @@ def reference_velocity(
     v_f = R⁺(p) (-k_v z + dv) + v_d                      (eq. 47)
 
     Orientation (an addition, k_o = 0 gives the paper's law): distances fix the formation's
-    shape but not its orientation, and a rotation of the whole framework about the leader is a
-    trivial motion that eq. 47-48 never corrects (R maps it to zero). In the idealised plant
-    nothing excites it; with cables and drag the square slowly tilts until vehicles must pitch
-    far to hold it. With k_o > 0 every node also gets k_o (p_leader + p*_i - p_i), the offset of
-    its desired place relative to the measured leader: near the desired shape that offset is a
-    rigid rotation, which it turns back, while translation stays with e_v.
+    shape but not its orientation, and a rotation of the whole framework is a trivial motion
+    that eq. 47-48 never corrects (R maps it to zero). In the idealised plant nothing excites
+    it; with cables and drag the framework tilts back while towing (the payload trails), the
+    rear vehicle's cable turns nearly vertical and takes most of the load, and that vehicle must
+    pitch to its guard to lift it. With k_o > 0 every node also gets the rigid rotation
+    (`orientation_velocity`) that best fits k_o (p_leader + p*_i - p_i), the offsets of the
+    nodes from their desired places relative to the measured leader. Being a trivial motion of
+    the current framework it turns the framework back towards level without fighting the
+    distance term (a plain k_o-weighted offset did: it left standing edge errors while the
+    payload swung) and without moving it, so translation stays with e_v.
 
     Args:
         p: (n, 3) node positions, m.
@@ -398,8 +403,30 @@ def _reference_velocity(
     v_d = waypoint_vel + k_m * (waypoint - p[leader])
     v_f = y.reshape(p.shape) + v_d
     if shape is not None and k_o > 0.0:
-        v_f += k_o * (p[leader] + shape - p)
+        v_f += orientation_velocity(p, k_o * (p[leader] + shape - p))
     return v_f, z, R, np.sqrt(dist2), degenerate
+
+
+def orientation_velocity(p: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The rigid rotation of the framework about its centroid that best fits the velocity field u.
+
+    ω minimises Σ_i |ω × r_i - (u_i - ū)|² with r_i = p_i - p̄: ω = I⁻¹ Σ_i r_i × (u_i - ū), I the
+    framework's unit-mass inertia tensor Σ_i (|r_i|² 1 - r_i r_iᵀ). The result ω × r_i is a trivial
+    motion of the current framework (R(p) v = 0 exactly), so it turns the framework without fighting
+    the distance term of eq. 47 and without moving it (translation stays with eq. 48).
+
+    Args:
+        p: (n, 3) node positions, m; not all on one line.
+        u: (n, 3) velocity field to fit, m/s.
+
+    Returns:
+        (n, 3) velocities ω × r_i, m/s.
+    """
+    r = p - p.mean(axis=0)
+    du = u - u.mean(axis=0)
+    inertia = np.eye(3) * float((r * r).sum()) - r.T @ r
+    omega = np.linalg.solve(inertia, np.cross(r, du).sum(axis=0))
+    return np.cross(omega, r)
 
 
 class DirtyDerivative:
@@ -821,7 +848,8 @@ class AdaptiveNNController:
     the payload's term; the law is applied as the paper applies it, to the UUVs.
 
     A vehicle with `ref.active` false gets τ̄ = 0, does not adapt, and the edges
-    touching it are dropped (see `AdaptiveNNLaw`).
+    touching it are dropped (see `AdaptiveNNLaw`). Orientation keeping (gains.k_o,
+    see `reference_velocity`) runs only while `ref.tethered` is all true.
 
     Args:
         design: the vehicles' design model (default `VehicleDesign()`, the paper's values).
@@ -882,7 +910,10 @@ class AdaptiveNNController:
             ref.d_dot,
             dt,
             None if active.all() else active,
-            ref.shape,
+            # orientation keeping assumes four cables share the load: with one gone, where the payload
+            # hangs along that cable's diagonal is set by its drag, and the framework must tilt to keep
+            # the payload's distances (a level one lets the lost cable's edge open by 0.2 m, measured)
+            ref.shape if ref.tethered.all() else None,
         )
         self.last = out
         w = self.law.w_hat

@@ -225,7 +225,7 @@ class Controller:
     """Formation controller selection and gains (method.md §3, §4; paper Sec. 5).
 
     The defaults are tuned for the simulated vehicle (README, "Controller"); the paper's own values
-    are k_a = 5, k_v = 1, k_c = 1, adapt_leak = 0.
+    are k_a = 5, k_v = 1, k_c = 1, k_o = 0, adapt_leak = 0.
     """
 
     kind: str = _f(
@@ -234,7 +234,7 @@ class Controller:
         "'paper', 'baseline' (PD), 'paper_no_nn', 'paper_no_adapt'.",
         choices=("paper", "baseline", "paper_no_nn", "paper_no_adapt"),
     )
-    k_a: float = _f(14.0, "N·s/m", "k_a of eq. 46 (the paper: 5).", lo=0.0, hi=1e4)
+    k_a: float = _f(22.0, "N·s/m", "k_a of eq. 46 (the paper: 5).", lo=0.0, hi=1e4)
     k_v: float = _f(2.0, "", "k_v of eq. 47 (the paper: 1).", lo=0.0, hi=1e4)
     k_m: float = _f(0.5, "", "k_m of eq. 48.", lo=0.0, hi=1e4)
     k_c: float = _f(
@@ -245,9 +245,9 @@ class Controller:
         hi=1e4,
     )
     k_o: float = _f(
-        0.0,
+        1.0,
         "1/s",
-        "Orientation keeping, an addition to eq. 48 (0: the paper's law); see adaptive_nn.",
+        "Orientation keeping, a trivial-motion addition to eq. 47 (the paper: 0); README, Controller.",
         lo=0.0,
         hi=100.0,
     )

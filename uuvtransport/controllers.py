@@ -114,6 +114,8 @@ class Reference:
         active: (4,) bool, vehicles still in the formation (a vehicle whose
             cable broke may be dropped).
         scale: the formation's scale s (method.md §6), 1 at the nominal shape.
+        tethered: (4,) bool, whose cable is still intact (the rig's break signal:
+            a load cell or break wire, not a slack reading).
     """
 
     waypoint: np.ndarray
@@ -124,6 +126,7 @@ class Reference:
     shape: np.ndarray
     active: np.ndarray = field(default_factory=lambda: np.ones(N_VEHICLES, dtype=bool))
     scale: float = 1.0
+    tethered: np.ndarray = field(default_factory=lambda: np.ones(N_VEHICLES, dtype=bool))
 
 
 @dataclass(frozen=True)

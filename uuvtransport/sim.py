@@ -367,6 +367,8 @@ def run(
             meas = meas_of(data)
             t = meas.t
             ref = guidance(t, dt_ctrl, meas.payload_pos)
+            if broken.any():
+                ref = dataclasses.replace(ref, tethered=~broken)
             cmd = ctrl(meas, ref, dt_ctrl)
             if schedule.active:
                 st = schedule.at(t)
