@@ -75,7 +75,7 @@ class PaperGains:
         s: S = s·I, the NN weight metric (eq. 50).
         phi_hat0: initial value of every entry of ϕ̂.
         w_hat0: initial value of every entry of Ŵ.
-        k_o: orientation gain, 1/s: an addition to eq. 47 (a trivial motion), 0 in the paper (see `reference_velocity`).
+        k_o: orientation gain, 1/s: a trivial-motion addition to eq. 47, 0 in the paper (reference_velocity).
     """
 
     k_a: float = 5.0
