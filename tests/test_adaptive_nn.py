@@ -408,6 +408,25 @@ def test_adaptation_frozen_while_saturated() -> None:
     assert (cmd.w_hat_norm[sat] == 0.0).all()
 
 
+def test_parameter_dead_zone_holds_phi_hat_only_for_small_velocity_errors() -> None:
+    """phi_deadzone_mps: a vehicle whose |ṽ| is below it keeps ϕ̂ (no eq. 49, no σ term); above it ϕ̂ moves."""
+    meas = _measurement(np.random.default_rng(10))
+    probe = AdaptiveNNController(phi_leak=0.1, freeze_when_saturated=False)
+    probe.reset(0)
+    probe(meas, _reference(), 1e-3)
+    speed = np.linalg.norm(probe.last.v_tilde[:4], axis=1)
+    cut = float(np.median(speed))
+    ctrl = AdaptiveNNController(phi_leak=0.1, phi_deadzone_mps=cut, freeze_when_saturated=False)
+    ctrl.reset(0)
+    ctrl.law.phi_hat[:] = 0.5  # a non-zero ϕ̂, so that a running σ term would show too
+    cmd = ctrl(meas, _reference(), 1e-3)
+    np.testing.assert_allclose(ctrl.last.v_tilde, probe.last.v_tilde)
+    held = speed <= cut
+    assert held.any() and (~held).any()
+    np.testing.assert_array_equal(cmd.phi_hat[held], 0.5)
+    assert (np.abs(cmd.phi_hat[~held] - 0.5) > 0.0).any(axis=1).all()
+
+
 def test_no_nan_near_vertical_and_pitch_guard_pushes_back() -> None:
     rng = np.random.default_rng(9)
     ctrl = AdaptiveNNController()

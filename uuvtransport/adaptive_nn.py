@@ -571,7 +571,10 @@ class AdaptiveNNLaw:
         command was clipped or pitch-guarded has its ϕ̂ and Ŵ frozen for that tick
         (`freeze_when_saturated`), since eq. 49-50 would otherwise integrate a ṽ the
         actuators cannot reduce (windup). `phi_leak` adds an optional σ-modification
-        -phi_leak·ϕ̂ to eq. 49 (0 as in the paper).
+        -phi_leak·ϕ̂ to eq. 49 (0 as in the paper), and `phi_deadzone_mps` an optional
+        dead zone: while a vehicle's |ṽ_i| is below it, its ϕ̂ is held (eq. 49 and the σ term
+        both off), so that the small persistent ṽ of cable and fluid forces the NN does not
+        capture stops walking ϕ̂ about, and the σ term can be weaker (0 as in the paper).
       - Disabled vehicles (`enabled` false) get zero command, no adaptation, and
         every edge touching them is dropped from the graph for the tick; the
         remaining rows of a full-row-rank R stay independent, so R Rᵀ stays regular.
@@ -591,6 +594,7 @@ class AdaptiveNNLaw:
         pitch_kp, pitch_kd: restoring PD gains, N·m/rad and N·m·s/rad.
         freeze_when_saturated: freeze adaptation of saturated vehicles.
         phi_leak: σ-modification gain on ϕ̂, 1/s.
+        phi_deadzone_mps: |ṽ_i| below which vehicle i's ϕ̂ is held, m/s.
         nn_length_scale_m, nn_speed_scale_mps: the NN input scales.
         seed: seeds V.
     """
@@ -613,6 +617,7 @@ class AdaptiveNNLaw:
         pitch_kd: float = 4.0,
         freeze_when_saturated: bool = True,
         phi_leak: float = 0.0,
+        phi_deadzone_mps: float = 0.0,
         nn_length_scale_m: float = 2.0,
         nn_speed_scale_mps: float = 1.0,
         seed: int = 0,
@@ -639,6 +644,7 @@ class AdaptiveNNLaw:
         self.pitch_kd = float(pitch_kd)
         self.freeze_when_saturated = bool(freeze_when_saturated)
         self.phi_leak = float(phi_leak)
+        self.phi_deadzone = float(phi_deadzone_mps)
         self.inv_lp = 1.0 / float(nn_length_scale_m)
         self.inv_lv = 1.0 / float(nn_speed_scale_mps)
         self.L = float(design.hand_offset_m)
@@ -806,6 +812,8 @@ class AdaptiveNNLaw:
             if self.phi_leak:
                 phi_dot -= self.phi_leak * self.phi_hat
             phi_dot *= step
+            if self.phi_deadzone:
+                phi_dot *= ((vt * vt).sum(axis=1) > self.phi_deadzone**2)[:, None]
             self.phi_hat += phi_dot
         if psi is not None:
             # Ŵ̇ = (ψ ṽᵀ - k_c |ṽ| Ŵ) / s; |ṽ| as the (k, 1, 1) ṽᵀṽ

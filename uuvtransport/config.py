@@ -255,6 +255,13 @@ class Controller:
     adapt_leak: float = _f(
         0.3, "1/s", "σ-modification -σ ϕ̂ added to eq. 49 (the paper: 0).", lo=0.0, hi=100.0
     )
+    adapt_deadzone: float = _f(
+        0.0,
+        "m/s",
+        "ϕ̂ is held (eq. 49 and its σ term off) while the vehicle's |ṽ| is below this (the paper: 0).",
+        lo=0.0,
+        hi=10.0,
+    )
     nn_gain: float = _f(
         1.0, "", "S⁻¹ = this × I, the NN learning rate (eq. 50).", lo=0.0, lo_open=True, hi=1e6
     )

@@ -92,7 +92,12 @@ def make_controller(sc: Scenario) -> Controller:
         k_a=c.k_a, k_v=c.k_v, k_m=c.k_m, k_c=c.k_c, lam=c.adapt_gain, s=1.0 / c.nn_gain, k_o=c.k_o
     )
     return AdaptiveNNController(
-        design, gains, use_nn=kind != "paper_no_nn", adapt=kind != "paper_no_adapt", phi_leak=c.adapt_leak
+        design,
+        gains,
+        use_nn=kind != "paper_no_nn",
+        adapt=kind != "paper_no_adapt",
+        phi_leak=c.adapt_leak,
+        phi_deadzone_mps=c.adapt_deadzone,
     )
 
 
