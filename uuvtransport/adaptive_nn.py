@@ -422,11 +422,22 @@ def orientation_velocity(p: np.ndarray, u: np.ndarray) -> np.ndarray:
     Returns:
         (n, 3) velocities ω × r_i, m/s.
     """
-    r = p - p.mean(axis=0)
-    du = u - u.mean(axis=0)
-    inertia = np.eye(3) * float((r * r).sum()) - r.T @ r
-    omega = np.linalg.solve(inertia, np.cross(r, du).sum(axis=0))
-    return np.cross(omega, r)
+    # the 3x3 solve by the adjugate in floats: np.linalg.solve and np.cross cost more than the algebra
+    r = p - p.sum(axis=0) * (1.0 / p.shape[0])
+    (a00, a01, a02), (_, a11, a12), (_, _, a22) = (r.T @ r).tolist()
+    # Σ r_i × (u_i - ū) = Σ r_i × u_i since Σ r_i = 0: the antisymmetric part of rᵀ u
+    (_, m01, m02), (m10, _, m12), (m20, m21, _) = (r.T @ u).tolist()
+    bx, by, bz = m12 - m21, m20 - m02, m01 - m10
+    tr = a00 + a11 + a22
+    i00, i11, i22, i01, i02, i12 = tr - a00, tr - a11, tr - a22, -a01, -a02, -a12
+    c00, c01, c02 = i11 * i22 - i12 * i12, i02 * i12 - i01 * i22, i01 * i12 - i02 * i11
+    c11, c12, c22 = i00 * i22 - i02 * i02, i01 * i02 - i00 * i12, i00 * i11 - i01 * i01
+    det = i00 * c00 + i01 * c01 + i02 * c02
+    wx = (c00 * bx + c01 * by + c02 * bz) / det
+    wy = (c01 * bx + c11 * by + c12 * bz) / det
+    wz = (c02 * bx + c12 * by + c22 * bz) / det
+    # ω × r_i as the row r_i times the matrix below
+    return r @ np.array([[0.0, wz, -wy], [-wz, 0.0, wx], [wy, -wx, 0.0]])
 
 
 class DirtyDerivative:
