@@ -13,6 +13,7 @@ PURE = [
     "formation.py",
     "controllers.py",
     "adaptive_nn.py",
+    "_law_jit.py",
     "plant.py",
     "guidance.py",
     "events.py",

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uuvtransport._law_jit import law_kernel, reference_velocity_kernel, warm_up
 from uuvtransport.controllers import (
     N_VEHICLES,
     PAYLOAD_NODE,
@@ -632,6 +633,7 @@ class AdaptiveNNLaw:
         nn_length_scale_m: float = 2.0,
         nn_speed_scale_mps: float = 1.0,
         seed: int = 0,
+        compiled: bool = True,
     ) -> None:
         self.n = int(n_nodes)
         actuated = np.asarray(actuated, dtype=bool).reshape(self.n)
@@ -662,6 +664,10 @@ class AdaptiveNNLaw:
         self.limits = design.limits
         self._neg_limits = -np.asarray(design.limits, dtype=float)
         self.vf_dot = DirtyDerivative(vf_filter_tau_s)
+        # the compiled kernels cover nodes 0..k-1 actuated, all enabled (the usual tick)
+        self.compiled = bool(compiled) and k > 0 and bool(np.array_equal(self.act, np.arange(k)))
+        if self.compiled:
+            warm_up()
         self.reset(seed)
 
     def reset(self, seed: int) -> None:
@@ -679,6 +685,112 @@ class AdaptiveNNLaw:
         self._chi = np.empty((k, self.nn_inputs + 1))  # NN input buffer; column 0 is the bias input
         self._chi[:, 0] = 1.0
         self._chi_v = self._chi[:, 4:10].reshape(k, 2, 3)  # a view: columns 4-9 as (ṗ, ṽ)
+
+    def _step_compiled(
+        self,
+        p: np.ndarray,
+        v: np.ndarray,
+        theta: np.ndarray,
+        phi: np.ndarray,
+        eta: np.ndarray,
+        waypoint: np.ndarray,
+        waypoint_vel: np.ndarray,
+        edges: np.ndarray,
+        d: np.ndarray,
+        d_dot: np.ndarray,
+        dt: float,
+        shape: np.ndarray | None,
+    ) -> LawOutput | None:
+        """`step` through the kernels of `_law_jit` (the same equations); None where they decline."""
+        g = self.gains
+        n, m, k = self.n, edges.shape[0], self.act.shape[0]
+        p = np.ascontiguousarray(p, dtype=float)
+        v = np.ascontiguousarray(v, dtype=float)
+        v_f = np.empty((n, 3))
+        z = np.empty(m)
+        R = np.empty((m, 3 * n))
+        dist = np.empty(m)
+        use_o = shape is not None and g.k_o > 0.0
+        ok = reference_velocity_kernel(
+            p,
+            edges,
+            d,
+            d_dot,
+            np.asarray(waypoint, dtype=float),
+            np.asarray(waypoint_vel, dtype=float),
+            self.leader,
+            g.k_v,
+            g.k_m,
+            np.asarray(shape, dtype=float) if use_o else p,
+            g.k_o if use_o else 0.0,
+            1e-8,
+            v_f,
+            z,
+            R,
+            dist,
+        )
+        if not ok:
+            return None  # near-degenerate framework: the numpy path decides it by the eigenvalues
+        v_f_dot = self.vf_dot.update(v_f, dt)
+        prm = np.array(
+            [
+                self.L,
+                self.cos_floor,
+                g.k_a,
+                g.lam,
+                self.phi_leak,
+                self.phi_deadzone,
+                g.k_c,
+                g.s,
+                self.pitch_guard,
+                self.pitch_kp,
+                self.pitch_kd,
+                self.inv_lp,
+                self.inv_lv,
+                float(self.use_nn),
+                float(self.adapt),
+                float(self.freeze_when_saturated),
+            ]
+        )
+        tau_bar, tau_hand, tau_law, dist_hat = (np.empty((k, 3)) for _ in range(4))
+        saturated = np.empty(k, dtype=np.bool_)
+        law_kernel(
+            p,
+            v,
+            v_f,
+            v_f_dot,
+            z,
+            R,
+            np.asarray(theta, dtype=float),
+            np.asarray(phi, dtype=float),
+            np.asarray(eta, dtype=float),
+            self.leader,
+            prm,
+            np.asarray(self.limits, dtype=float),
+            self.V,
+            self.phi_hat,
+            self.w_hat,
+            float(dt),
+            tau_bar,
+            tau_hand,
+            tau_law,
+            dist_hat,
+            saturated,
+        )
+        return LawOutput(
+            tau_bar=tau_bar,
+            tau_hand=tau_hand,
+            tau_law=tau_law,
+            v_f=v_f,
+            v_f_dot=v_f_dot,
+            v_tilde=v - v_f,
+            z=z,
+            edge_error=dist - d,
+            edge_mask=np.ones(m, dtype=bool),
+            disturbance=dist_hat,
+            saturated=saturated,
+            degenerate=False,
+        )
 
     def step(
         self,
@@ -735,6 +847,14 @@ class AdaptiveNNLaw:
             self.vf_dot.reset()
             self._edge_key = key
             self._tables = _edge_tables(edges, self.n)
+
+        if self.compiled and enabled is None:
+            out = self._step_compiled(
+                p, v, theta, phi, eta, waypoint, waypoint_vel, edges, d, d_dot, dt, shape
+            )
+            if out is not None:
+                out.edge_mask = edge_mask
+                return out
 
         # eq. 47-48, 39
         v_f, z, R, dist, degenerate = _reference_velocity(
