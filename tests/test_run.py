@@ -284,7 +284,8 @@ def test_rerun_checker_reports_every_topic_ok(short_run):
     assert all(r[0] == "ok" for r in rows), p.stdout
 
 
-def test_sigterm_leaves_a_valid_log(tmp_path):
+@pytest.mark.parametrize("signame", ["SIGTERM", "SIGINT"])
+def test_sigterm_leaves_a_valid_log(tmp_path, signame):
     import signal
     import time
 
@@ -308,10 +309,10 @@ def test_sigterm_leaves_a_valid_log(tmp_path):
     while not (tmp_path / ".run.mcap.partial").exists() and time.time() < deadline:
         time.sleep(0.1)
     time.sleep(1.5)
-    p.send_signal(signal.SIGTERM)
+    p.send_signal(getattr(signal, signame))
     p.communicate(timeout=60)
     s = json.loads((tmp_path / "summary.json").read_text())
-    assert s["status"] == "interrupted" and "SIGTERM" in s["reason"]
+    assert s["status"] == "interrupted" and signame in s["reason"]
     msgs, meta, _ = _read(tmp_path / "run.mcap")
     assert json.loads(meta["summary"]["json"])["status"] == "interrupted"
     assert max(lt for _, lt, _ in msgs) > 0

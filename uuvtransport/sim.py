@@ -356,8 +356,12 @@ def run(
         bar = tqdm(total=round(duration), unit="sim s", desc=sc.name, leave=False)
     ticks_per_s = max(1, round(1 / dt_ctrl))
 
+    # A signal only raises a flag, which the loop reads between ticks: raised from the handler, the
+    # exception could land inside a log write and leave a torn message in the MCAP file.
+    stop: list[str] = []
+
     def on_signal(signum: int, frame: Any) -> None:  # noqa: ARG001
-        raise Interrupted(signal.Signals(signum).name)
+        stop.append(signal.Signals(signum).name)
 
     writer = None
     if video is not None:
@@ -365,10 +369,14 @@ def run(
 
         writer = VideoWriter(model, video)
         writer.on_tick(0.0, model, data)
-    old_term = signal.signal(signal.SIGTERM, on_signal) if _main_thread() else None
+    main = _main_thread()
+    old_term = signal.signal(signal.SIGTERM, on_signal) if main else None
+    old_int = signal.signal(signal.SIGINT, on_signal) if main else None
     wall0 = time.perf_counter()
     try:
         for tick in range(n_ticks):
+            if stop:
+                raise Interrupted(stop[0])
             meas = meas_of(data)
             t = meas.t
             ref = guidance(t, dt_ctrl, meas.payload_pos)
@@ -458,6 +466,8 @@ def run(
     finally:
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
+        if old_int is not None:
+            signal.signal(signal.SIGINT, old_int)
         if bar is not None:
             bar.close()
         wall = time.perf_counter() - wall0
