@@ -253,6 +253,46 @@ def test_flow_never_nan_inside_or_at_centres() -> None:
     assert np.all(np.isfinite(pl.flow(GOAL)))
 
 
+def _flow_both(pl: IFFPlanner, p: np.ndarray, t: float) -> tuple:
+    d = p - pl.goal
+    dg = float(np.sqrt(d @ d))
+    u = pl._sink_xyz(d, dg)
+    out = []
+    with np.errstate(all="ignore"):
+        for compiled in (True, False):
+            pl.compiled = compiled
+            out.append(pl._flow_xyz(p, t, dg, *u))
+    pl.compiled = True
+    return out
+
+
+def test_compiled_flow_gives_the_numpy_flows_numbers() -> None:
+    """`_flow_jit` against the vectorised reference: random points (moving obstacles, unequal exponents),
+    points straight above each centre (the vertical-normal fallback tangent), at centres and surfaces."""
+    moving = [
+        Obstacle("lin", (30.0, 5.0, 3.0), (2.0, 2.0, 2.0), motion=Linear((0.0, 0.3, 0.2))),
+        Obstacle("circ", (35.0, 36.0, 35.0), (2.0, 2.0, 2.0), motion=Circular((30.0, 36.0, 35.0), 0.1)),
+    ]
+    pl = IFFPlanner(
+        GOAL, [*paper_obstacles(0.5, 0.2), *moving, Obstacle("ell", (5, 30, 8), (2, 3, 1), (1, 2, 3))]
+    )
+    rng = np.random.default_rng(3)
+    points = [(rng.uniform([-5, -5, -5], [55, 55, 35]), rng.uniform(0, 200)) for _ in range(500)]
+    for ob in pl.obstacles:
+        c, h = np.asarray(ob.center), ob.size[2]
+        points += [(c + np.array([0.0, 0.0, z * h]), 0.0) for z in (0.0, 0.5, 1.0, 1.5, 3.0)]
+    n_fallback = 0
+    for p, t in points:
+        (a, qa), (b, qb) = _flow_both(pl, p, t)
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9 * (1.0 + np.abs(b).max()))
+        assert qa.keys() == qb.keys()
+        for key in qb:
+            np.testing.assert_allclose(qa[key], qb[key], rtol=1e-9, atol=1e-12, err_msg=key)
+        g = qb["grad"]
+        n_fallback += int((np.hypot(g[:, 0], g[:, 1]) < 1e-9 * qb["gnf"]).sum())
+    assert n_fallback >= 10  # the vertical-normal branch was taken
+
+
 # --------------------------------------------------------------------------- whole paths
 
 

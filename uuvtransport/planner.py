@@ -52,6 +52,8 @@ from typing import Literal, Protocol
 
 import numpy as np
 
+from uuvtransport._flow_jit import flow_kernel
+
 __all__ = [
     "PlanningError",
     "Static",
@@ -637,6 +639,8 @@ class IFFPlanner:
         self.guard_shell_m = (
             float(guard_shell_m) if guard_shell_m is not None else max(0.05, 2.0 * self.speed * 0.05)
         )
+        # `_flow_xyz` through the compiled kernel (`_flow_jit`, the same numbers); False: the numpy code
+        self.compiled = True
         self.check_goal(0.0)
 
     # -- refusals ---------------------------------------------------------
@@ -809,6 +813,8 @@ class IFFPlanner:
         f = self.field
         k = len(f)
         c = f.centers(t)
+        if self.compiled:
+            return self._flow_compiled(p, t, c, dg, ux, uy, uz)
         rel = p - c
         r = rel * f._inv_size
         ar = np.abs(r)
@@ -902,6 +908,43 @@ class IFFPlanner:
         if f.any_moving:
             ubar = (ubar[0] + ox, ubar[1] + oy, ubar[2] + oz)  # eq. 26
         return ubar, q
+
+    def _flow_compiled(
+        self, p: np.ndarray, t: float, c: np.ndarray, dg: float, ux: float, uy: float, uz: float
+    ) -> tuple[tuple[float, float, float], dict[str, np.ndarray]]:
+        """`_flow_xyz` by `_flow_jit.flow_kernel`, with the obstacles' centres c (K, 3) at t."""
+        f = self.field
+        k = c.shape[0]
+        v_k = f.velocities(t) if f.any_moving else c
+        ubar = np.empty(3)
+        ds, gnf = np.empty(k), np.empty(k)
+        grad, ar = np.empty((k, 3)), np.empty((k, 3))
+        flow_kernel(
+            np.ascontiguousarray(p, dtype=float),
+            np.ascontiguousarray(c, dtype=float),
+            np.ascontiguousarray(v_k, dtype=float),
+            f.any_moving,
+            f._inv_size,
+            f._w,
+            f._eq,
+            f._inv_rs0_t,
+            f._neg_inv_lam,
+            self.goal,
+            self.reactivity_floor,
+            _TINY,
+            dg,
+            np.array([ux, uy, uz]),
+            ubar,
+            ds,
+            grad,
+            gnf,
+            ar,
+        )
+        q = {"ds": ds, "grad": grad, "gnf": gnf, "ar": ar}
+        if f.any_moving:
+            q["v_k"] = v_k
+        bx, by, bz = ubar.tolist()
+        return (bx, by, bz), q
 
     @staticmethod
     def _with_fallback(
