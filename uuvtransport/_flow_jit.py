@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["flow_kernel"]
+__all__ = ["flow_kernel", "warm_up"]
 
 _TINY = 1e-300
 
@@ -168,3 +168,34 @@ def flow_kernel(
         ubar[0] += ox
         ubar[1] += oy
         ubar[2] += oz
+
+
+_WARM = False
+
+
+def warm_up() -> None:
+    """Load (or compile, the first time on a machine) the kernel now, on one dummy obstacle, so that a
+    run's first control tick does not pay for it."""
+    global _WARM
+    if _WARM:
+        return
+    one = np.ones((1, 3))
+    out = (np.empty(3), np.empty(1), np.empty((1, 3)), np.empty(1), np.empty((1, 3)))
+    flow_kernel(
+        np.full(3, 3.0),
+        np.zeros((1, 3)),
+        np.zeros((1, 3)),
+        False,
+        one,
+        2.0 * one,
+        np.ones(1, dtype=np.bool_),
+        np.ones((1, 2)),
+        -np.ones(1),
+        np.full(3, 9.0),
+        0.01,
+        1e-150,
+        10.0,
+        -one[0],
+        *out,
+    )
+    _WARM = True

@@ -194,10 +194,7 @@ class Guidance:
         """(k, 3) centres, m, and velocities, m/s, of the obstacles at time t."""
         if not self.obstacles:
             return np.zeros((0, 3)), np.zeros((0, 3))
-        return (
-            np.array([o.position(t) for o in self.obstacles]),
-            np.array([o.velocity(t) for o in self.obstacles]),
-        )
+        return self._field.centers(t), self._field.velocities(t)
 
 
 def plan_offline(

@@ -52,7 +52,7 @@ from typing import Literal, Protocol
 
 import numpy as np
 
-from uuvtransport._flow_jit import flow_kernel
+from uuvtransport._flow_jit import flow_kernel, warm_up
 
 __all__ = [
     "PlanningError",
@@ -641,6 +641,8 @@ class IFFPlanner:
         )
         # `_flow_xyz` through the compiled kernel (`_flow_jit`, the same numbers); False: the numpy code
         self.compiled = True
+        if len(self.field):
+            warm_up()
         self.check_goal(0.0)
 
     # -- refusals ---------------------------------------------------------
