@@ -245,7 +245,7 @@ class Controller:
         hi=1e4,
     )
     k_o: float = _f(
-        1.0,
+        0.7,
         "1/s",
         "Orientation keeping, a trivial-motion addition to eq. 47 (the paper: 0); README, Controller.",
         lo=0.0,
