@@ -14,6 +14,8 @@ PURE = [
     "controllers.py",
     "adaptive_nn.py",
     "_law_jit.py",
+    "_flow_jit.py",
+    "_measure_jit.py",
     "plant.py",
     "guidance.py",
     "events.py",

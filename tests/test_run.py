@@ -345,3 +345,26 @@ def test_shipped_files_resolve_from_any_folder(tmp_path):
     )
     p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert p.returncode == 0, p.stderr
+
+
+def test_compiled_measurement_gives_the_numpy_measurements_numbers():
+    """`_measure_jit` against the numpy expressions of `Measurer`, along 3 s of a real run (every tick)."""
+    from uuvtransport.scene import build_scene
+    from uuvtransport.sim import Measurer, initial_state
+
+    sc = load_scenario("single_lift")
+    # the ids are looked up by name, so a scene built the same way has the run's ids
+    m = Measurer(build_scene(sc, initial_state(sc, np.random.default_rng(sc.seed))), sc.vehicle.hand_offset_m)
+    rates = []
+
+    def compare(t, model, data):
+        m.compiled = True
+        a = m(data)
+        m.compiled = False
+        b = m(data)
+        for f in ("hand_pos", "hand_vel", "body_pos", "theta", "phi", "eta", "payload_pos", "payload_vel"):
+            np.testing.assert_allclose(getattr(a, f), getattr(b, f), rtol=1e-12, atol=1e-12, err_msg=f)
+        rates.append(float(np.abs(b.eta[:, 1:]).max()))
+
+    run(sc, None, duration=3.0, progress=False, on_tick=compare)
+    assert len(rates) > 50 and max(rates) > 0.05  # the vehicles were pitching and turning

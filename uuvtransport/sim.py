@@ -22,6 +22,8 @@ import mujoco
 import numpy as np
 
 from . import __version__, names
+from ._measure_jit import vehicle_kinematics
+from ._measure_jit import warm_up as _warm_measure
 from .config import Scenario, scenario_to_toml
 from .controllers import N_VEHICLES, BaselinePD, Command, Controller, Measurement, Reference, VehicleDesign
 from .events import Schedule, describe
@@ -109,9 +111,32 @@ class Measurer:
         self.L = hand_offset_m
         self._vd = scene.vehicle_dof[:, None] + np.arange(6)
         self._node_vel = np.zeros(6)  # mj_objectVelocity's (angular, linear) at the payload node, world frame
+        # the vehicles' kinematics by `_measure_jit` (the same numbers); False: the numpy expressions below
+        self.compiled = True
+        self._bodies = np.ascontiguousarray(scene.vehicle_bodies, dtype=np.int64)
+        self._dofs = np.ascontiguousarray(scene.vehicle_dof, dtype=np.int64)
+        _warm_measure()
 
     def __call__(self, data: mujoco.MjData) -> Measurement:
         s = self.s
+        if self.compiled:
+            k = len(s.vehicle_bodies)
+            hand_vel, theta, phi, eta = np.empty((k, 3)), np.empty(k), np.empty(k), np.empty((k, 3))
+            vehicle_kinematics(
+                data.xmat, data.qvel, self._bodies, self._dofs, self.L, hand_vel, theta, phi, eta
+            )
+            mujoco.mj_objectVelocity(s.model, data, mujoco.mjtObj.mjOBJ_SITE, s.node_site, self._node_vel, 0)
+            return Measurement(
+                t=float(data.time),
+                hand_pos=data.site_xpos[s.hand_sites],
+                hand_vel=hand_vel,
+                body_pos=data.xpos[s.vehicle_bodies],
+                theta=theta,
+                phi=phi,
+                eta=eta,
+                payload_pos=data.site_xpos[s.node_site].copy(),
+                payload_vel=self._node_vel[3:].copy(),
+            )
         R = data.xmat[s.vehicle_bodies].reshape(-1, 3, 3)
         qv = data.qvel[self._vd]
         v = qv[:, :3]
