@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from uuvtransport.regression import format_soak, soak, soak_scenario
+from uuvtransport.regression import format_soak, soak, soak_scenario, step_time_check
 
 
 class MemoryDrift(AssertionError):
@@ -26,3 +26,18 @@ def test_soak_an_hour_without_drift(tmp_path):
     ok, words = r.checks["memory"]
     if not ok:
         raise MemoryDrift(words)
+
+
+def _chunks(walls: list[float], chunk_s: float = 300.0) -> list[dict[str, float]]:
+    return [{"sim_t_s": chunk_s * (i + 1), "chunk_wall_s": w} for i, w in enumerate(walls)]
+
+
+def test_step_time_check_ignores_a_hiccup_and_catches_growth():
+    """A slow chunk now and then (the machine) passes; every late chunk slower (a leak) fails."""
+    steady = [2.5] * 12
+    assert step_time_check(_chunks(steady))[0]
+    hiccup = steady[:10] + [6.0, 2.5]
+    assert step_time_check(_chunks(hiccup))[0]
+    growth = [2.5 * (1.0 + 0.05 * i) for i in range(12)]  # 1.5x slower by the end
+    ok, words = step_time_check(_chunks(growth))
+    assert not ok and "allowed × 1.3" in words

@@ -620,7 +620,7 @@ def soak(
     """Run the soak scenario once for `duration_s`, checking memory and step time every `chunk_s`.
 
     Checks: RSS at the end ≤ RSS at the end of the first quarter + `rss_drift_mb`; wall time per
-    simulated second over the last quarter's chunks ≤ `step_growth` × the first quarter's; the log
+    simulated second of the last quarter's fastest chunk ≤ `step_growth` × the first quarter's; the log
     reads back (`read_run`) with every tick up to the end.
     """
     from .log import read_run
@@ -658,7 +658,7 @@ def soak(
             tmp.cleanup()
     n = len(chunks)
     q = max(1, n // 4)
-    first, last = chunks[:q], chunks[-q:]
+    first = chunks[:q]
     checks: dict[str, tuple[bool, str]] = {}
     if n >= 2:
         rss_a, rss_b = first[-1]["rss_mb"], chunks[-1]["rss_mb"]
@@ -667,13 +667,7 @@ def soak(
             f"RSS {rss_a:.1f} MB after the first quarter, {rss_b:.1f} MB at the end "
             f"(drift {rss_b - rss_a:+.1f} MB, allowed {rss_drift_mb:g})",
         )
-        ra = _per_sim_s(first, chunks)
-        rb = _per_sim_s(last, chunks)
-        checks["step_time"] = (
-            rb <= step_growth * ra,
-            f"{ra * 1e3:.2f} ms wall per simulated s in the first quarter, {rb * 1e3:.2f} in the last "
-            f"(× {rb / ra:.3f}, allowed × {step_growth:g})",
-        )
+        checks["step_time"] = step_time_check(chunks, step_growth)
     else:
         checks["chunks"] = (False, f"only {n} checkpoints; need a duration of at least 2 chunks")
     dt_log = 1.0 / sc.sim.log_rate_hz
@@ -686,12 +680,28 @@ def soak(
     return SoakResult(chunks, checks, len(rec.t), res.summary)
 
 
+def step_time_check(chunks: list[dict[str, float]], step_growth: float = 1.3) -> tuple[bool, str]:
+    """The soak's step-time check on its checkpoints (`sim_t_s`, `chunk_wall_s` each, s): the last
+    quarter's fastest chunk, in wall time per simulated second, within `step_growth` × the first's."""
+    q = max(1, len(chunks) // 4)
+    ra = _per_sim_s(chunks[:q], chunks)
+    rb = _per_sim_s(chunks[-q:], chunks)
+    return (
+        rb <= step_growth * ra,
+        f"{ra * 1e3:.2f} ms wall per simulated s in the first quarter's fastest chunk, "
+        f"{rb * 1e3:.2f} in the last's (× {rb / ra:.3f}, allowed × {step_growth:g})",
+    )
+
+
 def _per_sim_s(sel: list[dict[str, float]], all_chunks: list[dict[str, float]]) -> float:
-    """Wall time per simulated second over some chunks."""
-    wall = sum(c["chunk_wall_s"] for c in sel)
+    """Wall time per simulated second of the fastest of some chunks.
+
+    The fastest, not the mean: a growth in step time (a leak, a list that grows) slows every later
+    chunk, while a hiccup of the machine (another process, a disk flush) slows only some; with chunks
+    of ~2.5 s, a hiccup of a few seconds would move a quarter's mean past the allowed growth.
+    """
     starts = {id(c): (all_chunks[i - 1]["sim_t_s"] if i else 0.0) for i, c in enumerate(all_chunks)}
-    sim = sum(c["sim_t_s"] - starts[id(c)] for c in sel)
-    return wall / sim
+    return min(c["chunk_wall_s"] / (c["sim_t_s"] - starts[id(c)]) for c in sel)
 
 
 def format_soak(r: SoakResult) -> str:
