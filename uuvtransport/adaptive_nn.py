@@ -585,8 +585,8 @@ class AdaptiveNNLaw:
         actuators cannot reduce (windup). `phi_leak` adds an optional σ-modification
         -phi_leak·ϕ̂ to eq. 49 (0 as in the paper), and `phi_deadzone_mps` an optional
         dead zone: while a vehicle's |ṽ_i| is below it, its ϕ̂ is held (eq. 49 and the σ term
-        both off), so that the small persistent ṽ of cable and fluid forces the NN does not
-        capture stops walking ϕ̂ about, and the σ term can be weaker (0 as in the paper).
+        both off), so that the small ṽ left by the cable and fluid forces the NN does not capture
+        no longer moves ϕ̂ (0 as in the paper).
       - Disabled vehicles (`enabled` false) get zero command, no adaptation, and
         every edge touching them is dropped from the graph for the tick; the
         remaining rows of a full-row-rank R stay independent, so R Rᵀ stays regular.
@@ -609,6 +609,9 @@ class AdaptiveNNLaw:
         phi_deadzone_mps: |ṽ_i| below which vehicle i's ϕ̂ is held, m/s.
         nn_length_scale_m, nn_speed_scale_mps: the NN input scales.
         seed: seeds V.
+        compiled: run the tick through `_law_jit`'s kernels wherever they apply (nodes 0..k-1
+            actuated, all enabled, a non-degenerate framework), with the same numbers; False: always
+            the vectorised numpy code below, the reference.
     """
 
     def __init__(
