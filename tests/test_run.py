@@ -368,3 +368,44 @@ def test_compiled_measurement_gives_the_numpy_measurements_numbers():
 
     run(sc, None, duration=3.0, progress=False, on_tick=compare)
     assert len(rates) > 50 and max(rates) > 0.05  # the vehicles were pitching and turning
+
+
+def test_kernels_off_and_on_give_the_same_closed_loop(monkeypatch):
+    """The three compiled kernels against the numpy reference end to end: 20 s of dynamic_obstacles
+    (moving obstacles, the planner near surfaces) agree to far below anything the summary reports."""
+    import uuvtransport.adaptive_nn as an
+    import uuvtransport.planner as planner
+    import uuvtransport.sim as sim
+
+    sc = load_scenario("dynamic_obstacles")
+    on = run(sc, None, duration=20.0, progress=False).summary
+    monkeypatch.setattr(an, "warm_up", lambda: None)
+    init = an.AdaptiveNNLaw.__init__
+
+    def numpy_law(self, *a, **k):
+        init(self, *a, **{**k, "compiled": False})
+
+    monkeypatch.setattr(an.AdaptiveNNLaw, "__init__", numpy_law)
+    plan_init = planner.IFFPlanner.__init__
+
+    def numpy_planner(self, *a, **k):
+        plan_init(self, *a, **k)
+        self.compiled = False
+
+    monkeypatch.setattr(planner.IFFPlanner, "__init__", numpy_planner)
+    meas_init = sim.Measurer.__init__
+
+    def numpy_measurer(self, *a, **k):
+        meas_init(self, *a, **k)
+        self.compiled = False
+
+    monkeypatch.setattr(sim.Measurer, "__init__", numpy_measurer)
+    off = run(sc, None, duration=20.0, progress=False).summary
+    for key in (
+        "rms_edge_error_m",
+        "max_cable_tension_n",
+        "min_obstacle_clearance_m",
+        "final_goal_distance_m",
+    ):
+        assert on[key] == pytest.approx(off[key], rel=1e-6, abs=1e-9), key
+    assert on["slack_events"] == off["slack_events"] and on["status"] == off["status"]
