@@ -703,6 +703,7 @@ class AdaptiveNNLaw:
         d_dot: np.ndarray,
         dt: float,
         shape: np.ndarray | None,
+        edge_mask: np.ndarray,
     ) -> LawOutput | None:
         """`step` through the kernels of `_law_jit` (the same equations); None where they decline."""
         g = self.gains
@@ -789,7 +790,7 @@ class AdaptiveNNLaw:
             v_tilde=v - v_f,
             z=z,
             edge_error=dist - d,
-            edge_mask=np.ones(m, dtype=bool),
+            edge_mask=edge_mask,
             disturbance=dist_hat,
             saturated=saturated,
             degenerate=False,
@@ -853,10 +854,9 @@ class AdaptiveNNLaw:
 
         if self.compiled and enabled is None:
             out = self._step_compiled(
-                p, v, theta, phi, eta, waypoint, waypoint_vel, edges, d, d_dot, dt, shape
+                p, v, theta, phi, eta, waypoint, waypoint_vel, edges, d, d_dot, dt, shape, edge_mask
             )
             if out is not None:
-                out.edge_mask = edge_mask
                 return out
 
         # eq. 47-48, 39

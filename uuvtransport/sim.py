@@ -119,25 +119,28 @@ class Measurer:
 
     def __call__(self, data: mujoco.MjData) -> Measurement:
         s = self.s
+        hand_vel, theta, phi, eta = self._kinematics(data)
+        mujoco.mj_objectVelocity(s.model, data, mujoco.mjtObj.mjOBJ_SITE, s.node_site, self._node_vel, 0)
+        return Measurement(
+            t=float(data.time),
+            hand_pos=data.site_xpos[s.hand_sites],
+            hand_vel=hand_vel,
+            body_pos=data.xpos[s.vehicle_bodies],
+            theta=theta,
+            phi=phi,
+            eta=eta,
+            payload_pos=data.site_xpos[s.node_site].copy(),
+            payload_vel=self._node_vel[3:].copy(),
+        )
+
+    def _kinematics(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Hand velocities (k, 3) m/s, θ, φ (k,) rad and η (k, 3) of the vehicles."""
         if self.compiled:
-            k = len(s.vehicle_bodies)
-            hand_vel, theta, phi, eta = np.empty((k, 3)), np.empty(k), np.empty(k), np.empty((k, 3))
-            vehicle_kinematics(
-                data.xmat, data.qvel, self._bodies, self._dofs, self.L, hand_vel, theta, phi, eta
-            )
-            mujoco.mj_objectVelocity(s.model, data, mujoco.mjtObj.mjOBJ_SITE, s.node_site, self._node_vel, 0)
-            return Measurement(
-                t=float(data.time),
-                hand_pos=data.site_xpos[s.hand_sites],
-                hand_vel=hand_vel,
-                body_pos=data.xpos[s.vehicle_bodies],
-                theta=theta,
-                phi=phi,
-                eta=eta,
-                payload_pos=data.site_xpos[s.node_site].copy(),
-                payload_vel=self._node_vel[3:].copy(),
-            )
-        R = data.xmat[s.vehicle_bodies].reshape(-1, 3, 3)
+            k = len(self._bodies)
+            out = (np.empty((k, 3)), np.empty(k), np.empty(k), np.empty((k, 3)))
+            vehicle_kinematics(data.xmat, data.qvel, self._bodies, self._dofs, self.L, *out)
+            return out
+        R = data.xmat[self.s.vehicle_bodies].reshape(-1, 3, 3)
         qv = data.qvel[self._vd]
         v = qv[:, :3]
         # e1 = R e_x, and with ω = R ω_b (a free joint's angular velocity is in the body frame),
@@ -154,18 +157,7 @@ class Measurer:
         eta[:, 0] = (e1 * v).sum(axis=1)
         eta[:, 1] = de1[:, 2] / np.sqrt(c2)
         eta[:, 2] = (ex * de1[:, 1] - ey * de1[:, 0]) / c2
-        mujoco.mj_objectVelocity(s.model, data, mujoco.mjtObj.mjOBJ_SITE, s.node_site, self._node_vel, 0)
-        return Measurement(
-            t=float(data.time),
-            hand_pos=data.site_xpos[s.hand_sites],
-            hand_vel=hand_vel,
-            body_pos=data.xpos[s.vehicle_bodies],
-            theta=theta,
-            phi=phi,
-            eta=eta,
-            payload_pos=data.site_xpos[s.node_site].copy(),
-            payload_vel=self._node_vel[3:].copy(),
-        )
+        return hand_vel, theta, phi, eta
 
     def roll(self, data: mujoco.MjData) -> np.ndarray:
         """(4,) roll angles, rad: rotation of the body's z axis about its forward axis."""
