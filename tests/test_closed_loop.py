@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -96,3 +98,30 @@ def test_paper_claims_hold_in_physics(name, paper_run):
     assert np.median(spread[2:], axis=0).max() < 0.35 * spread[0].min()
     if name == "dense_disturbance":
         assert rec.scale.min() < 0.8 and rec.scale[-1] == pytest.approx(1.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["single_lift", "double_lift"])
+def test_phi_hat_settles_where_the_operating_point_holds(name, tmp_path):
+    """ϕ̂ settles (Figs. 9-15) once what it has to explain stops changing: a straight tow at the planned speed.
+
+    On the paths with obstacles ϕ̂ keeps moving: the steady ṽ that eq. 46's k_a ṽ turns into the towing force
+    changes with every turn, climb and speed change, and eq. 49 (with its σ term) follows it (README,
+    Results). Here the obstacles are removed, so heading, climb and speed hold after the first seconds.
+    Over 20 s windows after 40 s, the windows' mean ϕ̂ still converges (the lightly loaded rear vehicle
+    slowest, time constant ~50 s); the last two windows differ by under 2 % of the largest |ϕ̂| (measured
+    0.4 % and 0.9 %) and by far less than the learning transient of the first 20 s.
+    """
+    sc = dataclasses.replace(load_scenario(name), obstacles=())
+    r = run(sc, tmp_path, duration=160.0, progress=False)
+    rec = read_run(r.mcap_path)
+    t, ph = rec.t, rec.phi_hat
+    means = np.array([ph[(t >= a) & (t < a + 20.0)].mean(axis=0) for a in np.arange(40.0, 160.0, 20.0)])
+    steps = np.abs(np.diff(means, axis=0)).max(axis=(1, 2))  # largest change of any entry, window to window
+    assert steps[-1] < 0.02 * np.abs(ph).max()
+    assert steps[-1] < 0.5 * steps[0]  # converging, not wandering
+    first = ph[t < 20.0]
+    assert steps[-1] < 0.05 * (first.max(axis=0) - first.min(axis=0)).max()
+    # Ŵ too
+    w = np.array([rec.w_hat_norm[(t >= a) & (t < a + 20.0)].mean(axis=0) for a in np.arange(40.0, 160.0, 20.0)])
+    assert np.abs(w[-1] - w[-2]).max() < 0.05 * rec.w_hat_norm.max()
