@@ -249,7 +249,7 @@ def _idealised_run(
     law = AdaptiveNNLaw(5, np.ones(5, dtype=bool), design, use_nn=use_nn, adapt=adapt, seed=seed)
     phi_true = design_phi(design)
     dt = 1e-3
-    lyap, track, errs, sat = [], [], [], []
+    lyap, track, errs, sat, phis = [], [], [], [], []
     settle: float | None = None
     max_bar = 0.0
     for i in range(int(round(duration / dt))):
@@ -274,6 +274,7 @@ def _idealised_run(
         e = float(np.abs(out.edge_error).max())
         errs.append(e)
         sat.append(out.saturated.copy())
+        phis.append(law.phi_hat.copy())
         if e >= 0.1:
             settle = None
         elif settle is None:
@@ -287,6 +288,7 @@ def _idealised_run(
         "err": np.array(errs),
         "max_bar": max_bar,
         "phi_hat": law.phi_hat.copy(),
+        "phi_hat_t": np.array(phis),
         "w_hat": law.w_hat.copy(),
         "sat": np.array(sat),
     }
@@ -329,6 +331,29 @@ def test_idealised_plant_lyapunov_decreases(paper_runs, seed: int, use_nn: bool)
     assert (rise <= 0.05 * lyap[0]).all(), rise.max()
     assert lyap[-1] < 0.8 * lyap[0]
     assert track[-1] < 0.05 * track[0]
+
+
+@pytest.mark.parametrize("use_nn", [True, False])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_idealised_plant_phi_hat_slows(paper_runs, seed: int, use_nn: bool) -> None:
+    """ϕ̂'s rate falls as ṽ goes: over the 6 s run its last second's is under a fifth of its first's
+    (measured 3-15 %)."""
+    ph = paper_runs[(seed, use_nn)]["phi_hat_t"]  # (T, 5, 12), 1 ms apart
+    rate = np.abs(np.diff(ph, axis=0)).sum(axis=(1, 2))
+    assert np.isfinite(ph).all()
+    assert rate[-1000:].mean() < 0.2 * rate[:1000].mean()
+
+
+def test_idealised_plant_phi_hat_settles() -> None:
+    """ϕ̂ settles to constants (paper Fig. 9b), not to the true ϕ (no persistent excitation).
+
+    Seed 2, the slowest of the three: over 20 s the last second's rate is under 1 % of the first's
+    (measured 0.3 %) and the last 5 s move no entry by 2 % of the largest |ϕ̂| (measured 1.4 %).
+    """
+    ph = _idealised_run(2, duration=20.0)["phi_hat_t"]
+    rate = np.abs(np.diff(ph, axis=0)).sum(axis=(1, 2))
+    assert rate[-1000:].mean() < 0.01 * rate[:1000].mean()
+    assert np.abs(ph[-1] - ph[-5000]).max() < 0.02 * np.abs(ph).max()
 
 
 @pytest.mark.parametrize("use_nn,adapt", [(False, True), (True, False), (False, False)])
