@@ -116,12 +116,13 @@ def test_phi_hat_settles_where_the_operating_point_holds(name, tmp_path):
     r = run(sc, tmp_path, duration=160.0, progress=False)
     rec = read_run(r.mcap_path)
     t, ph = rec.t, rec.phi_hat
-    means = np.array([ph[(t >= a) & (t < a + 20.0)].mean(axis=0) for a in np.arange(40.0, 160.0, 20.0)])
+    starts = np.arange(40.0, 160.0, 20.0)
+    means = np.array([ph[(t >= a) & (t < a + 20.0)].mean(axis=0) for a in starts])
     steps = np.abs(np.diff(means, axis=0)).max(axis=(1, 2))  # largest change of any entry, window to window
     assert steps[-1] < 0.02 * np.abs(ph).max()
     assert steps[-1] < 0.5 * steps[0]  # converging, not wandering
     first = ph[t < 20.0]
     assert steps[-1] < 0.05 * (first.max(axis=0) - first.min(axis=0)).max()
     # Ŵ too
-    w = np.array([rec.w_hat_norm[(t >= a) & (t < a + 20.0)].mean(axis=0) for a in np.arange(40.0, 160.0, 20.0)])
+    w = np.array([rec.w_hat_norm[(t >= a) & (t < a + 20.0)].mean(axis=0) for a in starts])
     assert np.abs(w[-1] - w[-2]).max() < 0.05 * rec.w_hat_norm.max()
