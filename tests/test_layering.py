@@ -16,6 +16,7 @@ PURE = [
     "_law_jit.py",
     "_flow_jit.py",
     "_measure_jit.py",
+    "_metrics_jit.py",
     "plant.py",
     "guidance.py",
     "events.py",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import subprocess
@@ -370,8 +371,40 @@ def test_compiled_measurement_gives_the_numpy_measurements_numbers():
     assert len(rates) > 50 and max(rates) > 0.05  # the vehicles were pitching and turning
 
 
+def test_compiled_tick_figures_give_the_numpy_figures():
+    """`_metrics_jit` against the numpy expressions of `_update_metrics`, on random ticks (slack and taut
+    cables, payload above and below the hands, saturated commands)."""
+    from uuvtransport.controllers import Command, Measurement, Reference
+    from uuvtransport.formation import EDGES
+    from uuvtransport.sim import _Metrics, _update_metrics
+
+    rng = np.random.default_rng(3)
+    limits = np.array([40.0, 15.0, 10.0])
+    a, b = (_Metrics(tolerance=0.1, limits=limits, n_ticks=200, compiled=c) for c in (True, False))
+    for i in range(200):
+        hand = rng.normal(0.0, 2.0, (4, 3))
+        payload = hand.mean(axis=0) + rng.normal(0.0, 2.0, 3)
+        meas = Measurement(
+            t=0.05 * i, hand_pos=hand, hand_vel=np.zeros((4, 3)), body_pos=hand, theta=np.zeros(4),
+            phi=np.zeros(4), eta=np.zeros((4, 3)), payload_pos=payload, payload_vel=np.zeros(3),
+        )  # fmt: skip
+        ref = Reference(
+            waypoint=payload, waypoint_vel=np.zeros(3), edges=EDGES, d=rng.uniform(1.0, 3.0, 9),
+            d_dot=np.zeros(9), shape=np.zeros((5, 3)), scale=1.0,
+        )  # fmt: skip
+        cmd = Command(tau_bar=rng.uniform(-50.0, 50.0, (4, 3)), tau_hand=np.zeros((4, 3)))
+        tension = np.maximum(rng.normal(3.0, 4.0, 4), 0.0)
+        for m in (a, b):
+            _update_metrics(m, meas, ref, cmd, tension, 0.05, None)
+    np.testing.assert_allclose(a.max_err, b.max_err, rtol=1e-13)
+    np.testing.assert_array_equal(a.tauts, b.tauts)
+    for f in ("sq_err_sum", "sq_err_n", "max_tension", "slack_events", "max_swing", "effort"):
+        assert getattr(a, f) == pytest.approx(getattr(b, f), rel=1e-13), f
+    assert a.slack_events > 10  # the cables went slack and taut again many times
+
+
 def test_kernels_off_and_on_give_the_same_closed_loop(monkeypatch):
-    """The three compiled kernels against the numpy reference end to end: 20 s of dynamic_obstacles
+    """The compiled kernels against the numpy reference end to end: 20 s of dynamic_obstacles
     (moving obstacles, the planner near surfaces) agree to far below anything the summary reports."""
     import uuvtransport.adaptive_nn as an
     import uuvtransport.planner as planner
@@ -400,9 +433,13 @@ def test_kernels_off_and_on_give_the_same_closed_loop(monkeypatch):
         self.compiled = False
 
     monkeypatch.setattr(sim.Measurer, "__init__", numpy_measurer)
+    monkeypatch.setattr(sim, "_Metrics", functools.partial(sim._Metrics, compiled=False))
     off = run(sc, None, duration=20.0, progress=False).summary
     for key in (
         "rms_edge_error_m",
+        "max_abs_edge_error_after_settling_m",
+        "max_payload_swing_deg",
+        "control_effort",
         "max_cable_tension_n",
         "min_obstacle_clearance_m",
         "final_goal_distance_m",

@@ -24,6 +24,8 @@ import numpy as np
 from . import __version__, names
 from ._measure_jit import vehicle_kinematics
 from ._measure_jit import warm_up as _warm_measure
+from ._metrics_jit import tick_figures
+from ._metrics_jit import warm_up as _warm_metrics
 from .config import Scenario, scenario_to_toml
 from .controllers import N_VEHICLES, BaselinePD, Command, Controller, Measurement, Reference, VehicleDesign
 from .events import Schedule, describe
@@ -225,9 +227,16 @@ class _Metrics:
     scales: np.ndarray = field(init=False)
 
     nodes: np.ndarray = field(init=False)  # (5, 3) scratch: hand points and the payload node
+    # the tick's figures by `_metrics_jit` (the same numbers); False: the numpy expressions of
+    # `_update_metrics`, the reference
+    compiled: bool = True
+    _taut_buf: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
         self.nodes = np.zeros((N_VEHICLES + 1, 3))
+        self._taut_buf = np.zeros(N_VEHICLES, dtype=bool)
+        if self.compiled:
+            _warm_metrics()
         n = self.n_ticks
         self.times, self.max_err, self.scales = np.zeros(n), np.zeros(n), np.ones(n)
         self.peaks = np.zeros((n, N_VEHICLES))
@@ -519,21 +528,33 @@ def _update_metrics(
     log: RunLog | None,
 ) -> None:
     t = meas.t
-    p = m.nodes
-    p[:N_VEHICLES] = meas.hand_pos
-    p[N_VEHICLES] = meas.payload_pos
-    diff = p[ref.edges[:, 0]] - p[ref.edges[:, 1]]
-    err = np.sqrt((diff * diff).sum(axis=1)) - ref.d
-    emax = float(max(err.max(), -err.min()))
+    if m.compiled:
+        taut = m._taut_buf
+        emax, sq, tmax, effort, swing = tick_figures(
+            meas.hand_pos, meas.payload_pos, ref.edges, ref.d, tension, SLACK_TENSION_N, cmd.tau_bar,
+            m.limits, taut,
+        )  # fmt: skip
+        nerr = len(ref.d)
+    else:
+        p = m.nodes
+        p[:N_VEHICLES] = meas.hand_pos
+        p[N_VEHICLES] = meas.payload_pos
+        diff = p[ref.edges[:, 0]] - p[ref.edges[:, 1]]
+        err = np.sqrt((diff * diff).sum(axis=1)) - ref.d
+        emax = float(max(err.max(), -err.min()))
+        sq, nerr = float(err @ err), err.size
+        tmax = float(tension.max())
+        taut = tension > SLACK_TENSION_N
+        u = cmd.tau_bar / m.limits
+        effort = float((u * u).sum())
+        swing = _swing_deg(meas)
     k = m.k
     m.times[k] = t
     m.max_err[k] = emax
-    m.sq_err_sum += float(err @ err)
-    m.sq_err_n += err.size
-    tmax = float(tension.max())
+    m.sq_err_sum += sq
+    m.sq_err_n += nerr
     if tmax > m.max_tension:
         m.max_tension = tmax
-    taut = tension > SLACK_TENSION_N
     if m.taut is not None and (taut != m.taut).any():
         for i in np.nonzero(m.taut & ~taut)[0]:
             m.slack_events += 1
@@ -542,13 +563,16 @@ def _update_metrics(
         for i in np.nonzero(~m.taut & taut)[0]:
             if log:
                 log.event(t, f"cable_{i + 1} taut again (tension {tension[i]:.1f} N)")
-    m.taut = taut
+    if m.taut is None:
+        m.taut = taut.copy()
+    else:
+        m.taut[:] = taut
     m.tauts[k] = taut
     m.scales[k] = ref.scale
     m.k = k + 1
-    m.max_swing = max(m.max_swing, _swing_deg(meas))
-    u = cmd.tau_bar / m.limits
-    m.effort += float((u * u).sum()) * dt
+    if swing > m.max_swing:
+        m.max_swing = swing
+    m.effort += effort * dt
 
 
 def _check_breaks(
