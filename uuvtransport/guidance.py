@@ -172,7 +172,7 @@ class Guidance:
             dt: control tick, s.
             payload: (3,) measured payload node, m (the waypoint waits for it).
         """
-        lag = float(np.linalg.norm(self.p - payload))
+        lag = math.dist(self.p.tolist(), payload.tolist())  # |p_v - payload|, without a numpy call
         p_now = self.p
         p_next, v = self.planner.step(p_now, t, dt, lag_m=lag)
         # The free width ahead looks seconds ahead and changes slowly: measure it every

@@ -340,6 +340,7 @@ def run(
     broken = np.zeros(N_VEHICLES, dtype=bool)
     schedule = Schedule(sc, seed)
     gain = np.ones(N_VEHICLES)
+    degraded = False  # some thruster gives less than commanded
     force = np.zeros((N_VEHICLES, 3))
     payload_buoy = model.body(names.PAYLOAD_BUOYANCY_BODY).id
     base_gravcomp = float(model.body_gravcomp[payload_buoy])
@@ -421,13 +422,14 @@ def run(
                 broken |= st.broken
                 rest_length[:] = st.rest_length
                 gain = st.thruster_gain
+                degraded = bool((gain != 1.0).any())
                 force = st.force
                 model.body_gravcomp[payload_buoy] = base_gravcomp - st.weight_delta_n / (CHILD_MASS * GRAVITY)
                 data.xfrc_applied[scene.vehicle_bodies, :3] = force
             if broken.any() or schedule.active:
                 # a broken cable is a tendon that can never go taut again
                 model.tendon_range[scene.cables, 1] = np.where(broken, _BROKEN_LENGTH, rest_length)
-            if (gain != 1.0).any():
+            if degraded:
                 # a degraded or failed thruster: what is logged and applied is what it gives
                 cmd = dataclasses.replace(cmd, tau_bar=cmd.tau_bar * gain[:, None])
             tension = data.sensordata[sens].copy()
@@ -582,6 +584,8 @@ def _check_breaks(
     pmax = float(peak.max())
     if pmax > m.max_tension:
         m.max_tension = pmax
+    if not pmax > sc.cable.breaking_strength_n:
+        return
     over = (peak > sc.cable.breaking_strength_n) & ~broken
     for i in np.nonzero(over)[0]:
         m.overloads += 1
