@@ -446,3 +446,37 @@ def test_kernels_off_and_on_give_the_same_closed_loop(monkeypatch):
     ):
         assert on[key] == pytest.approx(off[key], rel=1e-6, abs=1e-9), key
     assert on["slack_events"] == off["slack_events"] and on["status"] == off["status"]
+
+
+def test_log_templates_write_the_bytes_of_built_messages(tmp_path):
+    """`RunLog`'s in-place templates against messages built from keyword arguments: the same bytes,
+    across ticks that change every value (zeros included) and both controller layouts."""
+    from mcap.reader import make_reader as reader
+
+    from uuvtransport.log import RunLog
+
+    rng = np.random.default_rng(4)
+    frames = ["uuv_1", "uuv_2", "uuv_3", "uuv_4", "payload", "waypoint"]
+    calls = []
+    for i in range(6):
+        zero = i == 3  # all-zero values: proto3 leaves them out, both ways
+        r = (lambda *shape: np.zeros(shape)) if zero else (lambda *shape: rng.normal(size=shape))
+        calls.append(("tf", (0.2 * i, r(6, 3), r(6, 4)), {}))
+        phi = None if i == 4 else r(4, 12)
+        calls.append(("control", (0.2 * i,), dict(
+            tau_bar=r(4, 3), tau_hand=r(4, 3), phi_hat=phi, w_hat_norm=None if phi is None else r(4),
+            disturbance_estimate=None if phi is None else r(4, 3), disturbance_true=r(4, 3),
+        )))  # fmt: skip
+        calls.append(("scene_cables", (0.2 * i,), dict(tow=r(4, 3), hook=r(4, 3), rgba=np.abs(r(4, 4)))))
+    out = []
+    for templates in (True, False):
+        path = tmp_path / f"{templates}.mcap"
+        log = RunLog(path, {}, "", frames)
+        log.templates = templates
+        for name, args, kw in calls:
+            getattr(log, name)(*args, **kw)
+        log.close()
+        with open(path, "rb") as f:
+            out.append([(c.topic, m.log_time, m.data) for _, c, m in reader(f).iter_messages()])
+    assert len(out[0]) == len(calls)
+    assert out[0] == out[1]

@@ -163,6 +163,16 @@ def _vec(arr: np.ndarray) -> dict[str, float]:
     return {"x": x, "y": y, "z": z}
 
 
+def _set_vecs(field: Any, arr: np.ndarray) -> None:
+    """Write (k, 3) arr into the k Vector3 messages of a template's repeated field, in place."""
+    for v, (x, y, z) in zip(field, arr.tolist(), strict=True):
+        v.x, v.y, v.z = x, y, z
+
+
+def _set_stamp(stamp: Any, t: float) -> None:
+    stamp.seconds, stamp.nanos = divmod(int(round(t * 1e9)), 1_000_000_000)
+
+
 def _stamp(t: float) -> dict[str, int]:
     sec, nsec = divmod(int(round(t * 1e9)), 1_000_000_000)
     return {"seconds": sec, "nanos": nsec}
@@ -200,6 +210,10 @@ class RunLog:
         self._frames = list(frames)
         self._closed = False
         self._obstacle_cache: dict[str, tuple[tuple[Any, ...], bytes]] = {}
+        # Messages whose layout is fixed for the run, filled in place each log tick and serialised:
+        # the same bytes as building them from keyword arguments (tested), ~40 % cheaper.
+        self._templates: dict[Any, Any] = {}
+        self.templates = True
 
     @property
     def counts(self) -> dict[str, int]:
@@ -216,19 +230,34 @@ class RunLog:
 
     def tf(self, t: float, pos: np.ndarray, quat: np.ndarray) -> None:
         """`/tf`: (k, 3) positions, m, and (k, 4) quaternions (w, x, y, z) of the frames, in order."""
-        stamp = _stamp(t)
-        msg = FrameTransforms(
-            transforms=[
-                {
-                    "timestamp": stamp,
-                    "parent_frame_id": "world",
-                    "child_frame_id": name,
-                    "translation": {"x": p[0], "y": p[1], "z": p[2]},
-                    "rotation": {"w": q[0], "x": q[1], "y": q[2], "z": q[3]},
-                }
-                for name, p, q in zip(self._frames, pos.tolist(), quat.tolist(), strict=True)
-            ]
-        )
+        if not self.templates:
+            stamp = _stamp(t)
+            msg = FrameTransforms(
+                transforms=[
+                    {
+                        "timestamp": stamp,
+                        "parent_frame_id": "world",
+                        "child_frame_id": name,
+                        "translation": {"x": p[0], "y": p[1], "z": p[2]},
+                        "rotation": {"w": q[0], "x": q[1], "y": q[2], "z": q[3]},
+                    }
+                    for name, p, q in zip(self._frames, pos.tolist(), quat.tolist(), strict=True)
+                ]
+            )
+            self._write("/tf", t, msg)
+            return
+        tm = self._templates.get("/tf")
+        if tm is None:
+            msg = FrameTransforms(
+                transforms=[{"parent_frame_id": "world", "child_frame_id": name} for name in self._frames]
+            )
+            tm = self._templates["/tf"] = (msg, list(msg.transforms))
+        msg, items = tm
+        for tr, (px, py, pz), (qw, qx, qy, qz) in zip(items, pos.tolist(), quat.tolist(), strict=True):
+            _set_stamp(tr.timestamp, t)
+            a, b = tr.translation, tr.rotation
+            a.x, a.y, a.z = px, py, pz
+            b.w, b.x, b.y, b.z = qw, qx, qy, qz
         self._write("/tf", t, msg)
 
     def state(
@@ -313,16 +342,49 @@ class RunLog:
         disturbance_true: np.ndarray | None,
     ) -> None:
         """`/uuvtransport/control`: τ̄ (N, N·m, N·m) as x, y, z; hand forces N; ϕ̂ 12 per UUV."""
-        kw: dict[str, Any] = {"t": t, "tau_bar": _vecs(tau_bar), "tau_hand": _vecs(tau_hand)}
+        if not self.templates:
+            kw: dict[str, Any] = {"t": t, "tau_bar": _vecs(tau_bar), "tau_hand": _vecs(tau_hand)}
+            if phi_hat is not None:
+                kw["phi_hat"] = [{"values": row} for row in phi_hat.tolist()]
+            if w_hat_norm is not None:
+                kw["w_hat_norm"] = w_hat_norm.tolist()
+            if disturbance_estimate is not None:
+                kw["disturbance_estimate"] = _vecs(disturbance_estimate)
+            if disturbance_true is not None:
+                kw["disturbance_true"] = _vecs(disturbance_true)
+            self._write("/uuvtransport/control", t, MESSAGES["Control"](**kw))
+            return
+        vecs = {
+            "tau_bar": tau_bar,
+            "tau_hand": tau_hand,
+            "disturbance_estimate": disturbance_estimate,
+            "disturbance_true": disturbance_true,
+        }
+        # one template per layout: which optional fields this controller gives, and how many rows
+        key = (
+            "/uuvtransport/control",
+            *(None if a is None else len(a) for a in vecs.values()),
+            None if phi_hat is None else phi_hat.shape,
+            w_hat_norm is None,
+        )
+        tm = self._templates.get(key)
+        if tm is None:
+            init: dict[str, Any] = {k: [{}] * len(a) for k, a in vecs.items() if a is not None}
+            if phi_hat is not None:
+                init["phi_hat"] = [{}] * len(phi_hat)
+            msg = MESSAGES["Control"](**init)
+            tm = self._templates[key] = (msg, list(msg.phi_hat))
+        msg, rows = tm
+        msg.t = t
+        for k, a in vecs.items():
+            if a is not None:
+                _set_vecs(getattr(msg, k), a)
         if phi_hat is not None:
-            kw["phi_hat"] = [{"values": row} for row in phi_hat.tolist()]
+            for row, vals in zip(rows, phi_hat.tolist(), strict=True):
+                row.values[:] = vals
         if w_hat_norm is not None:
-            kw["w_hat_norm"] = w_hat_norm.tolist()
-        if disturbance_estimate is not None:
-            kw["disturbance_estimate"] = _vecs(disturbance_estimate)
-        if disturbance_true is not None:
-            kw["disturbance_true"] = _vecs(disturbance_true)
-        self._write("/uuvtransport/control", t, MESSAGES["Control"](**kw))
+            msg.w_hat_norm[:] = w_hat_norm.tolist()
+        self._write("/uuvtransport/control", t, msg)
 
     def obstacles(
         self,
@@ -401,13 +463,30 @@ class RunLog:
         """`/uuvtransport/scene`: the four cables as line segments, (4, 3) ends in m and (4, 4) colours."""
         pts = np.empty((2 * len(tow), 3))
         pts[0::2], pts[1::2] = tow, hook
-        colors = [dict(zip("rgba", c, strict=True)) for c in np.repeat(rgba, 2, axis=0).tolist()]
-        entity = {
-            "timestamp": _stamp(t), "frame_id": "world", "id": "cables", "frame_locked": False,
-            "lines": [{"type": LinePrimitive.Type.LINE_LIST, "pose": {"orientation": {"w": 1.0}},
-                       "thickness": 0.02, "points": _vecs(pts), "colors": colors}],
-        }  # fmt: skip
-        self._write("/uuvtransport/scene", t, SceneUpdate(entities=[entity]))
+        if not self.templates:
+            colors = [dict(zip("rgba", c, strict=True)) for c in np.repeat(rgba, 2, axis=0).tolist()]
+            entity = {
+                "timestamp": _stamp(t), "frame_id": "world", "id": "cables", "frame_locked": False,
+                "lines": [{"type": LinePrimitive.Type.LINE_LIST, "pose": {"orientation": {"w": 1.0}},
+                           "thickness": 0.02, "points": _vecs(pts), "colors": colors}],
+            }  # fmt: skip
+            self._write("/uuvtransport/scene", t, SceneUpdate(entities=[entity]))
+            return
+        key = ("/uuvtransport/scene", len(pts))
+        tm = self._templates.get(key)
+        if tm is None:
+            msg = SceneUpdate(entities=[{
+                "frame_id": "world", "id": "cables", "frame_locked": False,
+                "lines": [{"type": LinePrimitive.Type.LINE_LIST, "pose": {"orientation": {"w": 1.0}},
+                           "thickness": 0.02, "points": [{}] * len(pts), "colors": [{}] * len(pts)}],
+            }])  # fmt: skip
+            tm = self._templates[key] = (msg, msg.entities[0], msg.entities[0].lines[0])
+        msg, entity, line = tm
+        _set_stamp(entity.timestamp, t)
+        _set_vecs(line.points, pts)
+        for c, (r, g, b, a) in zip(line.colors, np.repeat(rgba, 2, axis=0).tolist(), strict=True):
+            c.r, c.g, c.b, c.a = r, g, b, a
+        self._write("/uuvtransport/scene", t, msg)
 
     def event(self, t: float, message: str, level: str = "info", name: str = "uuvtransport") -> None:
         """`/uuvtransport/events`: a `foxglove.Log` line."""
