@@ -450,7 +450,8 @@ def test_kernels_off_and_on_give_the_same_closed_loop(monkeypatch):
 
 def test_log_templates_write_the_bytes_of_built_messages(tmp_path):
     """`RunLog`'s in-place templates against messages built from keyword arguments: the same bytes,
-    across ticks that change every value (zeros included) and both controller layouts."""
+    across ticks that change every value (zeros included), both controller layouts and a change of
+    the edge set."""
     from mcap.reader import make_reader as reader
 
     from uuvtransport.log import RunLog
@@ -468,6 +469,15 @@ def test_log_templates_write_the_bytes_of_built_messages(tmp_path):
             disturbance_estimate=None if phi is None else r(4, 3), disturbance_true=r(4, 3),
         )))  # fmt: skip
         calls.append(("scene_cables", (0.2 * i,), dict(tow=r(4, 3), hook=r(4, 3), rgba=np.abs(r(4, 4)))))
+        calls.append(("state", (0.2 * i,), dict(
+            hand=r(4, 3), body=r(4, 3), payload=r(3), payload_velocity=r(3), waypoint=r(3),
+            waypoint_velocity=r(3), hand_velocity=r(4, 3), pitch=r(4), heading=r(4), roll=r(4),
+            payload_swing_deg=float(r(1)[0]), current=r(3),
+        )))  # fmt: skip
+        edges = np.array([[0, 1], [1, 2], [0, 4]]) if i < 2 else np.array([[0, 1], [0, 4]])
+        calls.append(("formation", (0.2 * i,), dict(
+            edges=edges, desired=r(len(edges)), actual=r(len(edges)), scale=float(r(1)[0]),
+        )))  # fmt: skip
     out = []
     for templates in (True, False):
         path = tmp_path / f"{templates}.mcap"

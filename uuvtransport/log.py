@@ -278,6 +278,32 @@ class RunLog:
         current: np.ndarray,
     ) -> None:
         """`/uuvtransport/state`: positions m, velocities m/s, angles rad (swing in degrees)."""
+        if self.templates:
+            key = ("/uuvtransport/state", len(hand), len(body), len(hand_velocity))
+            m = self._templates.get(key)
+            if m is None:
+                m = self._templates[key] = MESSAGES["State"](
+                    hand=[{}] * len(hand), body=[{}] * len(body), hand_velocity=[{}] * len(hand_velocity),
+                    payload={}, payload_velocity={}, waypoint={}, waypoint_velocity={}, current={},
+                )  # fmt: skip
+            m.t = t
+            _set_vecs(m.hand, hand)
+            _set_vecs(m.body, body)
+            _set_vecs(m.hand_velocity, hand_velocity)
+            for v, a in (
+                (m.payload, payload),
+                (m.payload_velocity, payload_velocity),
+                (m.waypoint, waypoint),
+                (m.waypoint_velocity, waypoint_velocity),
+                (m.current, current),
+            ):
+                v.x, v.y, v.z = a.tolist()
+            m.pitch[:] = pitch.tolist()
+            m.heading[:] = heading.tolist()
+            m.roll[:] = roll.tolist()
+            m.payload_swing_deg = payload_swing_deg
+            self._write("/uuvtransport/state", t, m)
+            return
         m = MESSAGES["State"](
             t=t,
             hand=_vecs(hand),
@@ -299,6 +325,20 @@ class RunLog:
         self, t: float, *, edges: np.ndarray, desired: np.ndarray, actual: np.ndarray, scale: float
     ) -> None:
         """`/uuvtransport/formation`: per edge desired and actual length and error, m; the shape's scale."""
+        if self.templates:
+            pairs = edges.tolist()
+            tm = self._templates.get("/uuvtransport/formation")
+            if tm is None or tm[1] != pairs:  # the edge set changes only when a vehicle drops out
+                msg = MESSAGES["Formation"](edges=[{"i": i, "j": j} for i, j in pairs])
+                tm = self._templates["/uuvtransport/formation"] = (msg, pairs)
+            m = tm[0]
+            m.t = t
+            m.desired[:] = desired.tolist()
+            m.actual[:] = actual.tolist()
+            m.error[:] = (actual - desired).tolist()
+            m.scale = scale
+            self._write("/uuvtransport/formation", t, m)
+            return
         m = MESSAGES["Formation"](
             t=t,
             edges=[{"i": i, "j": j} for i, j in edges.tolist()],
