@@ -293,6 +293,44 @@ def test_compiled_flow_gives_the_numpy_flows_numbers() -> None:
     assert n_fallback >= 10  # the vertical-normal branch was taken
 
 
+def test_compiled_step_gives_the_numpy_steps_numbers() -> None:
+    """`_flow_jit.step_kernel` against the Python step on the numpy flow: random points, points just
+    outside and inside each surface (guard 1 scales the inward normal, guard 2 projects a step back
+    out), points about to pass the goal (the step lands on it), slow and fast lags, moving obstacles."""
+    from uuvtransport.planner import _ray_lambda
+
+    moving = [
+        Obstacle("lin", (30.0, 5.0, 3.0), (2.0, 2.0, 2.0), motion=Linear((0.0, 0.3, 0.2))),
+        Obstacle("circ", (35.0, 36.0, 35.0), (2.0, 2.0, 2.0), motion=Circular((30.0, 36.0, 35.0), 0.1)),
+    ]
+    pl = IFFPlanner(GOAL, [*paper_obstacles(0.5, 0.2), *moving], speed_m_s=0.6, arrival_radius_m=2.0)
+    rng = np.random.default_rng(8)
+    cases = [(rng.uniform([-5, -5, -5], [55, 55, 35]), rng.uniform(0, 100)) for _ in range(300)]
+    f = pl.field
+    for _ in range(300):
+        t = rng.uniform(0, 100)
+        k = rng.integers(len(pl.obstacles))
+        c = f.centers(t)[k]
+        rel = rng.normal(size=3)
+        lam = float(_ray_lambda(rel, f.size[k], f.expo[k]))
+        cases.append((c + rel * lam * rng.uniform(0.995, 1.01), t))
+    cases += [(GOAL + rng.normal(scale=0.02, size=3) * s, 0.0) for s in (1.0, 5.0, 20.0)]
+    n_moved = n_guarded = 0
+    for p, t in cases:
+        lag = float(rng.choice([0.0, 0.5, 3.0]))
+        out = []
+        for compiled in (True, False):
+            pl.compiled = compiled
+            out.append(pl.step(p, t, 0.05, lag_m=lag))
+        pl.compiled = True
+        (pa, va), (pb, vb) = out
+        np.testing.assert_allclose(pa, pb, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(va, vb, rtol=1e-9, atol=1e-9)
+        n_moved += bool(np.any(vb))
+        n_guarded += bool(f.gamma(p[None], t).min() < 1.0 + 1e-3)
+    assert n_moved > 500 and n_guarded > 50
+
+
 # --------------------------------------------------------------------------- whole paths
 
 

@@ -290,31 +290,26 @@ def test_sigterm_leaves_a_valid_log(tmp_path, signame):
     import signal
     import time
 
+    # a goal 2 km away: the run cannot end by itself (at ~140x real time single_lift reaches its goal
+    # within 2 s of wall time, before the signal)
+    far = tmp_path / "far.toml"
+    far.write_text("duration_s = 3600.0\n[planner]\nstart_m = [0.0, 0.0, 0.0]\ngoal_m = [2000.0, 0.0, 0.0]\n")
+    out = tmp_path / "out"
     p = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "uuvtransport.cli",
-            "run",
-            "single_lift",
-            "--out",
-            str(tmp_path),
-            "--duration",
-            "600",
-        ],
+        [sys.executable, "-m", "uuvtransport.cli", "run", str(far), "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
     deadline = time.time() + 60
-    while not (tmp_path / ".run.mcap.partial").exists() and time.time() < deadline:
+    while not (out / ".run.mcap.partial").exists() and time.time() < deadline:
         time.sleep(0.1)
     time.sleep(1.5)
     p.send_signal(getattr(signal, signame))
     p.communicate(timeout=60)
-    s = json.loads((tmp_path / "summary.json").read_text())
+    s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "interrupted" and signame in s["reason"]
-    msgs, meta, _ = _read(tmp_path / "run.mcap")
+    msgs, meta, _ = _read(out / "run.mcap")
     assert json.loads(meta["summary"]["json"])["status"] == "interrupted"
     assert max(lt for _, lt, _ in msgs) > 0
 

@@ -1,4 +1,5 @@
-"""Compiled (numba) kernel for the planner's hot path, `planner.IFFPlanner._flow_xyz` (eq. 12-24, 26-27).
+"""Compiled (numba) kernels for the planner's hot path: `planner.IFFPlanner._flow_xyz` (eq. 12-24, 26-27)
+and the guarded waypoint step around it (eq. 25).
 
 Plain numpy semantics, no MuJoCo: the same numbers as the vectorised `_flow_xyz` (which stays the
 reference, tested to 1e-9), as one loop over the obstacles instead of ~60 numpy calls. IEEE
@@ -13,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["flow_kernel", "warm_up"]
+__all__ = ["flow_kernel", "step_kernel", "warm_up"]
 
 _TINY = 1e-300
 
@@ -170,6 +171,82 @@ def flow_kernel(
         ubar[2] += oz
 
 
+@njit(cache=True, error_model="numpy")
+def step_kernel(
+    p: np.ndarray,
+    c: np.ndarray,
+    v_k: np.ndarray,
+    moving: bool,
+    inv_size: np.ndarray,
+    w: np.ndarray,
+    eq: np.ndarray,
+    inv_rs0_t: np.ndarray,
+    neg_inv_lam: np.ndarray,
+    goal: np.ndarray,
+    floor: float,
+    tiny: float,
+    goal_tol: float,
+    speed: float,
+    arrival_radius: float,
+    wf: float,
+    shell: float,
+    dt: float,
+    thr: np.ndarray,
+    min_size: np.ndarray,
+    speed_bound: np.ndarray,
+    p_next: np.ndarray,
+) -> int:
+    """One guarded waypoint step (eq. 25) as `planner.IFFPlanner.step` takes it with K ≥ 1 obstacles:
+    the sink, `flow_kernel`, the wait factor wf, guard (1), landing on the goal and guard (2)'s test.
+
+    Writes p_next (3,) and returns 0 (done), 1 (at the goal: stay) or 2 (p_next may end inside an
+    obstacle: the caller projects it out). The same operations in the same order as the Python step.
+    """
+    K = c.shape[0]
+    dx, dy, dz = p[0] - goal[0], p[1] - goal[1], p[2] - goal[2]
+    dg = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if dg <= goal_tol:
+        return 1
+    u = np.zeros(3)
+    if dg > 0.0:
+        sp = speed
+        if arrival_radius > 0.0:
+            sp *= min(1.0, dg / arrival_radius)
+        u[0], u[1], u[2] = -sp * dx / dg, -sp * dy / dg, -sp * dz / dg
+    ubar = np.empty(3)
+    ds, gnf = np.empty(K), np.empty(K)
+    grad, ar = np.empty((K, 3)), np.empty((K, 3))
+    flow_kernel(p, c, v_k, moving, inv_size, w, eq, inv_rs0_t, neg_inv_lam, goal, floor, tiny, dg, u,
+                ubar, ds, grad, gnf, ar)  # fmt: skip
+    vx, vy, vz = ubar[0] * wf, ubar[1] * wf, ubar[2] * wf
+    # guard (1): inside the shell, the inward normal component (relative to the obstacle's own
+    # velocity) scaled by ds / shell, so that it vanishes at the surface
+    for k in range(K):
+        if ds[k] < shell:
+            gk = gnf[k]
+            nx, ny, nz = grad[k, 0] / gk, grad[k, 1] / gk, grad[k, 2] / gk
+            if moving:
+                vn = nx * (vx - v_k[k, 0]) + ny * (vy - v_k[k, 1]) + nz * (vz - v_k[k, 2])
+            else:
+                vn = nx * vx + ny * vy + nz * vz
+            if vn < 0.0:
+                keep = max(0.0, ds[k]) / shell
+                sk = (1.0 - keep) * vn
+                vx, vy, vz = vx - sk * nx, vy - sk * ny, vz - sk * nz
+    sp = math.sqrt(vx * vx + vy * vy + vz * vz) * dt
+    if sp > dg and sp > 0.0:
+        r = dg / sp
+        vx, vy, vz = vx * r, vy * r, vz * r
+        sp = dg
+    p_next[0], p_next[1], p_next[2] = p[0] + vx * dt, p[1] + vy * dt, p[2] + vz * dt
+    # guard (2)'s no-op test (see `IFFPlanner.step`)
+    least = math.inf
+    for k in range(K):
+        a = max(ar[k, 0], ar[k, 1], ar[k, 2])
+        least = min(least, (a - thr[k]) * min_size[k] - speed_bound[k] * dt)
+    return 0 if least > sp + 1e-6 else 2
+
+
 _WARM = False
 
 
@@ -198,4 +275,10 @@ def warm_up() -> None:
         -one[0],
         *out,
     )
+    step_kernel(
+        np.full(3, 3.0), np.zeros((1, 3)), np.zeros((1, 3)), False, one, 2.0 * one,
+        np.ones(1, dtype=np.bool_), np.ones((1, 2)), -np.ones(1), np.full(3, 9.0), 0.01, 1e-150, 0.5, 0.5,
+        1.0, 1.0, 0.05, 0.05,
+        np.ones(1), np.ones(1), np.zeros(1), np.empty(3),
+    )  # fmt: skip
     _WARM = True

@@ -52,7 +52,7 @@ from typing import Literal, Protocol
 
 import numpy as np
 
-from uuvtransport._flow_jit import flow_kernel, warm_up
+from uuvtransport._flow_jit import flow_kernel, step_kernel, warm_up
 
 __all__ = [
     "PlanningError",
@@ -639,7 +639,8 @@ class IFFPlanner:
         self.guard_shell_m = (
             float(guard_shell_m) if guard_shell_m is not None else max(0.05, 2.0 * self.speed * 0.05)
         )
-        # `_flow_xyz` through the compiled kernel (`_flow_jit`, the same numbers); False: the numpy code
+        # `_flow_xyz` and `step` through the compiled kernels (`_flow_jit`, the same numbers); False: the
+        # numpy code, the reference
         self.compiled = True
         if len(self.field):
             warm_up()
@@ -1020,6 +1021,8 @@ class IFFPlanner:
             (p_v at t + dt (3,) m, v_v (3,) m/s = the displacement / dt; zero at the goal).
         """
         p = np.asarray(p_v, dtype=float)
+        if self.compiled and len(self.field):
+            return self._step_compiled(p, t, dt, lag_m)
         d = p - self.goal
         dx, dy, dz = d.tolist()
         dg = math.sqrt(dx * dx + dy * dy + dz * dz)  # |p - p_g|, used throughout the step
@@ -1079,6 +1082,48 @@ class IFFPlanner:
                 if pn is None:
                     return p.copy(), np.zeros(3)
                 p_next = pn
+        return p_next, (p_next - p) / dt
+
+    def _step_compiled(
+        self, p: np.ndarray, t: float, dt: float, lag_m: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """`step` through `_flow_jit.step_kernel` (the same operations), with at least one obstacle."""
+        f = self.field
+        c = f.centers(t)
+        v_k = f.velocities(t) if f.any_moving else c
+        p_next = np.empty(3)
+        code = step_kernel(
+            np.ascontiguousarray(p),
+            np.ascontiguousarray(c, dtype=float),
+            np.ascontiguousarray(v_k, dtype=float),
+            f.any_moving,
+            f._inv_size,
+            f._w,
+            f._eq,
+            f._inv_rs0_t,
+            f._neg_inv_lam,
+            self.goal,
+            self.reactivity_floor,
+            _TINY,
+            self.goal_tolerance_m,
+            self.speed,
+            self.arrival_radius_m,
+            wait_factor(lag_m, self.lag_ref_m),
+            self.guard_shell_m,
+            dt,
+            f._thr,
+            f._min_size,
+            f._speed_bound,
+            p_next,
+        )
+        if code == 1:
+            return p.copy(), np.zeros(3)
+        if code == 2:
+            with np.errstate(all="ignore"):
+                pn = self._project_out(p_next, t + dt)
+            if pn is None:
+                return p.copy(), np.zeros(3)
+            p_next = pn
         return p_next, (p_next - p) / dt
 
     # -- whole paths --------------------------------------------------------
