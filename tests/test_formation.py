@@ -185,6 +185,39 @@ def test_scaler_stays_at_full_size_in_open_water_and_for_a_wide_gap() -> None:
             assert st_.s == 1.0 and st_.s_dot == 0.0
 
 
+def test_compiled_free_width_gives_the_numpy_widths() -> None:
+    """`_scale_jit` against the vectorised `free_half_width`: waypoints in and around narrow passages,
+    beside, inside and above obstacles of unequal exponents, moving obstacles, vertical travel (the
+    x/y rays), and open water."""
+    from uuvtransport.planner import Circular, Linear
+
+    g = FormationGeometry(2.0, 2.5, "single", min_scale=0.5)
+    obs = [
+        *passage(1.2),
+        Obstacle("ell", (5.0, 1.0, 0.0), (1.0, 2.0, 1.5), (1.0, 2.0, 3.0)),
+        Obstacle("lin", (30.0, 2.0, 0.0), (1.0, 1.0, 1.0), motion=Linear((0.0, -0.2, 0.0))),
+        Obstacle("circ", (10.0, -3.0, 0.5), (0.8, 0.8, 2.0), motion=Circular((10.0, -2.0, 0.5), 0.3)),
+    ]
+    sc = FormationScaler(g, obs, margin_m=0.2, s_min=0.5)
+    rng = np.random.default_rng(6)
+    widths = []
+    for i in range(600):
+        p = rng.uniform([-5.0, -4.0, -2.0], [45.0, 4.0, 2.0])
+        v = rng.normal(size=3) * rng.choice([0.0, 0.5, 1.0])
+        if i % 10 == 0:
+            v = np.array([0.0, 0.0, rng.choice([-0.5, 0.5])])  # vertical: rays along ±x and ±y
+        t = rng.uniform(0.0, 30.0)
+        out = []
+        for compiled in (True, False):
+            sc.compiled = compiled
+            sc._heading = np.array([1.0, 0.0, 0.0])  # the heading persists between calls: start alike
+            out.append(sc.free_half_width(p, v, t))
+        assert out[0] == out[1], (p, v, t, out)
+        widths.append(out[1])
+    widths = np.array(widths)
+    assert np.isinf(widths).any() and (widths < sc._w_cap).sum() > 100  # open water and tight spots
+
+
 def test_scaler_rejects_bad_limits() -> None:
     g = FormationGeometry(2.0, 2.5, "single", min_scale=0.5)
     with pytest.raises(ValueError):

@@ -17,6 +17,7 @@ PURE = [
     "_flow_jit.py",
     "_measure_jit.py",
     "_metrics_jit.py",
+    "_scale_jit.py",
     "plant.py",
     "guidance.py",
     "events.py",

@@ -27,6 +27,8 @@ from typing import Literal
 
 import numpy as np
 
+from uuvtransport._scale_jit import free_width_kernel
+from uuvtransport._scale_jit import warm_up as _warm_scale
 from uuvtransport.planner import _TINY, Obstacle, ObstacleField
 
 __all__ = [
@@ -359,6 +361,11 @@ class FormationScaler:
         self._xy_lines = np.array([[1.0, 0, 0], [0, 1.0, 0]])
         self._xy_dirs = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0]])
         self._geo_s = math.nan  # the s that _geo_* hold the geometry's outputs for
+        # `free_half_width` through the compiled kernel (`_scale_jit`, the same widths); False: the
+        # numpy code below, the reference
+        self.compiled = True
+        if len(self.field):
+            _warm_scale()
         # Time the filter needs from 1 to s_min: ramp up to ṡ_max, cruise, and the gain's tail.
         self._t_shrink = (1.0 - self.s_min) / self.max_rate + self.max_rate / self.max_accel + 1.0 / self.gain
         self.reset()
@@ -414,6 +421,12 @@ class FormationScaler:
         # the ray reach of the lookahead segment can matter.
         f = self.field
         c = f.centers(t)
+        if self.compiled:
+            return free_width_kernel(
+                q, ell, np.ascontiguousarray(c, dtype=float), self._reach, self._box,
+                np.ascontiguousarray(lines), np.ascontiguousarray(dirs), self._ray_t, f._inv_size, f._w,
+                self._free_of,
+            )  # fmt: skip
         a0, seg = q[0], q[-1] - q[0]
         ss = float(seg @ seg)
         if ss > 0:
