@@ -190,6 +190,12 @@ class Guidance:
             scale=st.s,
         )
 
+    def obstacle_centers(self, t: float) -> np.ndarray:
+        """(k, 3) centres of the obstacles at time t, m."""
+        if not self.obstacles:
+            return np.zeros((0, 3))
+        return self._field.centers(t)
+
     def obstacle_state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(k, 3) centres, m, and velocities, m/s, of the obstacles at time t."""
         if not self.obstacles:

@@ -338,6 +338,7 @@ def run(
     has_obstacles = bool(sc.obstacles)
     rest_length = np.full(N_VEHICLES, sc.cable.length_m)
     broken = np.zeros(N_VEHICLES, dtype=bool)
+    any_broken = False  # broken.any(), kept up to date where broken changes
     schedule = Schedule(sc, seed)
     gain = np.ones(N_VEHICLES)
     degraded = False  # some thruster gives less than commanded
@@ -407,7 +408,7 @@ def run(
             meas = meas_of(data)
             t = meas.t
             ref = guidance(t, dt_ctrl, meas.payload_pos)
-            if broken.any():
+            if any_broken:
                 ref = dataclasses.replace(ref, tethered=~broken)
             cmd = ctrl(meas, ref, dt_ctrl)
             if schedule.active:
@@ -420,13 +421,14 @@ def run(
                         metrics.breaks.append({"cable": e.vehicle, "time_s": t, "cause": "event"})
                 model.opt.wind[:] = st.current
                 broken |= st.broken
+                any_broken = bool(broken.any())
                 rest_length[:] = st.rest_length
                 gain = st.thruster_gain
                 degraded = bool((gain != 1.0).any())
                 force = st.force
                 model.body_gravcomp[payload_buoy] = base_gravcomp - st.weight_delta_n / (CHILD_MASS * GRAVITY)
                 data.xfrc_applied[scene.vehicle_bodies, :3] = force
-            if broken.any() or schedule.active:
+            if any_broken or schedule.active:
                 # a broken cable is a tendon that can never go taut again
                 model.tendon_range[scene.cables, 1] = np.where(broken, _BROKEN_LENGTH, rest_length)
             if degraded:
@@ -434,7 +436,8 @@ def run(
                 cmd = dataclasses.replace(cmd, tau_bar=cmd.tau_bar * gain[:, None])
             tension = data.sensordata[sens].copy()
             if tick:
-                _check_breaks(metrics, sc, t, peak, broken, log)
+                if _check_breaks(metrics, sc, t, peak, broken, log):
+                    any_broken = True
             _update_metrics(metrics, meas, ref, cmd, tension, dt_ctrl, log)
             if has_obstacles:
                 _update_contacts(metrics, model, data, scene, log, check_clearance=tick % sc.log_every == 0)
@@ -450,7 +453,7 @@ def run(
 
             data.ctrl[act] = cmd.tau_bar.ravel()
             if any_moving:
-                centers, _ = guidance.obstacle_state(t + dt_ctrl)
+                centers = guidance.obstacle_centers(t + dt_ctrl)
                 data.mocap_pos[scene.obstacle_mocap[moving]] = centers[moving]
             warn0 = data.warning[badqacc].number
             if sens_view is not None:
@@ -579,25 +582,28 @@ def _update_metrics(
 
 def _check_breaks(
     m: _Metrics, sc: Scenario, t: float, peak: np.ndarray, broken: np.ndarray, log: RunLog | None
-) -> None:
-    """Tension peaks of the last tick: the maximum, overloads, and breaks on overload."""
+) -> bool:
+    """Tension peaks of the last tick: the maximum, overloads, breaks on overload; True if a cable broke."""
     pmax = float(peak.max())
     if pmax > m.max_tension:
         m.max_tension = pmax
     if not pmax > sc.cable.breaking_strength_n:
-        return
+        return False
+    snapped = False
     over = (peak > sc.cable.breaking_strength_n) & ~broken
     for i in np.nonzero(over)[0]:
         m.overloads += 1
         msg = f"cable_{i + 1} overloaded: {peak[i]:.0f} N > {sc.cable.breaking_strength_n:g} N"
         if sc.cable.breaks_on_overload:
             broken[i] = True
+            snapped = True
             m.breaks.append(
                 {"cable": int(i + 1), "time_s": t, "cause": "overload", "tension_n": float(peak[i])}
             )
             msg += ", broken"
         if log:
             log.event(t, msg, "error")
+    return snapped
 
 
 def _update_contacts(
