@@ -666,6 +666,8 @@ class AdaptiveNNLaw:
         self.L = float(design.hand_offset_m)
         self.limits = design.limits
         self._neg_limits = -np.asarray(design.limits, dtype=float)
+        self._limits_arr = np.asarray(design.limits, dtype=float)
+        self._prm: np.ndarray | None = None  # `_kernel_params`, once
         self.vf_dot = DirtyDerivative(vf_filter_tau_s)
         # the compiled kernels cover nodes 0..k-1 actuated, all enabled (the usual tick)
         self.compiled = bool(compiled) and k > 0 and bool(np.array_equal(self.act, np.arange(k)))
@@ -736,26 +738,9 @@ class AdaptiveNNLaw:
         if not ok:
             return None  # near-degenerate framework: the numpy path decides it by the eigenvalues
         v_f_dot = self.vf_dot.update(v_f, dt)
-        prm = np.array(
-            [
-                self.L,
-                self.cos_floor,
-                g.k_a,
-                g.lam,
-                self.phi_leak,
-                self.phi_deadzone,
-                g.k_c,
-                g.s,
-                self.pitch_guard,
-                self.pitch_kp,
-                self.pitch_kd,
-                self.inv_lp,
-                self.inv_lv,
-                float(self.use_nn),
-                float(self.adapt),
-                float(self.freeze_when_saturated),
-            ]
-        )
+        prm = self._prm
+        if prm is None:
+            prm = self._prm = self._kernel_params()
         tau_bar, tau_hand, tau_law, dist_hat = (np.empty((k, 3)) for _ in range(4))
         saturated = np.empty(k, dtype=np.bool_)
         law_kernel(
@@ -770,7 +755,7 @@ class AdaptiveNNLaw:
             np.ascontiguousarray(eta, dtype=float),
             self.leader,
             prm,
-            np.asarray(self.limits, dtype=float),
+            self._limits_arr,
             self.V,
             self.phi_hat,
             self.w_hat,
@@ -794,6 +779,30 @@ class AdaptiveNNLaw:
             disturbance=dist_hat,
             saturated=saturated,
             degenerate=False,
+        )
+
+    def _kernel_params(self) -> np.ndarray:
+        """`law_kernel`'s prm from the law's settings (fixed at construction; built on first use)."""
+        g = self.gains
+        return np.array(
+            [
+                self.L,
+                self.cos_floor,
+                g.k_a,
+                g.lam,
+                self.phi_leak,
+                self.phi_deadzone,
+                g.k_c,
+                g.s,
+                self.pitch_guard,
+                self.pitch_kp,
+                self.pitch_kd,
+                self.inv_lp,
+                self.inv_lv,
+                float(self.use_nn),
+                float(self.adapt),
+                float(self.freeze_when_saturated),
+            ]
         )
 
     def step(
