@@ -398,6 +398,20 @@ def test_compiled_tick_figures_give_the_numpy_figures():
     assert a.slack_events > 10  # the cables went slack and taut again many times
 
 
+def test_sphere_gaps_kernel_gives_the_numpy_gaps():
+    """`_metrics_jit.sphere_gaps` (the clearance's coarse pass) against the numpy expression."""
+    from uuvtransport._metrics_jit import sphere_gaps
+
+    rng = np.random.default_rng(9)
+    xpos, rb = rng.normal(0.0, 5.0, (30, 3)), rng.uniform(0.1, 3.0, 30)
+    g, o = np.array([3, 7, 8, 1, 0]), np.array([10, 12, 29, 4])
+    out = np.empty((5, 4))
+    sphere_gaps(xpos, g, o, rb, out)
+    ref = np.linalg.norm(xpos[g][:, None] - xpos[o][None], axis=-1) - rb[g][:, None] - rb[o][None]
+    np.testing.assert_allclose(out, ref, rtol=1e-13, atol=1e-13)
+    assert (out < 0).any() and (out > 0).any()
+
+
 def test_kernels_off_and_on_give_the_same_closed_loop(monkeypatch):
     """The compiled kernels against the numpy reference end to end: 20 s of dynamic_obstacles
     (moving obstacles, the planner near surfaces) agree to far below anything the summary reports."""

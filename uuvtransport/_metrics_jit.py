@@ -11,7 +11,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["tick_figures", "warm_up"]
+__all__ = ["tick_figures", "sphere_gaps", "warm_up"]
 
 
 @njit(cache=True)
@@ -72,6 +72,18 @@ def tick_figures(
     return emax, sq, tmax, effort, swing
 
 
+@njit(cache=True)
+def sphere_gaps(xpos: np.ndarray, g: np.ndarray, o: np.ndarray, rbound: np.ndarray, gaps: np.ndarray) -> None:
+    """gaps (G, O), m: the distance between the bounding spheres of geoms g (G,) and o (O,), centres
+    xpos (ngeom, 3) m and radii rbound (ngeom,) m; negative where they overlap (`sim._clearance`)."""
+    for a in range(g.shape[0]):
+        i = g[a]
+        for b in range(o.shape[0]):
+            j = o[b]
+            x, y, z = xpos[i, 0] - xpos[j, 0], xpos[i, 1] - xpos[j, 1], xpos[i, 2] - xpos[j, 2]
+            gaps[a, b] = math.sqrt(x * x + y * y + z * z) - rbound[i] - rbound[j]
+
+
 _WARM = False
 
 
@@ -84,4 +96,6 @@ def warm_up() -> None:
             np.zeros((4, 3)), np.ones(3), edges, np.ones(2), np.ones(4), 0.1, np.ones((4, 3)), np.ones(3),
             np.zeros(4, dtype=np.bool_),
         )  # fmt: skip
+        one = np.zeros(1, dtype=np.int64)
+        sphere_gaps(np.zeros((1, 3)), one, one, np.ones(1), np.empty((1, 1)))
         _WARM = True

@@ -24,7 +24,7 @@ import numpy as np
 from . import __version__, names
 from ._measure_jit import vehicle_kinematics
 from ._measure_jit import warm_up as _warm_measure
-from ._metrics_jit import tick_figures
+from ._metrics_jit import sphere_gaps, tick_figures
 from ._metrics_jit import warm_up as _warm_metrics
 from .config import Scenario, scenario_to_toml
 from .controllers import N_VEHICLES, BaselinePD, Command, Controller, Measurement, Reference, VehicleDesign
@@ -245,20 +245,19 @@ class _Metrics:
     events: list[dict[str, Any]] = field(default_factory=list)
 
 
-def _clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> float:
+def _clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene, below: float = math.inf) -> float:
     """Smallest distance from a vehicle or the payload to an obstacle, m (negative: penetration).
 
     Pairs whose bounding spheres are 2 m or more apart count by that gap (a lower bound of the
-    true distance, and at least 2 m); closer pairs get MuJoCo's exact convex distance.
+    true distance, and at least 2 m); closer pairs get MuJoCo's exact convex distance. Pairs whose
+    gap is already at least `below` count by the gap too: they cannot bring the result under
+    `below`, so min(below, result) is the same as with every pair refined (the run's running
+    minimum passes itself).
     """
     g, o = scene.collision_geoms, scene.obstacle_geoms
-    radius = model.geom_rbound
-    coarse = (
-        np.linalg.norm(data.geom_xpos[g][:, None] - data.geom_xpos[o][None], axis=-1)
-        - radius[g][:, None]
-        - radius[o][None]
-    )
-    near = coarse < 2.0
+    coarse = np.empty((len(g), len(o)))
+    sphere_gaps(data.geom_xpos, g, o, model.geom_rbound, coarse)
+    near = coarse < min(2.0, below)
     best = float(coarse[~near].min()) if (~near).any() else math.inf
     fromto = np.zeros(6)
     for a, b in zip(*np.nonzero(near), strict=True):
@@ -625,7 +624,7 @@ def _update_contacts(
             log.event(float(data.time), "contact with an obstacle", "error")
     m.in_contact = contact
     if check_clearance:
-        m.min_clearance = min(m.min_clearance, _clearance(model, data, scene))
+        m.min_clearance = min(m.min_clearance, _clearance(model, data, scene, below=m.min_clearance))
 
 
 class _Recorder:
