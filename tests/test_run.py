@@ -404,6 +404,7 @@ def test_sphere_gaps_kernel_gives_the_numpy_gaps():
 
     rng = np.random.default_rng(9)
     xpos, rb = rng.normal(0.0, 5.0, (30, 3)), rng.uniform(0.1, 3.0, 30)
+    xpos[10] = xpos[3] + 0.1  # an overlapping pair
     g, o = np.array([3, 7, 8, 1, 0]), np.array([10, 12, 29, 4])
     out = np.empty((5, 4))
     sphere_gaps(xpos, g, o, rb, out)
