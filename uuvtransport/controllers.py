@@ -35,6 +35,12 @@ N_VEHICLES = 4
 PAYLOAD_NODE = 4
 
 
+# The default of Reference.active and .tethered: shared (a tick's Reference allocates nothing for
+# them) and read-only, so no one can change every Reference's default by writing into it.
+_ALL_VEHICLES = np.ones(N_VEHICLES, dtype=bool)
+_ALL_VEHICLES.flags.writeable = False
+
+
 @dataclass(frozen=True)
 class VehicleDesign:
     """The controller's design model of one vehicle (method.md §1, paper Sec. 5).
@@ -124,9 +130,9 @@ class Reference:
     d: np.ndarray
     d_dot: np.ndarray
     shape: np.ndarray
-    active: np.ndarray = field(default_factory=lambda: np.ones(N_VEHICLES, dtype=bool))
+    active: np.ndarray = field(default_factory=lambda: _ALL_VEHICLES)
     scale: float = 1.0
-    tethered: np.ndarray = field(default_factory=lambda: np.ones(N_VEHICLES, dtype=bool))
+    tethered: np.ndarray = field(default_factory=lambda: _ALL_VEHICLES)
 
 
 @dataclass(frozen=True)
