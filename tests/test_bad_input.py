@@ -281,7 +281,7 @@ def cross_field(draw):
         d["events"][1]["value"] = 0.0
         key = "events[1].value"
     elif case == "rate":
-        d["sim"]["control_rate_hz"] = draw(st.sampled_from([7.0, 33.0, 999.0]))
+        d["sim"]["control_rate_hz"] = draw(st.sampled_from([13.0, 33.0, 999.0]))
         key = "sim.control_rate_hz"
     elif case == "log_rate":
         d["sim"]["log_rate_hz"] = draw(st.sampled_from([3.0, 7.5]))

@@ -16,7 +16,7 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 from uuvtransport.cli import main
-from uuvtransport.config import load_scenario, parse_scenario
+from uuvtransport.config import Sim, load_scenario, parse_scenario
 from uuvtransport.sim import STATUSES, run
 
 CONTRACT_TOPICS = {
@@ -147,8 +147,9 @@ def test_chosen_timestep_agrees_with_a_four_times_smaller_one():
         run(sc, None, duration=10.0, progress=False, on_tick=on_tick)
         return np.array(pos), np.array(ten)
 
-    pa, ta = trajectory(0.01)  # the default
-    pb, tb = trajectory(0.0025)
+    dt = Sim().timestep_s  # the default
+    pa, ta = trajectory(dt)
+    pb, tb = trajectory(dt / 4.0)
     assert np.abs(pa - pb).max() < 0.005
     assert ta.mean() == pytest.approx(tb.mean(), rel=0.01)
 

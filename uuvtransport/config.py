@@ -69,7 +69,13 @@ def _f(
 class Sim:
     """Time stepping and logging."""
 
-    timestep_s: float = _f(0.01, "s", "Physics timestep (integrator implicitfast).", lo=1e-4, hi=0.02)
+    timestep_s: float = _f(
+        1.0 / 140.0,
+        "s",
+        "Physics timestep (integrator implicitfast); the default 1/140 s is 7 steps per 20 Hz control tick.",
+        lo=1e-4,
+        hi=0.02,
+    )
     control_rate_hz: float = _f(
         20.0,
         "Hz",

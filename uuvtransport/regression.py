@@ -630,9 +630,12 @@ def soak(
     chunks: list[dict[str, float]] = []
     w0 = time.perf_counter()
     state = {"next": chunk_s, "last_wall": w0, "last_t": 0.0}
+    # MuJoCo's clock adds the timestep up, so after an hour of 1/140 s steps it sits ~1e-7 s off the
+    # round number: a checkpoint is due within half a control tick of it
+    due = 0.5 / sc.sim.control_rate_hz
 
     def on_tick(t: float, model: Any, data: Any) -> None:  # noqa: ARG001
-        if t + _EPS >= state["next"]:
+        if t + due >= state["next"]:
             now = time.perf_counter()
             chunks.append(
                 {
