@@ -110,7 +110,7 @@ def test_phi_hat_settles_where_the_operating_point_holds(name, tmp_path):
     Results). Here the obstacles are removed, so heading, climb and speed hold after the first seconds.
     Over 20 s windows after 40 s, the windows' mean ϕ̂ still converges (the lightly loaded rear vehicle
     slowest, time constant ~50 s); the last two windows differ by under 2 % of the largest |ϕ̂| (measured
-    0.4 % and 0.9 %) and by far less than the learning transient of the first 20 s.
+    0.6 % and 0.8 %) and by far less than the learning transient of the first 20 s.
     """
     sc = dataclasses.replace(load_scenario(name), obstacles=())
     r = run(sc, tmp_path, duration=160.0, progress=False)
