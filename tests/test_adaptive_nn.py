@@ -492,7 +492,8 @@ def test_inactive_vehicle_gets_zero_command_and_its_edges_dropped() -> None:
 @pytest.mark.parametrize("use_nn, adapt", [(True, True), (False, True), (True, False)])
 def test_compiled_kernels_give_the_numpy_laws_numbers(k_o: float, use_nn: bool, adapt: bool) -> None:
     """`_law_jit` against the vectorised reference: 300 ticks of random states, including pitch-guarded
-    and saturated vehicles, the same outputs and the same ϕ̂, Ŵ to 1e-9 (relative)."""
+    and saturated vehicles, a change of tick length and a filter reset, the same outputs and the same
+    ϕ̂, Ŵ to 1e-9 (relative)."""
     gains = PaperGains(k_a=22.0, k_v=2.0, k_c=0.3, k_o=k_o)
     laws = [
         AdaptiveNNLaw(
@@ -513,7 +514,10 @@ def test_compiled_kernels_give_the_numpy_laws_numbers(k_o: float, use_nn: bool, 
     rng = np.random.default_rng(11)
     fields = ["tau_bar", "tau_hand", "tau_law", "v_f", "v_f_dot", "v_tilde", "z", "edge_error", "disturbance"]
     n_guarded = n_saturated = 0
-    for _ in range(300):
+    for i in range(300):
+        if i == 150:  # the v̇_f filter starts again (as after a change of graph)
+            for law in laws:
+                law.vf_dot.reset()
         args = (
             SHAPE + rng.normal(0.0, 0.2, (5, 3)),
             rng.normal(0.0, 0.5, (5, 3)),
@@ -525,7 +529,7 @@ def test_compiled_kernels_give_the_numpy_laws_numbers(k_o: float, use_nn: bool, 
             EDGES,
             D,
             rng.normal(0.0, 0.05, 9),
-            0.05,
+            0.025 if 100 <= i < 120 else 0.05,  # the filter's gain follows the tick length
             None,
             SHAPE - SHAPE[4],
         )

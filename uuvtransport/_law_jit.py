@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["reference_velocity_kernel", "law_kernel", "warm_up"]
+__all__ = ["reference_velocity_kernel", "law_kernel", "tick_kernel", "warm_up"]
 
 
 @njit(cache=True, fastmath=False)
@@ -311,6 +311,73 @@ def law_kernel(
                     w_hat[i, l_, c] += wd * step
 
 
+@njit(cache=True)
+def tick_kernel(
+    p: np.ndarray,
+    v: np.ndarray,
+    edges: np.ndarray,
+    d: np.ndarray,
+    d_dot: np.ndarray,
+    waypoint: np.ndarray,
+    waypoint_vel: np.ndarray,
+    leader: int,
+    k_v: float,
+    k_m: float,
+    shape: np.ndarray,
+    k_o: float,
+    theta: np.ndarray,
+    phi: np.ndarray,
+    eta: np.ndarray,
+    prm: np.ndarray,
+    limits: np.ndarray,
+    V: np.ndarray,
+    phi_hat: np.ndarray,
+    w_hat: np.ndarray,
+    dt: float,
+    vf_y: np.ndarray,
+    vf_gain: float,
+    vf_seed: bool,
+    v_f: np.ndarray,
+    z: np.ndarray,
+    R: np.ndarray,
+    dist: np.ndarray,
+    v_f_dot: np.ndarray,
+    tau_bar: np.ndarray,
+    tau_hand: np.ndarray,
+    tau_law: np.ndarray,
+    disturbance: np.ndarray,
+    saturated: np.ndarray,
+) -> bool:
+    """One whole tick: `reference_velocity_kernel`, the v̇_f filter, `law_kernel`. False (and nothing
+    changed, the filter's state vf_y included) where the framework is near-degenerate.
+
+    The filter is `adaptive_nn.DirtyDerivative.update` on v_f with state vf_y (n, 3), updated in place,
+    and gain vf_gain = 1 - exp(-dt/T); vf_seed: its first sample (vf_y ← v_f, v̇_f = 0).
+    """
+    if not reference_velocity_kernel(
+        p, edges, d, d_dot, waypoint, waypoint_vel, leader, k_v, k_m, shape, k_o, 1e-8, v_f, z, R, dist
+    ):
+        return False
+    n = v_f.shape[0]
+    if vf_seed:
+        for i in range(n):
+            for c in range(3):
+                vf_y[i, c] = v_f[i, c]
+                v_f_dot[i, c] = 0.0
+    else:
+        rate = vf_gain / dt
+        for i in range(n):
+            for c in range(3):
+                delta = v_f[i, c] - vf_y[i, c]
+                vf_y[i, c] = vf_y[i, c] + vf_gain * delta
+                v_f_dot[i, c] = delta * rate
+    law_kernel(
+        p, v, v_f, v_f_dot, z, R, theta, phi, eta, leader, prm, limits, V, phi_hat, w_hat, dt, tau_bar,
+        tau_hand, tau_law, disturbance, saturated,
+    )  # fmt: skip
+    return True
+
+
 _WARM = False
 
 
@@ -352,4 +419,10 @@ def warm_up() -> None:
         *out,
         np.empty(k, dtype=np.bool_),
     )
+    tick_kernel(
+        p, np.zeros((n, 3)), edges, d, np.zeros(m), zero3, zero3, 4, 1.0, 0.5, p, 1.0, np.zeros(k),
+        np.zeros(k), np.zeros((k, 3)), prm, np.ones(3), np.zeros((k, 10, 9)), np.zeros((k, 12)),
+        np.zeros((k, 9, 3)), 0.05, np.zeros((n, 3)), 0.9, True, v_f, z, R, dist, np.empty((n, 3)),
+        *out, np.empty(k, dtype=np.bool_),
+    )  # fmt: skip
     _WARM = True

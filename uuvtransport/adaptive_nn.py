@@ -7,8 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uuvtransport._law_jit import law_kernel, reference_velocity_kernel, warm_up
+from uuvtransport._law_jit import tick_kernel, warm_up
 from uuvtransport.controllers import (
+    ALL_VEHICLES,
     N_VEHICLES,
     PAYLOAD_NODE,
     Command,
@@ -707,18 +708,32 @@ class AdaptiveNNLaw:
         shape: np.ndarray | None,
         edge_mask: np.ndarray,
     ) -> LawOutput | None:
-        """`step` through the kernels of `_law_jit` (the same equations); None where they decline."""
+        """`step` through `_law_jit.tick_kernel` (the same equations); None where it declines."""
         g = self.gains
         n, m, k = self.n, edges.shape[0], self.act.shape[0]
         p = np.ascontiguousarray(p, dtype=float)
         v = np.ascontiguousarray(v, dtype=float)
-        v_f = np.empty((n, 3))
-        z = np.empty(m)
+        v_f, v_f_dot = np.empty((n, 3)), np.empty((n, 3))
+        z, dist = np.empty(m), np.empty(m)
         R = np.empty((m, 3 * n))
-        dist = np.empty(m)
         use_o = shape is not None and g.k_o > 0.0
-        ok = reference_velocity_kernel(
+        prm = self._prm
+        if prm is None:
+            prm = self._prm = self._kernel_params()
+        # the v̇_f filter's state, as `DirtyDerivative.update` keeps it
+        vfd = self.vf_dot
+        seed = vfd._y is None or dt <= 0.0
+        if seed:
+            y = np.empty((n, 3))
+        else:
+            y = vfd._y
+            if dt != vfd._dt:
+                vfd._dt, vfd._gain = dt, -np.expm1(-dt / vfd.tau_s)
+        tau_bar, tau_hand, tau_law, dist_hat = (np.empty((k, 3)) for _ in range(4))
+        saturated = np.empty(k, dtype=np.bool_)
+        ok = tick_kernel(
             p,
+            v,
             edges,
             d,
             d_dot,
@@ -729,43 +744,33 @@ class AdaptiveNNLaw:
             g.k_m,
             np.ascontiguousarray(shape, dtype=float) if use_o else p,
             g.k_o if use_o else 0.0,
-            1e-8,
-            v_f,
-            z,
-            R,
-            dist,
-        )
-        if not ok:
-            return None  # near-degenerate framework: the numpy path decides it by the eigenvalues
-        v_f_dot = self.vf_dot.update(v_f, dt)
-        prm = self._prm
-        if prm is None:
-            prm = self._prm = self._kernel_params()
-        tau_bar, tau_hand, tau_law, dist_hat = (np.empty((k, 3)) for _ in range(4))
-        saturated = np.empty(k, dtype=np.bool_)
-        law_kernel(
-            p,
-            v,
-            v_f,
-            v_f_dot,
-            z,
-            R,
             np.ascontiguousarray(theta, dtype=float),
             np.ascontiguousarray(phi, dtype=float),
             np.ascontiguousarray(eta, dtype=float),
-            self.leader,
             prm,
             self._limits_arr,
             self.V,
             self.phi_hat,
             self.w_hat,
             float(dt),
+            y,
+            float(vfd._gain),
+            seed,
+            v_f,
+            z,
+            R,
+            dist,
+            v_f_dot,
             tau_bar,
             tau_hand,
             tau_law,
             dist_hat,
             saturated,
         )
+        if not ok:
+            return None  # near-degenerate framework: the numpy path decides it by the eigenvalues
+        if seed:
+            vfd._y = y
         return LawOutput(
             tau_bar=tau_bar,
             tau_hand=tau_hand,
@@ -1047,7 +1052,9 @@ class AdaptiveNNController:
         p[PAYLOAD_NODE] = meas.payload_pos
         v[:N_VEHICLES] = meas.hand_vel
         v[PAYLOAD_NODE] = meas.payload_vel
-        active = np.asarray(ref.active, dtype=bool)
+        # the shared all-vehicles default (read-only) needs no test
+        active = None if ref.active is ALL_VEHICLES else np.asarray(ref.active, dtype=bool)
+        tethered = ref.tethered is ALL_VEHICLES or bool(ref.tethered.all())
         out = self.law.step(
             p,
             v,
@@ -1060,11 +1067,11 @@ class AdaptiveNNController:
             ref.d,
             ref.d_dot,
             dt,
-            None if active.all() else active,
+            None if active is None or active.all() else active,
             # orientation keeping assumes four cables share the load: with one gone, where the payload
             # hangs along that cable's diagonal is set by its drag, and the framework must tilt to keep
             # the payload's distances (a level one lets the lost cable's edge open by 0.2 m, measured)
-            ref.shape if ref.tethered.all() else None,
+            ref.shape if tethered else None,
         )
         self.last = out
         w = self.law.w_hat

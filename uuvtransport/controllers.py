@@ -20,6 +20,7 @@ import numpy as np
 
 __all__ = [
     "N_VEHICLES",
+    "ALL_VEHICLES",
     "PAYLOAD_NODE",
     "VehicleDesign",
     "Measurement",
@@ -36,9 +37,10 @@ PAYLOAD_NODE = 4
 
 
 # The default of Reference.active and .tethered: shared (a tick's Reference allocates nothing for
-# them) and read-only, so no one can change every Reference's default by writing into it.
-_ALL_VEHICLES = np.ones(N_VEHICLES, dtype=bool)
-_ALL_VEHICLES.flags.writeable = False
+# them, and a controller can tell it by identity) and read-only, so no one can change every
+# Reference's default by writing into it.
+ALL_VEHICLES = np.ones(N_VEHICLES, dtype=bool)
+ALL_VEHICLES.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -130,9 +132,9 @@ class Reference:
     d: np.ndarray
     d_dot: np.ndarray
     shape: np.ndarray
-    active: np.ndarray = field(default_factory=lambda: _ALL_VEHICLES)
+    active: np.ndarray = field(default_factory=lambda: ALL_VEHICLES)
     scale: float = 1.0
-    tethered: np.ndarray = field(default_factory=lambda: _ALL_VEHICLES)
+    tethered: np.ndarray = field(default_factory=lambda: ALL_VEHICLES)
 
 
 @dataclass(frozen=True)
