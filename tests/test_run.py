@@ -480,6 +480,14 @@ def test_log_templates_write_the_bytes_of_built_messages(tmp_path):
             disturbance_estimate=None if phi is None else r(4, 3), disturbance_true=r(4, 3),
         )))  # fmt: skip
         calls.append(("scene_cables", (0.2 * i,), dict(tow=r(4, 3), hook=r(4, 3), rgba=np.abs(r(4, 4)))))
+        calls.append(("cables", (0.2 * i,), dict(
+            tension=np.abs(r(4)), length=r(4), taut=r(4) > 0, broken=r(4) > 1.0, rest_length=r(4),
+        )))  # fmt: skip
+        centers = np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [0.2 * i, 0.0, 1.0]])  # one moving
+        calls.append(("obstacles", (0.2 * i,), dict(
+            names=["a", "b", "c"], center=centers, size=np.ones((3, 3)), exponents=np.ones((3, 3)),
+            velocity=np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]),
+        )))  # fmt: skip
         calls.append(("state", (0.2 * i,), dict(
             hand=r(4, 3), body=r(4, 3), payload=r(3), payload_velocity=r(3), waypoint=r(3),
             waypoint_velocity=r(3), hand_velocity=r(4, 3), pitch=r(4), heading=r(4), roll=r(4),
