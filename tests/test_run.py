@@ -17,6 +17,7 @@ from mcap_protobuf.decoder import DecoderFactory
 
 from uuvtransport.cli import main
 from uuvtransport.config import Sim, load_scenario, parse_scenario
+from uuvtransport.log import read_run
 from uuvtransport.sim import STATUSES, run
 
 CONTRACT_TOPICS = {
@@ -412,6 +413,34 @@ def test_sphere_gaps_kernel_gives_the_numpy_gaps():
     ref = np.linalg.norm(xpos[g][:, None] - xpos[o][None], axis=-1) - rb[g][:, None] - rb[o][None]
     np.testing.assert_allclose(out, ref, rtol=1e-13, atol=1e-13)
     assert (out < 0).any() and (out > 0).any()
+
+
+def test_compiled_log_frame_logs_the_numpy_recorders_values(tmp_path, monkeypatch):
+    """`_metrics_jit.log_frame` against the numpy expressions of `_Recorder.tick`: the logged poses,
+    roll, edge lengths, cable lengths and states, true disturbance and cable colours of 20 s of a run in
+    which a cable breaks at 15 s (slack and broken cables included)."""
+    import dataclasses
+
+    import uuvtransport.sim as sim
+    from uuvtransport.paths import scenario_path
+
+    sc = load_scenario(scenario_path("regression/cable_break_single"))
+    a = read_run(run(sc, tmp_path / "a", duration=20.0, progress=False).mcap_path)
+    init = sim._Recorder.__init__
+
+    def numpy_recorder(self, *args, **kw):
+        init(self, *args, **kw)
+        self.compiled = False
+
+    monkeypatch.setattr(sim._Recorder, "__init__", numpy_recorder)
+    b = read_run(run(sc, tmp_path / "b", duration=20.0, progress=False).mcap_path)
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray):
+            np.testing.assert_allclose(
+                x.astype(float), y.astype(float), rtol=1e-12, atol=1e-12, err_msg=f.name
+            )
+    assert a.broken[-1].any() and not a.taut[-1].all()
 
 
 def test_kernels_off_and_on_give_the_same_closed_loop(monkeypatch):

@@ -11,7 +11,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["tick_figures", "sphere_gaps", "warm_up"]
+__all__ = ["tick_figures", "sphere_gaps", "log_frame", "warm_up"]
 
 
 @njit(cache=True)
@@ -84,6 +84,84 @@ def sphere_gaps(xpos: np.ndarray, g: np.ndarray, o: np.ndarray, rbound: np.ndarr
             gaps[a, b] = math.sqrt(x * x + y * y + z * z) - rbound[i] - rbound[j]
 
 
+@njit(cache=True)
+def log_frame(
+    xpos: np.ndarray,
+    xquat: np.ndarray,
+    xmat: np.ndarray,
+    site_xpos: np.ndarray,
+    ten_length: np.ndarray,
+    tf_bodies: np.ndarray,
+    vehicle_bodies: np.ndarray,
+    tow_sites: np.ndarray,
+    hook_sites: np.ndarray,
+    cables: np.ndarray,
+    hand: np.ndarray,
+    payload: np.ndarray,
+    edges: np.ndarray,
+    tension: np.ndarray,
+    force: np.ndarray,
+    broken: np.ndarray,
+    slack_n: float,
+    tension_scale: float,
+    pos: np.ndarray,
+    quat: np.ndarray,
+    roll: np.ndarray,
+    actual: np.ndarray,
+    length: np.ndarray,
+    taut: np.ndarray,
+    dist_true: np.ndarray,
+    tow: np.ndarray,
+    hook: np.ndarray,
+    rgba: np.ndarray,
+) -> None:
+    """What a log tick derives from the MuJoCo arrays (`sim._Recorder.tick`), into the given buffers.
+
+    pos, quat: rows 0..len(tf_bodies)-1 get the bodies' positions (m) and quaternions; roll (4,) rad;
+    actual (m,) edge lengths over the hand points and the payload node (node 4), m; length (4,)
+    cable lengths, m; taut (4,) tension > slack_n; dist_true (4, 3) the cable's pull along the cable
+    plus force, N; tow, hook (4, 3) the cable ends, m; rgba (4, 4) the cables' colours (blue to red
+    with tension / tension_scale, grey slack, faint red broken).
+    """
+    for r in range(tf_bodies.shape[0]):
+        b = tf_bodies[r]
+        for c in range(3):
+            pos[r, c] = xpos[b, c]
+        for c in range(4):
+            quat[r, c] = xquat[b, c]
+    for i in range(vehicle_bodies.shape[0]):
+        b = vehicle_bodies[i]
+        roll[i] = math.atan2(xmat[b, 7], xmat[b, 8])
+    nv = hand.shape[0]
+    for k in range(edges.shape[0]):
+        i, j = edges[k, 0], edges[k, 1]
+        s = 0.0
+        for c in range(3):
+            a = payload[c] if i == nv else hand[i, c]
+            b_ = payload[c] if j == nv else hand[j, c]
+            s += (a - b_) * (a - b_)
+        actual[k] = math.sqrt(s)
+    for i in range(tension.shape[0]):
+        length[i] = ten_length[cables[i]]
+        taut[i] = tension[i] > slack_n
+        s = 0.0
+        for c in range(3):
+            tow[i, c] = site_xpos[tow_sites[i], c]
+            hook[i, c] = site_xpos[hook_sites[i], c]
+            u = hook[i, c] - tow[i, c]
+            s += u * u
+        n = max(math.sqrt(s), 1e-9)
+        for c in range(3):
+            dist_true[i, c] = tension[i] * ((hook[i, c] - tow[i, c]) / n) + force[i, c]
+        x = min(tension[i] / tension_scale, 1.0)
+        if broken[i]:
+            rgba[i, 0], rgba[i, 1], rgba[i, 2], rgba[i, 3] = 1.0, 0.0, 0.0, 0.3
+        elif not taut[i]:
+            rgba[i, 0], rgba[i, 1], rgba[i, 2], rgba[i, 3] = 0.6, 0.6, 0.6, 0.6
+        else:
+            rgba[i, 0], rgba[i, 1], rgba[i, 2], rgba[i, 3] = x, 0.2, 1.0 - x, 1.0
+
+
 _WARM = False
 
 
@@ -98,4 +176,13 @@ def warm_up() -> None:
         )  # fmt: skip
         one = np.zeros(1, dtype=np.int64)
         sphere_gaps(np.zeros((1, 3)), one, one, np.ones(1), np.empty((1, 1)))
+        four = np.zeros(4, dtype=np.int64)
+        m4 = np.zeros((4, 3))
+        log_frame(
+            np.zeros((1, 3)), np.zeros((1, 4)), np.zeros((1, 9)), np.zeros((1, 3)), np.ones(1), one, four,
+            four, four, four, m4, np.ones(3), edges, np.ones(4), m4, np.zeros(4, dtype=np.bool_), 0.1, 5.0,
+            np.empty((1, 3)), np.empty((1, 4)), np.empty(4), np.empty(2), np.empty(4),
+            np.empty(4, dtype=np.bool_), np.empty((4, 3)), np.empty((4, 3)), np.empty((4, 3)),
+            np.empty((4, 4)),
+        )  # fmt: skip
         _WARM = True

@@ -24,7 +24,7 @@ import numpy as np
 from . import __version__, names
 from ._measure_jit import vehicle_kinematics
 from ._measure_jit import warm_up as _warm_measure
-from ._metrics_jit import sphere_gaps, tick_figures
+from ._metrics_jit import log_frame, sphere_gaps, tick_figures
 from ._metrics_jit import warm_up as _warm_metrics
 from .config import Scenario, scenario_to_toml
 from .controllers import N_VEHICLES, BaselinePD, Command, Controller, Measurement, Reference, VehicleDesign
@@ -649,6 +649,9 @@ class _Recorder:
         self._quat = np.tile([1.0, 0.0, 0.0, 0.0], (n_frames, 1))
         self._rgba = np.ones((N_VEHICLES, 4))
         self._rgba[:, 1] = 0.2
+        # what a log tick derives from MuJoCo's arrays, by `_metrics_jit.log_frame` (the same numbers);
+        # False: the numpy expressions of `tick`, the reference
+        self.compiled = True
 
     @staticmethod
     def frames(sc: Scenario) -> list[str]:
@@ -702,8 +705,42 @@ class _Recorder:
         log, scene = self.log, self.scene
         nb = len(self.tf_bodies)
         pos, quat = self._pos, self._quat
-        pos[:nb] = data.xpos[self.tf_bodies]
-        quat[:nb] = data.xquat[self.tf_bodies]
+        if self.compiled:
+            roll, actual, length = np.empty(N_VEHICLES), np.empty(len(ref.d)), np.empty(N_VEHICLES)
+            taut = np.empty(N_VEHICLES, dtype=bool)
+            dist_true, tow, hook = (
+                np.empty((N_VEHICLES, 3)),
+                np.empty((N_VEHICLES, 3)),
+                np.empty((N_VEHICLES, 3)),
+            )
+            rgba = self._rgba
+            log_frame(
+                data.xpos, data.xquat, data.xmat, data.site_xpos, data.ten_length, self.tf_bodies,
+                scene.vehicle_bodies, scene.tow_sites, scene.hook_sites, scene.cables, meas.hand_pos,
+                meas.payload_pos, ref.edges, tension, force, broken, SLACK_TENSION_N, self.tension_scale,
+                pos, quat, roll, actual, length, taut, dist_true, tow, hook, rgba,
+            )  # fmt: skip
+        else:
+            pos[:nb] = data.xpos[self.tf_bodies]
+            quat[:nb] = data.xquat[self.tf_bodies]
+            roll = self.meas_of.roll(data)
+            p = np.vstack([meas.hand_pos, meas.payload_pos[None]])
+            diff = p[ref.edges[:, 0]] - p[ref.edges[:, 1]]
+            actual = np.sqrt((diff * diff).sum(axis=1))
+            length = data.ten_length[scene.cables]
+            taut = tension > SLACK_TENSION_N
+            # The true disturbance on each vehicle: its cable's pull (tension along the cable, towards
+            # the hook) plus the random force; the controller's design model knows neither.
+            tow = data.site_xpos[scene.tow_sites]
+            hook = data.site_xpos[scene.hook_sites]
+            u = hook - tow
+            u /= np.maximum(np.sqrt((u * u).sum(axis=1)), 1e-9)[:, None]
+            dist_true = tension[:, None] * u + force
+            x = np.minimum(tension / self.tension_scale, 1.0)
+            rgba = self._rgba
+            rgba[:, 0], rgba[:, 1], rgba[:, 2], rgba[:, 3] = x, 0.2, 1.0 - x, 1.0
+            rgba[~taut] = (0.6, 0.6, 0.6, 0.6)
+            rgba[broken] = (1.0, 0.0, 0.0, 0.3)
         pos[nb] = ref.waypoint
         if centers is not None and nb + 1 < len(pos):
             pos[nb + 1 :] = centers[self.moving]
@@ -719,30 +756,12 @@ class _Recorder:
             hand_velocity=meas.hand_vel,
             pitch=meas.theta,
             heading=meas.phi,
-            roll=self.meas_of.roll(data),
+            roll=roll,
             payload_swing_deg=_swing_deg(meas),
             current=np.asarray(scene.model.opt.wind),
         )
-        p = np.vstack([meas.hand_pos, meas.payload_pos[None]])
-        diff = p[ref.edges[:, 0]] - p[ref.edges[:, 1]]
-        log.formation(
-            t, edges=ref.edges, desired=ref.d, actual=np.sqrt((diff * diff).sum(axis=1)), scale=ref.scale
-        )
-        taut = tension > SLACK_TENSION_N
-        log.cables(
-            t,
-            tension=tension,
-            length=data.ten_length[scene.cables],
-            taut=taut,
-            broken=broken,
-            rest_length=rest_length,
-        )
-        # The true disturbance on each vehicle: its cable's pull (tension along the cable, towards the
-        # hook) plus the random force; the controller's design model knows neither.
-        tow = data.site_xpos[scene.tow_sites]
-        hook = data.site_xpos[scene.hook_sites]
-        u = hook - tow
-        u /= np.maximum(np.sqrt((u * u).sum(axis=1)), 1e-9)[:, None]
+        log.formation(t, edges=ref.edges, desired=ref.d, actual=actual, scale=ref.scale)
+        log.cables(t, tension=tension, length=length, taut=taut, broken=broken, rest_length=rest_length)
         log.control(
             t,
             tau_bar=cmd.tau_bar,
@@ -750,17 +769,12 @@ class _Recorder:
             phi_hat=cmd.phi_hat,
             w_hat_norm=cmd.w_hat_norm,
             disturbance_estimate=cmd.disturbance_estimate,
-            disturbance_true=tension[:, None] * u + force,
+            disturbance_true=dist_true,
         )
         if self.names and centers is not None and vels is not None:
             log.obstacles(
                 t, names=self.names, center=centers, size=self.size, exponents=self.exponents, velocity=vels
             )
-        x = np.minimum(tension / self.tension_scale, 1.0)
-        rgba = self._rgba
-        rgba[:, 0], rgba[:, 1], rgba[:, 2], rgba[:, 3] = x, 0.2, 1.0 - x, 1.0
-        rgba[~taut] = (0.6, 0.6, 0.6, 0.6)
-        rgba[broken] = (1.0, 0.0, 0.0, 0.3)
         log.scene_cables(t, tow=tow, hook=hook, rgba=rgba)
 
 
