@@ -210,7 +210,6 @@ class RunLog:
         self._frames = list(frames)
         self._closed = False
         self._obstacle_cache: dict[str, tuple[tuple[Any, ...], bytes]] = {}
-        self._obstacle_rows: tuple[list[str], np.ndarray, list[bytes]] | None = None
         # Messages whose layout is fixed for the run, filled in place each log tick and serialised:
         # the same bytes as building them from keyword arguments (tested), ~40 % cheaper.
         self._templates: dict[Any, Any] = {}
@@ -453,34 +452,6 @@ class RunLog:
         # Protobuf fields concatenate: the message is its `t` followed by one length-delimited
         # record per obstacle, so each obstacle's record is serialised once and reused while its
         # state is unchanged (static obstacles: always).
-        if self.templates:
-            # which records changed, found by one comparison of the whole (K, 12) state
-            state = np.hstack((center, size, exponents, velocity))
-            cache = self._obstacle_rows
-            if cache is None or cache[0] != list(names) or cache[1].shape != state.shape:
-                cache = self._obstacle_rows = (list(names), np.full(state.shape, np.nan), [b""] * len(names))
-            names_, last, rows = cache
-            changed = np.flatnonzero((state != last).any(axis=1))
-            for k in changed.tolist():
-                c, s, e, v = (
-                    state[k, 0:3].tolist(),
-                    state[k, 3:6].tolist(),
-                    state[k, 6:9].tolist(),
-                    state[k, 9:12].tolist(),
-                )
-                rows[k] = MESSAGES["Obstacles"](
-                    obstacles=[{
-                        "name": names_[k],
-                        "center": {"x": c[0], "y": c[1], "z": c[2]},
-                        "size": {"x": s[0], "y": s[1], "z": s[2]},
-                        "exponents": {"x": e[0], "y": e[1], "z": e[2]},
-                        "velocity": {"x": v[0], "y": v[1], "z": v[2]},
-                    }]
-                ).SerializeToString()  # fmt: skip
-            last[changed] = state[changed]
-            head = MESSAGES["Obstacles"](t=t).SerializeToString()
-            self._write_bytes("/uuvtransport/obstacles", t, head + b"".join(rows))
-            return
         chunks = [MESSAGES["Obstacles"](t=t).SerializeToString()]
         for n, c, s, e, v in zip(
             names, center.tolist(), size.tolist(), exponents.tolist(), velocity.tolist(), strict=True
