@@ -399,7 +399,7 @@ def warm_up() -> None:
     prm = np.zeros(16)
     prm[0], prm[1], prm[7], prm[13], prm[14] = 0.5, 0.5, 1.0, 1.0, 1.0
     out = [np.empty((k, 3)) for _ in range(4)]
-    law_kernel(
+    law_kernel(  # type: ignore[call-arg]  # numba's Dispatcher stub knows no signature
         p,
         np.zeros((n, 3)),
         v_f,
@@ -419,7 +419,7 @@ def warm_up() -> None:
         *out,
         np.empty(k, dtype=np.bool_),
     )
-    tick_kernel(
+    tick_kernel(  # type: ignore[call-arg]  # numba's Dispatcher stub knows no signature
         p, np.zeros((n, 3)), edges, d, np.zeros(m), zero3, zero3, 4, 1.0, 0.5, p, 1.0, np.zeros(k),
         np.zeros(k), np.zeros((k, 3)), prm, np.ones(3), np.zeros((k, 10, 9)), np.zeros((k, 12)),
         np.zeros((k, 9, 3)), 0.05, np.zeros((n, 3)), 0.9, True, v_f, z, R, dist, np.empty((n, 3)),

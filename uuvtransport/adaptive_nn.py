@@ -722,11 +722,11 @@ class AdaptiveNNLaw:
             prm = self._prm = self._kernel_params()
         # the v̇_f filter's state, as `DirtyDerivative.update` keeps it
         vfd = self.vf_dot
-        seed = vfd._y is None or dt <= 0.0
-        if seed:
+        y = vfd._y
+        seed = y is None or dt <= 0.0
+        if y is None or seed:
             y = np.empty((n, 3))
         else:
-            y = vfd._y
             if dt != vfd._dt:
                 vfd._dt, vfd._gain = dt, -np.expm1(-dt / vfd.tau_s)
         tau_bar, tau_hand, tau_law, dist_hat = (np.empty((k, 3)) for _ in range(4))

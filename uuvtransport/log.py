@@ -249,7 +249,7 @@ class RunLog:
         tm = self._templates.get("/tf")
         if tm is None:
             msg = FrameTransforms(
-                transforms=[{"parent_frame_id": "world", "child_frame_id": name} for name in self._frames]
+                transforms=[{"parent_frame_id": "world", "child_frame_id": n} for n in self._frames]  # type: ignore[misc]
             )
             tm = self._templates["/tf"] = (msg, list(msg.transforms))
         msg, items = tm
@@ -527,7 +527,7 @@ class RunLog:
         key = ("/uuvtransport/scene", len(pts))
         tm = self._templates.get(key)
         if tm is None:
-            msg = SceneUpdate(entities=[{
+            msg = SceneUpdate(entities=[{  # type: ignore[list-item]  # protobuf takes dict initialisers
                 "frame_id": "world", "id": "cables", "frame_locked": False,
                 "lines": [{"type": LinePrimitive.Type.LINE_LIST, "pose": {"orientation": {"w": 1.0}},
                            "thickness": 0.02, "points": [{}] * len(pts), "colors": [{}] * len(pts)}],
