@@ -971,7 +971,10 @@ class AdaptiveNNLaw:
             w_dot -= leak * self.w_hat
             if g.s != 1.0:
                 w_dot /= g.s
-            w_dot *= step if learn is None else step[:, :, None]
+            if learn is None:
+                w_dot *= dt
+            else:
+                w_dot *= (dt * learn)[:, None, None]
             self.w_hat += w_dot
 
         return LawOutput(

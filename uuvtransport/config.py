@@ -589,7 +589,7 @@ def _validate(sc: Scenario, file: str) -> Scenario:
         obstacles.append(
             dataclasses.replace(
                 o,
-                exponents=tuple(exps),
+                exponents=(float(exps[0]), float(exps[1]), float(exps[2])),
                 rho0=o.rho0 if o.rho0 is not None else sc.planner.rho0,
                 sigma0=o.sigma0 if o.sigma0 is not None else sc.planner.sigma0,
                 reaction_lambda=o.reaction_lambda

@@ -15,6 +15,7 @@ the planner keeps open is one the shrunk formation fits through.
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import numpy as np
 
@@ -104,7 +105,7 @@ def formation_geometry(sc: Scenario) -> FormationGeometry:
     return FormationGeometry(
         side_m=sc.formation.side_m,
         cable_length_m=sc.cable.length_m,
-        variant=sc.payload.variant,
+        variant="double" if sc.payload.variant == "double" else "single",  # the config allows only these
         hook_half_spacing_m=h,
         min_scale=min(sc.formation.scale_min, 1.0),
     )
@@ -225,7 +226,8 @@ def plan_offline(
     n = int(math.ceil((max_time_s if max_time_s is not None else sc.duration_s) / dt))
     times, pts, vels, scales, shapes = [], [], [], [], []
     goal = np.asarray(sc.planner.goal_m, dtype=float)
-    status, reason = "timeout", f"the goal was not reached within {n * dt:g} s"
+    status: Literal["reached_goal", "refused", "timeout"] = "timeout"
+    reason = f"the goal was not reached within {n * dt:g} s"
     for k in range(n + 1):
         t = k * dt
         ref = g(t, dt, g.p)

@@ -76,12 +76,14 @@ def draw_plan(
     lc3 = Line3DCollection(seg, cmap="viridis", norm=norm, linewidths=2)
     lc3.set_array(t[:-1])
     ax3.add_collection3d(lc3)
-    lc2 = LineCollection(seg[:, :, :2], cmap="viridis", norm=norm, linewidths=2)
+    lc2 = LineCollection(list(seg[:, :, :2]), cmap="viridis", norm=norm, linewidths=2)
     lc2.set_array(t[:-1])
     ax2.add_collection(lc2)
-    for ax in (ax3, ax2):
-        ax.scatter(*pts[0][: 3 if ax is ax3 else 2], color="tab:green", s=30, label="start")
-        ax.scatter(*pts[-1][: 3 if ax is ax3 else 2], color="tab:blue", marker="*", s=80, label="end")
+    a, b = pts[0], pts[-1]
+    ax3.scatter(a[0], a[1], a[2], color="tab:green", s=30, label="start")
+    ax3.scatter(b[0], b[1], b[2], color="tab:blue", marker="*", s=80, label="end")
+    ax2.scatter(a[0], a[1], color="tab:green", s=30, label="start")
+    ax2.scatter(b[0], b[1], color="tab:blue", marker="*", s=80, label="end")
 
     if shapes is not None:
         shapes = np.asarray(shapes)

@@ -342,7 +342,8 @@ class Obstacle:
 
     def inflated(self, margin_m: float) -> Obstacle:
         """A copy with each semi-axis grown by `margin_m` (m); the name is kept."""
-        return replace(self, size=tuple(float(s) + float(margin_m) for s in self.size))
+        a, b, c = (float(s) + float(margin_m) for s in self.size)
+        return replace(self, size=(a, b, c))
 
     def surface_mesh(self, t: float = 0.0, n: int = 24) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Points of the Γ = 1 surface for plotting, each (n, 2n) m (parametric superquadric)."""

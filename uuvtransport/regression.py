@@ -48,7 +48,7 @@ import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -743,7 +743,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--soak", action="store_true", help="run the soak (an hour simulated) instead")
     p.add_argument("--soak-duration", type=float, default=3600.0, metavar="S", help="soak length, s")
 
-    def error(message: str) -> None:
+    def error(message: str) -> NoReturn:
         print(f"uuvtransport regression: error: {message}", file=sys.stderr)
         raise SystemExit(2)
 
