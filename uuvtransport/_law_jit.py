@@ -382,7 +382,7 @@ _WARM = False
 
 
 def warm_up() -> None:
-    """Load (or compile, the first time on a machine) both kernels now, on a small dummy framework, so
+    """Load (or compile, the first time on a machine) `tick_kernel` now, on a small dummy framework, so
     that a run's first control tick does not pay for it (~0.3 s from the disk cache)."""
     global _WARM
     if _WARM:
@@ -393,32 +393,10 @@ def warm_up() -> None:
     m, n, k = edges.shape[0], p.shape[0], 4
     v_f, z, R, dist = np.empty((n, 3)), np.empty(m), np.empty((m, 3 * n)), np.empty(m)
     zero3 = np.zeros(3)
-    reference_velocity_kernel(
-        p, edges, d, np.zeros(m), zero3, zero3, 4, 1.0, 0.5, p, 1.0, 1e-8, v_f, z, R, dist
-    )
     prm = np.zeros(16)
     prm[0], prm[1], prm[7], prm[13], prm[14] = 0.5, 0.5, 1.0, 1.0, 1.0
     out = [np.empty((k, 3)) for _ in range(4)]
-    law_kernel(  # type: ignore[call-arg]  # numba's Dispatcher stub knows no signature
-        p,
-        np.zeros((n, 3)),
-        v_f,
-        np.zeros((n, 3)),
-        z,
-        R,
-        np.zeros(k),
-        np.zeros(k),
-        np.zeros((k, 3)),
-        4,
-        prm,
-        np.ones(3),
-        np.zeros((k, 10, 9)),
-        np.zeros((k, 12)),
-        np.zeros((k, 9, 3)),
-        0.05,
-        *out,
-        np.empty(k, dtype=np.bool_),
-    )
+    # the law's only entry point: compiling it compiles the two kernels it calls
     tick_kernel(  # type: ignore[call-arg]  # numba's Dispatcher stub knows no signature
         p, np.zeros((n, 3)), edges, d, np.zeros(m), zero3, zero3, 4, 1.0, 0.5, p, 1.0, np.zeros(k),
         np.zeros(k), np.zeros((k, 3)), prm, np.ones(3), np.zeros((k, 10, 9)), np.zeros((k, 12)),

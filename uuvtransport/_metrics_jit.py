@@ -15,6 +15,18 @@ __all__ = ["tick_figures", "sphere_gaps", "log_frame", "warm_up"]
 
 
 @njit(cache=True)
+def _node_distance(hand: np.ndarray, payload: np.ndarray, i: int, j: int) -> float:
+    """|p_i - p_j|, m, over the hand points (nodes 0..3) and the payload node (node 4)."""
+    nv = hand.shape[0]
+    s = 0.0
+    for c in range(3):
+        a = payload[c] if i == nv else hand[i, c]
+        b = payload[c] if j == nv else hand[j, c]
+        s += (a - b) * (a - b)
+    return math.sqrt(s)
+
+
+@njit(cache=True)
 def tick_figures(
     hand: np.ndarray,
     payload: np.ndarray,
@@ -41,13 +53,7 @@ def tick_figures(
     nv = hand.shape[0]
     emax, sq = 0.0, 0.0
     for k in range(edges.shape[0]):
-        i, j = edges[k, 0], edges[k, 1]
-        s = 0.0
-        for c in range(3):
-            a = payload[c] if i == nv else hand[i, c]
-            b = payload[c] if j == nv else hand[j, c]
-            s += (a - b) * (a - b)
-        e = math.sqrt(s) - d[k]
+        e = _node_distance(hand, payload, edges[k, 0], edges[k, 1]) - d[k]
         emax = max(emax, abs(e))
         sq += e * e
     tmax = -math.inf
@@ -132,15 +138,8 @@ def log_frame(
     for i in range(vehicle_bodies.shape[0]):
         b = vehicle_bodies[i]
         roll[i] = math.atan2(xmat[b, 7], xmat[b, 8])
-    nv = hand.shape[0]
     for k in range(edges.shape[0]):
-        i, j = edges[k, 0], edges[k, 1]
-        s = 0.0
-        for c in range(3):
-            a = payload[c] if i == nv else hand[i, c]
-            b_ = payload[c] if j == nv else hand[j, c]
-            s += (a - b_) * (a - b_)
-        actual[k] = math.sqrt(s)
+        actual[k] = _node_distance(hand, payload, edges[k, 0], edges[k, 1])
     for i in range(tension.shape[0]):
         length[i] = ten_length[cables[i]]
         taut[i] = tension[i] > slack_n

@@ -201,7 +201,7 @@ class Guidance:
         """(k, 3) centres, m, and velocities, m/s, of the obstacles at time t."""
         if not self.obstacles:
             return np.zeros((0, 3)), np.zeros((0, 3))
-        return self._field.centers(t), self._field.velocities(t)
+        return self.obstacle_centers(t), self._field.velocities(t)
 
 
 def plan_offline(
