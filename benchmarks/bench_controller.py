@@ -6,9 +6,9 @@ import time
 
 import numpy as np
 
-from uuvtransport.adaptive_nn import AdaptiveNNController
-from uuvtransport.controllers import Measurement, Reference, VehicleDesign
-from uuvtransport.plant import IdealisedPlant
+from uuvtransport.control.adaptive_nn import AdaptiveNNController
+from uuvtransport.control.interface import Measurement, Reference, VehicleDesign
+from uuvtransport.control.plant import IdealisedPlant
 
 __all__ = ["main"]
 

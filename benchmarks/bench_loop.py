@@ -4,7 +4,7 @@
 
 Prints steps per second of bare `mj_step` (stepping the scene's exported physics with zero
 controls, `nstep` = the loop's substeps, so the comparison isolates what the loop adds) and of
-`uuvtransport.sim.run` writing run.mcap, for the same simulated time, and the ratio.
+`uuvtransport.sim.loop.run` writing run.mcap, for the same simulated time, and the ratio.
 Run on demand; never inside the test suite.
 """
 
@@ -18,9 +18,10 @@ import time
 import mujoco
 import numpy as np
 
-from uuvtransport.config import load_scenario
-from uuvtransport.scene import build_scene
-from uuvtransport.sim import initial_state, run
+from uuvtransport.config.schema import load_scenario
+from uuvtransport.model.scene import build_scene
+from uuvtransport.sim.build import initial_state
+from uuvtransport.sim.loop import run
 
 
 def bare(sc, duration: float) -> float:

@@ -11,8 +11,8 @@ import numpy as np
 # Run from a checkout without installing: put the repository root on the path.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from uuvtransport.formation import FormationGeometry, FormationScaler  # noqa: E402
-from uuvtransport.planner import Circular, IFFPlanner, Linear, Obstacle  # noqa: E402
+from uuvtransport.guidance.formation import FormationGeometry, FormationScaler  # noqa: E402
+from uuvtransport.guidance.iff import Circular, IFFPlanner, Linear, Obstacle  # noqa: E402
 
 
 def dense_field(seed: int = 3) -> list[Obstacle]:

@@ -4,7 +4,7 @@
 
 Without RUN.mcap it first makes a 10 s single_lift run in a temporary folder. "Renderer alone"
 poses the scene once from the log and times `update_scene` + `render` (shadows and reflections
-off, follow camera); "pipeline" is `uuvtransport.render.render` end to end: reading the log,
+off, follow camera); "pipeline" is `uuvtransport.viz.render.render` end to end: reading the log,
 rebuilding the model, posing and `mj_forward` per frame, rendering, H.264 encoding.
 """
 
@@ -18,14 +18,14 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from uuvtransport.log import read_run
-from uuvtransport.render import _fit_distance, _follow, _Poser, make_renderer, render
-from uuvtransport.replay import record_scene
+from uuvtransport.io.log import read_run
+from uuvtransport.viz.render import _fit_distance, _follow, _Poser, make_renderer, render
+from uuvtransport.viz.replay import record_scene
 
 
 def _make_run(tmp: Path) -> Path:
-    from uuvtransport.config import load_scenario
-    from uuvtransport.sim import run
+    from uuvtransport.config.schema import load_scenario
+    from uuvtransport.sim.loop import run
 
     run(load_scenario("single_lift"), tmp, duration=10.0, progress=False)
     return tmp / "run.mcap"

@@ -2,7 +2,7 @@
 
     python benchmarks/soak.py [--soak-duration S] [--out DIR]
 
-The same as `python -m uuvtransport.regression --soak`: every 5 simulated minutes it records the
+The same as `python -m uuvtransport.regression.suite --soak`: every 5 simulated minutes it records the
 process's RSS and the wall time of the last chunk; it checks that RSS at the end is within 20 MB of
 RSS after the first quarter, that the last quarter's wall time per simulated second is within
 1.3 × the first quarter's, and that the log reads back (`read_run`) to its last tick. Prints a
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import sys
 
-from uuvtransport.regression import main
+from uuvtransport.regression.suite import main
 
 if __name__ == "__main__":
     sys.exit(main(["--soak", *sys.argv[1:]]))

@@ -38,8 +38,8 @@ COLUMNS = [
 
 def _one(job: tuple[str, str, str, int | None]) -> dict[str, Any]:
     name, kind, out, seed = job
-    from uuvtransport.config import load_scenario
-    from uuvtransport.sim import run
+    from uuvtransport.config.schema import load_scenario
+    from uuvtransport.sim.loop import run
 
     sc = load_scenario(name)
     sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, kind=kind))

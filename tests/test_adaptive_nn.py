@@ -1,4 +1,4 @@
-"""Tests of the adaptive NN formation law (uuvtransport.adaptive_nn) on the paper's idealised plant."""
+"""Tests of the adaptive NN formation law (control.adaptive_nn) on the paper's idealised plant."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uuvtransport.adaptive_nn import (
+from uuvtransport.control.adaptive_nn import (
     AdaptiveNNController,
     AdaptiveNNLaw,
     DirtyDerivative,
@@ -24,15 +24,15 @@ from uuvtransport.adaptive_nn import (
     regressor,
     solve_pseudo_inverse,
 )
-from uuvtransport.controllers import (
+from uuvtransport.control.interface import (
     Controller,
     Measurement,
     Reference,
     VehicleDesign,
     tau_bar_from_hand_force,
 )
-from uuvtransport.formation import rigidity_matrix
-from uuvtransport.plant import IdealisedPlant
+from uuvtransport.control.plant import IdealisedPlant
+from uuvtransport.guidance.formation import rigidity_matrix
 
 DESIGN = VehicleDesign()
 # the paper's formation: a square of side 2 m, the payload node 2 m below its centre

@@ -22,8 +22,8 @@ from typing import Any
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from uuvtransport import config
 from uuvtransport.cli import main
+from uuvtransport.config import schema as config
 
 Vec3 = tuple[float, float, float]
 TABLES = {f.name: typing.get_type_hints(config.Scenario)[f.name] for f in dataclasses.fields(config.Scenario)}

@@ -7,9 +7,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from uuvtransport.config import load_scenario
-from uuvtransport.log import read_run
-from uuvtransport.sim import run
+from uuvtransport.config.schema import load_scenario
+from uuvtransport.io.log import read_run
+from uuvtransport.sim.loop import run
 
 PAPER = ["single_lift", "double_lift", "dense_disturbance", "dynamic_obstacles"]
 

@@ -7,7 +7,7 @@ import tomllib
 
 import pytest
 
-from uuvtransport.config import (
+from uuvtransport.config.schema import (
     Scenario,
     ScenarioError,
     load_scenario,
@@ -101,7 +101,7 @@ def test_reference_page_is_current():
     if not page.exists():
         pytest.skip("docs/ is not shipped in the wheel; checked in the source tree")
     assert page.read_text().strip() == reference_markdown().strip(), (
-        "regenerate with: python -m uuvtransport.config > docs/scenario-reference.md"
+        "regenerate with: python -m uuvtransport.config.schema > docs/scenario-reference.md"
     )
 
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uuvtransport.config import parse_scenario
-from uuvtransport.events import Schedule
-from uuvtransport.log import read_run
-from uuvtransport.sim import run
+from uuvtransport.config.schema import parse_scenario
+from uuvtransport.io.log import read_run
+from uuvtransport.sim.faults import Schedule
+from uuvtransport.sim.loop import run
 
 
 def _sc(events, **extra):

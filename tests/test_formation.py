@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uuvtransport.formation import (
+from uuvtransport.guidance.formation import (
     EDGES,
     DegenerateFrameworkError,
     FormationGeometry,
@@ -23,7 +23,7 @@ from uuvtransport.formation import (
     rigidity_rank,
     shape_at_scale,
 )
-from uuvtransport.planner import IFFPlanner, Obstacle
+from uuvtransport.guidance.iff import IFFPlanner, Obstacle
 
 VARIANTS = [("single", 0.0), ("double", 0.5)]
 
@@ -189,7 +189,7 @@ def test_compiled_free_width_gives_the_numpy_widths() -> None:
     """`_scale_jit` against the vectorised `free_half_width`: waypoints in and around narrow passages,
     beside, inside and above obstacles of unequal exponents, moving obstacles, vertical travel (the
     x/y rays), and open water."""
-    from uuvtransport.planner import Circular, Linear
+    from uuvtransport.guidance.iff import Circular, Linear
 
     g = FormationGeometry(2.0, 2.5, "single", min_scale=0.5)
     obs = [
@@ -228,7 +228,7 @@ def test_scaler_rejects_bad_limits() -> None:
 
 
 def test_formation_imports_no_physics() -> None:
-    import uuvtransport.formation as m
+    import uuvtransport.guidance.formation as m
 
     src = open(m.__file__, encoding="utf-8").read()
     for bad in ("mujoco", "mcap", "rerun", "dm_control"):

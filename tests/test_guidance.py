@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from uuvtransport.cli import main
-from uuvtransport.config import load_scenario, parse_scenario
-from uuvtransport.guidance import Guidance, plan_offline, planner_obstacle
-from uuvtransport.log import read_run
-from uuvtransport.planner import PlanningError
-from uuvtransport.sim import run
+from uuvtransport.config.schema import load_scenario, parse_scenario
+from uuvtransport.guidance.iff import PlanningError
+from uuvtransport.guidance.planner import Guidance, plan_offline, planner_obstacle
+from uuvtransport.io.log import read_run
+from uuvtransport.sim.loop import run
 
 PAPER = ["single_lift", "double_lift", "dense_disturbance", "dynamic_obstacles"]
 

@@ -1,61 +1,94 @@
-"""Data flows one way: planner, formation and controllers are plain numpy (architecture.md)."""
+"""Data flows one way (architecture.md): each layer imports only the layers below it."""
 
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "uuvtransport"
-PURE = [
-    "planner.py",
-    "formation.py",
-    "controllers.py",
-    "adaptive_nn.py",
-    "_law_jit.py",
-    "_flow_jit.py",
-    "_measure_jit.py",
-    "_metrics_jit.py",
-    "_scale_jit.py",
-    "plant.py",
-    "guidance.py",
-    "events.py",
-]
-FORBIDDEN = {"mujoco", "mcap", "mcap_protobuf", "rerun", "dm_control", "foxglove_schemas_protobuf"}
+SIMULATOR = {"mujoco", "dm_control", "dm_env"}
+LOG = {"mcap", "mcap_protobuf", "foxglove_schemas_protobuf", "rerun"}
+# the subpackages that must stay plain numpy: the planner, formation, controllers and their kernels
+PURE = ("kernels", "reference", "control", "guidance", "config")
+# which of the package's own layers each layer may import (a layer always may import itself)
+ALLOWED = {
+    "kernels": set(),
+    "reference": set(),
+    "config": {"paths"},
+    "control": {"kernels", "reference", "config"},
+    "guidance": {"kernels", "reference", "config", "control", "model.names"},
+    "model": {"config", "paths"},
+    "io": {"config", "model"},
+}
 
 
-def _imports(path: Path) -> set[str]:
+def _imports(path: Path) -> tuple[set[str], set[str]]:
+    """(third-party top-level modules, uuvtransport submodules) a file imports, at any depth."""
     tree = ast.parse(path.read_text())
-    out = set()
+    ext, own = set(), set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            out |= {a.name.split(".")[0] for a in node.names}
+            for a in node.names:
+                (own if a.name.startswith("uuvtransport.") else ext).add(
+                    a.name.removeprefix("uuvtransport.")
+                    if a.name.startswith("uuvtransport.")
+                    else a.name.split(".")[0]
+                )
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            out.add(node.module.split(".")[0])
-    return out
+            if node.module == "uuvtransport" or node.module.startswith("uuvtransport."):
+                own.add(node.module.removeprefix("uuvtransport").lstrip("."))
+            else:
+                ext.add(node.module.split(".")[0])
+    return ext, own
 
 
-@pytest.mark.parametrize("name", PURE)
-def test_pure_modules_import_no_simulator_or_log(name):
-    path = PKG / name
-    if not path.exists():
-        pytest.skip(f"{name} not in this build")
-    assert not (_imports(path) & FORBIDDEN)
+def _files(layer: str) -> list[Path]:
+    files = sorted((PKG / layer).glob("*.py"))
+    assert files, f"layer {layer}/ has no modules"
+    return files
 
 
-def test_only_the_log_module_touches_mcap():
-    for path in PKG.glob("*.py"):
-        if path.name != "log.py":
-            assert not (_imports(path) & {"mcap", "mcap_protobuf"}), path.name
+@pytest.mark.parametrize("layer", [p for p in PURE if (PKG / p).is_dir()])
+def test_pure_layers_import_no_simulator_or_log(layer):
+    for path in _files(layer):
+        ext, _ = _imports(path)
+        assert not (ext & (SIMULATOR | LOG)), f"{layer}/{path.name} imports {ext & (SIMULATOR | LOG)}"
+
+
+@pytest.mark.parametrize("layer", sorted(ALLOWED))
+def test_layers_import_only_layers_below(layer):
+    if not (PKG / layer).is_dir():
+        pytest.skip(f"{layer}/ does not exist yet")
+    allowed = ALLOWED[layer]
+    for path in _files(layer):
+        _, own = _imports(path)
+        for mod in own:
+            if mod == "":  # `from uuvtransport import __version__`
+                continue
+            ok = (
+                mod == layer
+                or mod.startswith(layer + ".")
+                or any(mod == a or mod.startswith(a + ".") for a in allowed)
+            )
+            assert ok, f"{layer}/{path.name} imports uuvtransport.{mod}, above its layer"
+
+
+def test_only_the_io_layer_touches_mcap():
+    for path in PKG.rglob("*.py"):
+        if path.parent.name in ("io",):
+            continue
+        ext, _ = _imports(path)
+        assert not (ext & {"mcap", "mcap_protobuf"}), path.relative_to(PKG)
 
 
 def test_public_api_resolves_and_planner_import_needs_no_mujoco():
-    import subprocess
-    import sys
-
     code = (
-        "import sys, uuvtransport.planner, uuvtransport.adaptive_nn, uuvtransport.formation; "
+        "import sys, uuvtransport.guidance.iff, uuvtransport.control.adaptive_nn, "
+        "uuvtransport.guidance.formation; "
         "assert 'mujoco' not in sys.modules and 'mcap' not in sys.modules; "
         "import uuvtransport as u; [getattr(u, n) for n in u.__all__]"
     )

@@ -9,11 +9,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from uuvtransport import names
-from uuvtransport.config import load_scenario, parse_scenario
+from uuvtransport.config.schema import load_scenario, parse_scenario
+from uuvtransport.model import names
+from uuvtransport.model.scene import GRAVITY, build_scene, build_spec, yaw_pitch_quat
 from uuvtransport.paths import resource_path
-from uuvtransport.scene import GRAVITY, build_scene, build_spec, yaw_pitch_quat
-from uuvtransport.sim import initial_state
+from uuvtransport.sim.build import initial_state
 
 SHIPPED = sorted(p.stem for p in resource_path("scenarios").glob("*.toml"))
 

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from uuvtransport.planner import (
+from uuvtransport.guidance.iff import (
     Circular,
     IFFPlanner,
     Linear,
@@ -297,7 +297,7 @@ def test_compiled_step_gives_the_numpy_steps_numbers() -> None:
     """`_flow_jit.step_kernel` against the Python step on the numpy flow: random points, points just
     outside and inside each surface (guard 1 scales the inward normal, guard 2 projects a step back
     out), points about to pass the goal (the step lands on it), slow and fast lags, moving obstacles."""
-    from uuvtransport.planner import _ray_lambda
+    from uuvtransport.guidance.iff import _ray_lambda
 
     moving = [
         Obstacle("lin", (30.0, 5.0, 3.0), (2.0, 2.0, 2.0), motion=Linear((0.0, 0.3, 0.2))),
@@ -536,8 +536,8 @@ def test_stall_is_refused_with_a_reason() -> None:
 
 
 def test_draw_plan_writes_a_png(tmp_path) -> None:  # noqa: ANN001
-    from uuvtransport.formation import FormationGeometry
-    from uuvtransport.plan_figure import draw_plan
+    from uuvtransport.guidance.formation import FormationGeometry
+    from uuvtransport.viz.plan_figure import draw_plan
 
     obs = [
         *paper_obstacles()[:2],
@@ -552,7 +552,7 @@ def test_draw_plan_writes_a_png(tmp_path) -> None:  # noqa: ANN001
 
 
 def test_planner_imports_no_physics() -> None:
-    import uuvtransport.planner as m
+    import uuvtransport.guidance.iff as m
 
     src = open(m.__file__, encoding="utf-8").read()
     for bad in ("mujoco", "mcap", "rerun", "dm_control"):

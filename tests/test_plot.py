@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from uuvtransport.log import read_run
-from uuvtransport.plot import FIGURES, available_figures, plot
+from uuvtransport.io.log import read_run
+from uuvtransport.viz.plot import FIGURES, available_figures, plot
 
 DURATION_S = 4.0
 PKG = Path(__file__).resolve().parent.parent / "uuvtransport"
@@ -17,8 +17,8 @@ PKG = Path(__file__).resolve().parent.parent / "uuvtransport"
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory) -> dict[str, Path]:
-    from uuvtransport.config import load_scenario
-    from uuvtransport.sim import run
+    from uuvtransport.config.schema import load_scenario
+    from uuvtransport.sim.loop import run
 
     # the baseline PD law logs no ϕ̂, Ŵ or estimate, whatever the shipped scenario's default law is
     sc = load_scenario("single_lift")
@@ -65,8 +65,8 @@ def _imports(path: Path) -> set[str]:
     return out
 
 
-@pytest.mark.parametrize("name", ["replay.py", "render.py", "plot.py"])
+@pytest.mark.parametrize("name", ["replay.py", "render.py", "plot.py", "plan_figure.py"])
 def test_readers_never_import_the_sim_loop_or_mcap(name):
-    imports = _imports(PKG / name)
-    assert not {"uuvtransport.sim", ".sim", "sim"} & imports
+    imports = _imports(PKG / "viz" / name)
+    assert not {i for i in imports if i == "uuvtransport.sim" or i.startswith("uuvtransport.sim.")}
     assert not {i for i in imports if i.split(".")[0] in ("mcap", "mcap_protobuf")}

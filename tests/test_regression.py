@@ -16,9 +16,9 @@ import tomllib
 import numpy as np
 import pytest
 
-from uuvtransport.config import Event, Scenario, load_scenario
-from uuvtransport.log import read_run
-from uuvtransport.regression import (
+from uuvtransport.config.schema import Event, Scenario, load_scenario
+from uuvtransport.io.log import read_run
+from uuvtransport.regression.suite import (
     FAST_MAX_DURATION_S,
     GOAL_PROGRESS_MARGIN,
     MARGINS,
@@ -30,7 +30,7 @@ from uuvtransport.regression import (
     run_case,
     run_suite,
 )
-from uuvtransport.sim import run
+from uuvtransport.sim.loop import run
 
 CASES = list_cases()
 # every event type the scenario schema offers

@@ -41,8 +41,8 @@ needs_egl = pytest.mark.skipif(_WHY is not None, reason=_WHY or "")
 
 @pytest.fixture(scope="module")
 def mcap(tmp_path_factory) -> Path:
-    from uuvtransport.config import load_scenario
-    from uuvtransport.sim import run
+    from uuvtransport.config.schema import load_scenario
+    from uuvtransport.sim.loop import run
 
     out = tmp_path_factory.mktemp("render_run")
     run(load_scenario("single_lift"), out, duration=DURATION_S, progress=False)
@@ -57,8 +57,8 @@ def _frames(path: Path) -> list[np.ndarray]:
 
 @needs_egl
 def test_render_writes_expected_frames_not_blank(mcap, tmp_path):
-    from uuvtransport.log import read_run
-    from uuvtransport.render import render
+    from uuvtransport.io.log import read_run
+    from uuvtransport.viz.render import render
 
     t = read_run(mcap).t
     fps = 10
@@ -77,7 +77,7 @@ def test_render_writes_expected_frames_not_blank(mcap, tmp_path):
 
 @needs_egl
 def test_overview_camera_and_unknown_camera(mcap, tmp_path):
-    from uuvtransport.render import render
+    from uuvtransport.viz.render import render
 
     stats = render(mcap, tmp_path / "o.mp4", width=160, height=120, fps=2, camera="overview", progress=False)
     assert stats.frames == len(_frames(tmp_path / "o.mp4"))
@@ -89,10 +89,10 @@ def test_overview_camera_and_unknown_camera(mcap, tmp_path):
 
 @needs_egl
 def test_video_writer_renders_a_live_run(tmp_path):
-    from uuvtransport.config import load_scenario
-    from uuvtransport.render import VideoWriter
-    from uuvtransport.scene import build_scene
-    from uuvtransport.sim import run
+    from uuvtransport.config.schema import load_scenario
+    from uuvtransport.model.scene import build_scene
+    from uuvtransport.sim.loop import run
+    from uuvtransport.viz.render import VideoWriter
 
     sc = load_scenario("single_lift")
     out = tmp_path / "live.mp4"
@@ -107,7 +107,7 @@ def test_video_writer_renders_a_live_run(tmp_path):
 def test_egl_missing_is_one_clear_line(monkeypatch):
     import mujoco
 
-    from uuvtransport import render as rmod
+    from uuvtransport.viz import render as rmod
 
     def boom(*a, **k):
         raise RuntimeError("eglInitialize failed\nmore detail")

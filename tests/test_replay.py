@@ -11,16 +11,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uuvtransport.log import read_run
-from uuvtransport.replay import TIMELINE, record_scene, replay, site_world, tension_colors
+from uuvtransport.io.log import read_run
+from uuvtransport.viz.replay import TIMELINE, record_scene, replay, site_world, tension_colors
 
 DURATION_S = 4.0
 
 
 @pytest.fixture(scope="module")
 def mcap(tmp_path_factory) -> Path:
-    from uuvtransport.config import load_scenario
-    from uuvtransport.sim import run
+    from uuvtransport.config.schema import load_scenario
+    from uuvtransport.sim.loop import run
 
     # the paper's law, so that the ϕ̂, ‖Ŵ‖ and disturbance panels have data
     sc = load_scenario("single_lift")

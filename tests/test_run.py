@@ -16,9 +16,9 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 from uuvtransport.cli import main
-from uuvtransport.config import Sim, load_scenario, parse_scenario
-from uuvtransport.log import read_run
-from uuvtransport.sim import STATUSES, run
+from uuvtransport.config.schema import Sim, load_scenario, parse_scenario
+from uuvtransport.io.log import read_run
+from uuvtransport.sim.loop import STATUSES, run
 
 CONTRACT_TOPICS = {
     "/tf",
@@ -347,8 +347,9 @@ def test_shipped_files_resolve_from_any_folder(tmp_path):
 
 def test_compiled_measurement_gives_the_numpy_measurements_numbers():
     """`_measure_jit` against the numpy expressions of `Measurer`, along 3 s of a real run (every tick)."""
-    from uuvtransport.scene import build_scene
-    from uuvtransport.sim import Measurer, initial_state
+    from uuvtransport.model.scene import build_scene
+    from uuvtransport.sim.build import initial_state
+    from uuvtransport.sim.measure import Measurer
 
     sc = load_scenario("single_lift")
     # the ids are looked up by name, so a scene built the same way has the run's ids
@@ -371,9 +372,9 @@ def test_compiled_measurement_gives_the_numpy_measurements_numbers():
 def test_compiled_tick_figures_give_the_numpy_figures():
     """`_metrics_jit` against the numpy expressions of `_update_metrics`, on random ticks (slack and taut
     cables, payload above and below the hands, saturated commands)."""
-    from uuvtransport.controllers import Command, Measurement, Reference
-    from uuvtransport.formation import EDGES
-    from uuvtransport.sim import _Metrics, _update_metrics
+    from uuvtransport.control.interface import Command, Measurement, Reference
+    from uuvtransport.guidance.formation import EDGES
+    from uuvtransport.sim.live import _Metrics, _update_metrics
 
     rng = np.random.default_rng(3)
     limits = np.array([40.0, 15.0, 10.0])
@@ -402,7 +403,7 @@ def test_compiled_tick_figures_give_the_numpy_figures():
 
 def test_sphere_gaps_kernel_gives_the_numpy_gaps():
     """`_metrics_jit.sphere_gaps` (the clearance's coarse pass) against the numpy expression."""
-    from uuvtransport._metrics_jit import sphere_gaps
+    from uuvtransport.kernels.metrics import sphere_gaps
 
     rng = np.random.default_rng(9)
     xpos, rb = rng.normal(0.0, 5.0, (30, 3)), rng.uniform(0.1, 3.0, 30)
@@ -421,18 +422,18 @@ def test_compiled_log_frame_logs_the_numpy_recorders_values(tmp_path, monkeypatc
     which a cable breaks at 15 s (slack and broken cables included)."""
     import dataclasses
 
-    import uuvtransport.sim as sim
+    import uuvtransport.sim.loop as sim
     from uuvtransport.paths import scenario_path
 
     sc = load_scenario(scenario_path("regression/cable_break_single"))
     a = read_run(run(sc, tmp_path / "a", duration=20.0, progress=False).mcap_path)
-    init = sim._Recorder.__init__
+    init = sim.Recorder.__init__
 
     def numpy_recorder(self, *args, **kw):
         init(self, *args, **kw)
         self.compiled = False
 
-    monkeypatch.setattr(sim._Recorder, "__init__", numpy_recorder)
+    monkeypatch.setattr(sim.Recorder, "__init__", numpy_recorder)
     b = read_run(run(sc, tmp_path / "b", duration=20.0, progress=False).mcap_path)
     for f in dataclasses.fields(a):
         x, y = getattr(a, f.name), getattr(b, f.name)
@@ -446,9 +447,9 @@ def test_compiled_log_frame_logs_the_numpy_recorders_values(tmp_path, monkeypatc
 def test_kernels_off_and_on_give_the_same_closed_loop(monkeypatch):
     """The compiled kernels against the numpy reference end to end: 20 s of dynamic_obstacles
     (moving obstacles, the planner near surfaces) agree to far below anything the summary reports."""
-    import uuvtransport.adaptive_nn as an
-    import uuvtransport.planner as planner
-    import uuvtransport.sim as sim
+    import uuvtransport.control.adaptive_nn as an
+    import uuvtransport.guidance.iff as planner
+    import uuvtransport.sim.loop as sim
 
     sc = load_scenario("dynamic_obstacles")
     on = run(sc, None, duration=20.0, progress=False).summary
@@ -494,7 +495,7 @@ def test_log_templates_write_the_bytes_of_built_messages(tmp_path):
     the edge set."""
     from mcap.reader import make_reader as reader
 
-    from uuvtransport.log import RunLog
+    from uuvtransport.io.log import RunLog
 
     rng = np.random.default_rng(4)
     frames = ["uuv_1", "uuv_2", "uuv_3", "uuv_4", "payload", "waypoint"]

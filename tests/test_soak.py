@@ -1,13 +1,13 @@
 """The soak run (issue 6, item 6): an hour simulated, no memory drift, no step-time growth, a readable log.
 
-`python -m uuvtransport.regression --soak` (or benchmarks/soak.py) prints the same figures.
+`python -m uuvtransport.regression.suite --soak` (or benchmarks/soak.py) prints the same figures.
 """
 
 from __future__ import annotations
 
 import pytest
 
-from uuvtransport.regression import format_soak, soak, soak_scenario, step_time_check
+from uuvtransport.regression.suite import format_soak, soak, soak_scenario, step_time_check
 
 
 class MemoryDrift(AssertionError):

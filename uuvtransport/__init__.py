@@ -1,6 +1,6 @@
 """uuvtransport: four UUVs towing a buoyant payload on cables, in MuJoCo.
 
-The public API, imported lazily so that `import uuvtransport.planner` (plain numpy) does not pull
+The public API, imported lazily so that `import uuvtransport.guidance.iff` (plain numpy) does not pull
 in MuJoCo:
 
     from uuvtransport import load_scenario, run, read_run
@@ -15,26 +15,26 @@ from typing import Any
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "Scenario": "config",
-    "ScenarioError": "config",
-    "load_scenario": "config",
-    "parse_scenario": "config",
-    "run": "sim",
-    "RunResult": "sim",
-    "build_scene": "scene",
-    "read_run": "log",
-    "RunRecord": "log",
-    "IFFPlanner": "planner",
-    "PlanningError": "planner",
-    "FormationGeometry": "formation",
-    "FormationScaler": "formation",
-    "Controller": "controllers",
-    "Measurement": "controllers",
-    "Reference": "controllers",
-    "Command": "controllers",
-    "BaselinePD": "controllers",
-    "AdaptiveNNController": "adaptive_nn",
-    "PaperGains": "adaptive_nn",
+    "Scenario": "config.schema",
+    "ScenarioError": "config.schema",
+    "load_scenario": "config.schema",
+    "parse_scenario": "config.schema",
+    "run": "sim.loop",
+    "RunResult": "sim.loop",
+    "build_scene": "model.scene",
+    "read_run": "io.log",
+    "RunRecord": "io.log",
+    "IFFPlanner": "guidance.iff",
+    "PlanningError": "guidance.iff",
+    "FormationGeometry": "guidance.formation",
+    "FormationScaler": "guidance.formation",
+    "Controller": "control.interface",
+    "Measurement": "control.interface",
+    "Reference": "control.interface",
+    "Command": "control.interface",
+    "BaselinePD": "control.interface",
+    "AdaptiveNNController": "control.adaptive_nn",
+    "PaperGains": "control.adaptive_nn",
 }
 
 __all__ = ["__version__", *_EXPORTS]

@@ -13,8 +13,8 @@ import sys
 from pathlib import Path
 from typing import NoReturn
 
-from .config import ScenarioError, load_scenario
-from .planner import PlanningError
+from uuvtransport.config.schema import ScenarioError, load_scenario
+from uuvtransport.guidance.iff import PlanningError
 
 __all__ = ["main"]
 
@@ -31,7 +31,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise ScenarioError("--duration", "", f"expected a positive number of seconds, got {args.duration}")
     if args.seed is not None and args.seed < 0:
         raise ScenarioError("--seed", "", f"expected a seed ≥ 0, got {args.seed}")
-    from .sim import run
+    from uuvtransport.sim.loop import run
 
     result = run(
         sc,
@@ -84,8 +84,8 @@ def _cmd_export(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
     import numpy as np
 
-    from .scene import build_spec
-    from .sim import initial_state
+    from uuvtransport.model.scene import build_spec
+    from uuvtransport.sim.build import initial_state
 
     spec = build_spec(sc, initial_state(sc, np.random.default_rng(sc.seed)))
     spec.compile()
@@ -100,8 +100,8 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
-    from .guidance import plan_offline
-    from .plan_figure import draw_plan
+    from uuvtransport.guidance.planner import plan_offline
+    from uuvtransport.viz.plan_figure import draw_plan
 
     path, scales, shapes = plan_offline(sc)
     out = draw_plan(
@@ -121,7 +121,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from .replay import replay
+    from uuvtransport.viz.replay import replay
 
     out = replay(args.mcap, save=args.save, spawn=args.spawn or args.save is None)
     if out:
@@ -130,7 +130,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
-    from .render import render
+    from uuvtransport.viz.render import render
 
     st = render(
         args.mcap,
@@ -146,7 +146,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from .plot import plot
+    from uuvtransport.viz.plot import plot
 
     for path in plot(args.mcap, args.output):
         print(f"wrote {path}")
@@ -161,7 +161,7 @@ def _log_path(value: str) -> str:
 
 
 def _planner_obstacles(sc):  # noqa: ANN001, ANN202 - small adapter
-    from .guidance import planner_obstacle
+    from uuvtransport.guidance.planner import planner_obstacle
 
     return [planner_obstacle(o) for o in sc.obstacles]
 
@@ -170,8 +170,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the `uuvtransport` console script."""
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["regression"]:
-        # the suite has its own options (uuvtransport.regression); hand them over whole
-        from .regression import main as regression_main
+        # the suite has its own options (uuvtransport.regression.suite); hand them over whole
+        from uuvtransport.regression.suite import main as regression_main
 
         return int(regression_main(argv[1:]))
     parser = _Parser(prog="uuvtransport", description=__doc__.splitlines()[0])

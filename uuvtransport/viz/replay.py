@@ -9,10 +9,10 @@ from typing import Any
 
 import numpy as np
 
-from . import names
-from .config import Scenario, parse_scenario
-from .log import RunRecord, read_run
-from .scene import Scene, build_scene, superquadric_mesh
+from uuvtransport.config.schema import Scenario, parse_scenario
+from uuvtransport.io.log import RunRecord, read_run
+from uuvtransport.model import names
+from uuvtransport.model.scene import Scene, build_scene, superquadric_mesh
 
 __all__ = ["TIMELINE", "replay", "record_scene", "site_world", "tension_colors"]
 

@@ -27,9 +27,9 @@ from typing import Literal
 
 import numpy as np
 
-from uuvtransport._scale_jit import free_width_kernel
-from uuvtransport._scale_jit import warm_up as _warm_scale
-from uuvtransport.planner import _TINY, Obstacle, ObstacleField
+from uuvtransport.guidance.iff import _TINY, Obstacle, ObstacleField
+from uuvtransport.kernels.scale import free_width_kernel
+from uuvtransport.kernels.scale import warm_up as _warm_scale
 
 __all__ = [
     "EDGES",

@@ -18,10 +18,10 @@ from typing import Any  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from . import names  # noqa: E402
-from .log import RunRecord, read_run  # noqa: E402
-from .replay import record_scene, tension_colors  # noqa: E402
-from .scene import Scene  # noqa: E402
+from uuvtransport.io.log import RunRecord, read_run  # noqa: E402
+from uuvtransport.model import names  # noqa: E402
+from uuvtransport.model.scene import Scene  # noqa: E402
+from uuvtransport.viz.replay import record_scene, tension_colors  # noqa: E402
 
 __all__ = ["EGL_PACKAGES", "RenderError", "RenderStats", "VideoWriter", "make_renderer", "render"]
 

@@ -21,9 +21,9 @@ A recovery that was not reached when the bounds were made (`"none"`) is not requ
 
 Commands:
 
-    python -m uuvtransport.regression [--fast] [--json FILE] [--out DIR] [-j N] [CASE...]
-    python -m uuvtransport.regression --update-bounds [CASE...]   # re-measure, rewrite bounds
-    python -m uuvtransport.regression --soak [--soak-duration S]   # the hour-long soak run
+    python -m uuvtransport.regression.suite [--fast] [--json FILE] [--out DIR] [-j N] [CASE...]
+    python -m uuvtransport.regression.suite --update-bounds [CASE...]   # re-measure, rewrite bounds
+    python -m uuvtransport.regression.suite --soak [--soak-duration S]   # the hour-long soak run
 
 Exit status 0 when every figure is within its bound, 1 otherwise, 2 for bad input. `--update-bounds`
 is how the bounds are regenerated after a controller, gain or model change: it re-runs the cases
@@ -52,8 +52,8 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from .config import Scenario, ScenarioError, load_scenario, parse_scenario
-from .paths import resource_path
+from uuvtransport.config.schema import Scenario, ScenarioError, load_scenario, parse_scenario
+from uuvtransport.paths import resource_path
 
 __all__ = [
     "MARGINS",
@@ -134,10 +134,10 @@ def measure(sc: Scenario, settle_s: float, out_dir: str | Path) -> dict[str, Any
         settle_s: the after-settling figures count from this time, s.
         out_dir: where the run's log and summary go.
     """
-    from .log import read_run
-    from .sim import run
+    from uuvtransport.io.log import read_run
+    from uuvtransport.sim.loop import run
 
-    res = run(sc, out_dir, progress=False, command_line="uuvtransport.regression")
+    res = run(sc, out_dir, progress=False, command_line="uuvtransport.regression.suite")
     s = res.summary
     assert res.mcap_path is not None
     rec = read_run(res.mcap_path)
@@ -201,7 +201,7 @@ def make_bounds(
     """The bounds file's content for a case from its measured figures (keeping old settings and outcomes)."""
     import mujoco
 
-    from . import __version__
+    from uuvtransport import __version__
 
     old = old or {}
     expect = dict(old.get("expect", {}))
@@ -222,7 +222,7 @@ def make_bounds(
         "fast": bool(old.get("fast", sc.duration_s <= FAST_MAX_DURATION_S + _EPS)),
         "settle_s": float(old.get("settle_s", DEFAULT_SETTLE_S)),
         "generated": datetime.date.today().isoformat(),
-        "generated_by": "python -m uuvtransport.regression --update-bounds",
+        "generated_by": "python -m uuvtransport.regression.suite --update-bounds",
         "package_version": __version__,
         "mujoco_version": mujoco.__version__,
         "seed": sc.seed,
@@ -502,7 +502,7 @@ def _write_bounds(path: Path, directory: Path, case: str, b: dict[str, Any]) -> 
         f"# Bounds for the regression case {case} ({case}.toml beside this file), made from a real run:",
         "# each figure's `measured` is that run's value and `bound` = measured plus the stated `margin`.",
         "# Regenerate after a controller, gain or model change (keeps fast, settle_s and [expect]):",
-        f"#   python -m uuvtransport.regression --update-bounds {case}",
+        f"#   python -m uuvtransport.regression.suite --update-bounds {case}",
         "# fast: whether the default test suite runs it; settle_s: after-settling figures count from here.",
         "# [expect]: the stated outcome, compared exactly; edit by hand if a new outcome is intended.",
     ]
@@ -623,8 +623,8 @@ def soak(
     simulated second of the last quarter's fastest chunk ≤ `step_growth` × the first quarter's; the log
     reads back (`read_run`) with every tick up to the end.
     """
-    from .log import read_run
-    from .sim import run
+    from uuvtransport.io.log import read_run
+    from uuvtransport.sim.loop import run
 
     sc = soak_scenario(duration_s)
     chunks: list[dict[str, float]] = []
@@ -652,7 +652,9 @@ def soak(
     tmp = tempfile.TemporaryDirectory(prefix="uuvtransport-soak-") if out_dir is None else None
     out = Path(tmp.name if tmp is not None else out_dir)  # type: ignore[arg-type]
     try:
-        res = run(sc, out, progress=False, on_tick=on_tick, command_line="uuvtransport.regression --soak")
+        res = run(
+            sc, out, progress=False, on_tick=on_tick, command_line="uuvtransport.regression.suite --soak"
+        )
         t_read = time.perf_counter()
         rec = read_run(out / "run.mcap")
         read_s = time.perf_counter() - t_read
@@ -724,7 +726,7 @@ def format_soak(r: SoakResult) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """`python -m uuvtransport.regression [--fast] [--update-bounds] [--json FILE] [--out DIR] [CASE...]`."""
+    """The regression command line: `[--fast] [--update-bounds] [--json FILE] [--out DIR] [CASE...]`."""
     p = argparse.ArgumentParser(
         prog="uuvtransport regression",
         description="Run the cable-tension regression cases and compare each figure with its bound.",

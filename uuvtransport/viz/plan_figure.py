@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Line3DCollection  # noqa: E402
 
-from uuvtransport.planner import Obstacle, PlannedPath  # noqa: E402
+from uuvtransport.guidance.iff import Obstacle, PlannedPath  # noqa: E402
 
 __all__ = ["draw_plan"]
 

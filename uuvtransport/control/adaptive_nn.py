@@ -7,8 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uuvtransport._law_jit import tick_kernel, warm_up
-from uuvtransport.controllers import (
+from uuvtransport.control.interface import (
     ALL_VEHICLES,
     N_VEHICLES,
     PAYLOAD_NODE,
@@ -17,6 +16,7 @@ from uuvtransport.controllers import (
     Reference,
     VehicleDesign,
 )
+from uuvtransport.kernels.law import tick_kernel, warm_up
 
 __all__ = [
     "PaperGains",

@@ -52,7 +52,7 @@ from typing import Literal, Protocol
 
 import numpy as np
 
-from uuvtransport._flow_jit import flow_kernel, step_kernel, warm_up
+from uuvtransport.kernels.flow import flow_kernel, step_kernel, warm_up
 
 __all__ = [
     "PlanningError",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from uuvtransport.controllers import Measurement, VehicleDesign, hand_point_frame
+from uuvtransport.control.interface import Measurement, VehicleDesign, hand_point_frame
 
 __all__ = ["IdealisedPlant"]
 

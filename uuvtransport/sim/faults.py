@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Event, Scenario
+from uuvtransport.config.schema import Event, Scenario
 
 __all__ = ["Schedule", "ScheduleState", "describe"]
 

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from . import names
-from .config import Obstacle, Scenario
-from .paths import resource_path
+from uuvtransport.config.schema import Obstacle, Scenario
+from uuvtransport.model import names
+from uuvtransport.paths import resource_path
 
 __all__ = [
     "GRAVITY",

@@ -19,12 +19,11 @@ from typing import Literal
 
 import numpy as np
 
-from .config import Obstacle as ObstacleConfig
-from .config import Scenario
-from .controllers import Reference
-from .formation import EDGES, FormationGeometry, FormationScaler
-from .names import DOUBLE_HOOK_HALF_SPACING_M
-from .planner import (
+from uuvtransport.config.schema import Obstacle as ObstacleConfig
+from uuvtransport.config.schema import Scenario
+from uuvtransport.control.interface import Reference
+from uuvtransport.guidance.formation import EDGES, FormationGeometry, FormationScaler
+from uuvtransport.guidance.iff import (
     Circular,
     IFFPlanner,
     Linear,
@@ -34,6 +33,7 @@ from .planner import (
     PlannedPath,
     Static,
 )
+from uuvtransport.model.names import DOUBLE_HOOK_HALF_SPACING_M
 
 _WIDTH_PERIOD_S = 0.25  # s, how often the scaler re-measures the free width ahead
 _HULL_RADIUS_M = 0.08  # uuv.xml: the hull's radius

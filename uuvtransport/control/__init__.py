@@ -1,0 +1,1 @@
+"""Controllers: the interface (Measurement, Reference, Command), the design model, the laws."""

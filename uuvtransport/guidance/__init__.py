@@ -1,0 +1,1 @@
+"""Guidance: the IFF planner, the formation geometry and scaler, per control tick."""

@@ -1,0 +1,1 @@
+"""The MCAP log: schema, writer, recorder and reader. Only this layer touches MCAP."""

@@ -1,0 +1,1 @@
+"""The compiled hot path (numba): one production implementation per equation."""

@@ -1,0 +1,1 @@
+"""The MuJoCo model: every MJCF name, the scene builder, named physics access."""

@@ -1,0 +1,1 @@
+"""The cable-tension regression suite: cases, figures, bounds."""

@@ -1,0 +1,1 @@
+"""The simulation: Simulation (reset/step/run), building the parts, faults, live metrics."""

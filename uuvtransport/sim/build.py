@@ -1,0 +1,84 @@
+"""Turn a Scenario into the parts of a simulation: the design model, the controller, the start state."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from uuvtransport.config.schema import Scenario
+from uuvtransport.control.interface import (
+    N_VEHICLES,
+    BaselinePD,
+    Controller,
+    VehicleDesign,
+)
+from uuvtransport.guidance.planner import formation_geometry
+from uuvtransport.model.scene import InitialState
+
+
+def vehicle_design(sc: Scenario) -> VehicleDesign:
+    """The controllers' design model from the scenario's [vehicle] table."""
+    v = sc.vehicle
+    d = v.design_damping
+    return VehicleDesign(
+        mass_kg=v.design_mass_kg,
+        inertia_pitch_kgm2=v.design_inertia_pitch_kgm2,
+        inertia_yaw_kgm2=v.design_inertia_yaw_kgm2,
+        damping=((d[0], 0.0, 0.0), (0.0, d[1], 0.0), (0.0, 0.0, d[2])),
+        hand_offset_m=v.hand_offset_m,
+        max_surge_n=v.max_surge_n,
+        max_pitch_nm=v.max_pitch_nm,
+        max_yaw_nm=v.max_yaw_nm,
+        max_pitch_rad=math.radians(v.max_pitch_deg),
+    )
+
+
+def make_controller(sc: Scenario) -> Controller:
+    """The controller that `controller.kind` names."""
+    design = vehicle_design(sc)
+    kind = sc.controller.kind
+    if kind == "baseline":
+        return BaselinePD(design, kp=sc.controller.baseline_kp, kd=sc.controller.baseline_kd)
+    from uuvtransport.control.adaptive_nn import AdaptiveNNController, PaperGains
+
+    c = sc.controller
+    # Λ = adapt_gain · I (eq. 49); S⁻¹ = nn_gain · I (eq. 50), so S = I / nn_gain
+    gains = PaperGains(
+        k_a=c.k_a, k_v=c.k_v, k_m=c.k_m, k_c=c.k_c, lam=c.adapt_gain, s=1.0 / c.nn_gain, k_o=c.k_o
+    )
+    return AdaptiveNNController(
+        design,
+        gains,
+        use_nn=kind != "paper_no_nn",
+        adapt=kind != "paper_no_adapt",
+        phi_leak=c.adapt_leak,
+        phi_deadzone_mps=c.adapt_deadzone,
+    )
+
+
+def initial_state(sc: Scenario, rng: np.random.Generator) -> InitialState:
+    """The paper's start (Sec. 5): desired hand points plus U[-x, x]³, headings towards the goal plus noise.
+
+    The payload node starts below the start point at the height where the most stretched cable is
+    exactly taut, so that no cable starts beyond its length (which would fire a snatch load at t = 0).
+    """
+    geometry = formation_geometry(sc)
+    shape = geometry.shape(1.0)
+    start = np.asarray(sc.planner.start_m, dtype=float)
+    goal = np.asarray(sc.planner.goal_m, dtype=float)
+    off = sc.vehicle.initial_offset_m
+    hand = start + shape[:N_VEHICLES] + rng.uniform(-off, off, size=(N_VEHICLES, 3))
+    to_goal = math.atan2(goal[1] - start[1], goal[0] - start[0])
+    spread = math.radians(sc.vehicle.random_heading_deg)
+    heading = to_goal + rng.uniform(-spread, spread, size=N_VEHICLES)
+    hooks = geometry.hooks()[geometry.hook_of_vehicle]  # (4, 3) relative to the node
+    L = sc.cable.length_m
+    z = -np.inf
+    for i in range(N_VEHICLES):
+        r2 = float(np.sum((hand[i, :2] - (start[:2] + hooks[i, :2])) ** 2))
+        z = max(z, hand[i, 2] - math.sqrt(max(L**2 - r2, 0.0)) - hooks[i, 2])
+    node = np.array([start[0], start[1], z])
+    return InitialState(
+        hand=hand, heading=heading, speed=np.full(N_VEHICLES, sc.vehicle.initial_speed_m_s), payload_node=node
+    )
