@@ -11,7 +11,7 @@ import argparse
 import shlex
 import sys
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from uuvtransport.config.schema import ScenarioError, load_scenario
 from uuvtransport.guidance.iff import PlanningError
@@ -33,10 +33,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise ScenarioError("--seed", "", f"expected a seed ≥ 0, got {args.seed}")
     from uuvtransport.sim.loop import run
 
+    observers = [_VideoObserver(Path(args.out) / "run.mp4")] if args.video else []
     result = run(
         sc,
         args.out,
-        video=Path(args.out) / "run.mp4" if args.video else None,
+        observers=observers,
         seed=args.seed,
         duration=args.duration,
         progress=True,
@@ -64,6 +65,28 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"  {'wrote':<{width}}  {result.mcap_path}, {result.summary_path}")
     # a diverged run is a failure of the tool, not an outcome of the scenario: say so in the exit status
     return 1 if s["status"] == "diverged" else 0
+
+
+class _VideoObserver:
+    """Renders DIR/run.mp4 as the run goes (off-screen, EGL): viz's VideoWriter as a Simulation observer."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.writer: Any = None
+
+    def on_reset(self, sim: Any, tick: Any) -> None:
+        from uuvtransport.viz.render import VideoWriter  # lazily: plain runs need no GL
+
+        self.writer = VideoWriter(sim.model, self.path)
+        self.writer.on_tick(tick.t, sim.model, sim.data)
+
+    def on_tick(self, sim: Any, tick: Any) -> None:
+        if self.writer is not None and tick.status != "diverged":
+            self.writer.on_tick(tick.t, sim.model, sim.data)
+
+    def on_close(self, sim: Any, result: Any) -> None:
+        if self.writer is not None:
+            self.writer.close()
 
 
 def _fmt(x: float | None, unit: str) -> str:

@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import tomllib
 import types
 import typing
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -33,6 +35,8 @@ __all__ = [
     "Scenario",
     "load_scenario",
     "parse_scenario",
+    "apply_overrides",
+    "override",
     "scenario_to_toml",
     "reference_markdown",
 ]
@@ -664,11 +668,17 @@ def parse_scenario(data: dict[str, Any], file: str | Path = "<scenario>") -> Sce
     return dataclasses.replace(_validate(sc, str(file)), source=str(file))
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
     """Read and validate a scenario file (a path, or a shipped scenario's name such as 'single_lift').
 
+    Args:
+        path: a file path or a shipped scenario's name.
+        overrides: dotted keys and their values, applied to the file's tables before validation
+            and validated exactly like the file (`{"controller.k_a": 14.0, "duration_s": 60.0,
+            "obstacles[0].center_m": [1, 2, 3]}`).
+
     Raises:
-        ScenarioError: for a missing or unreadable file, bad TOML, or any invalid field.
+        ScenarioError: for a missing or unreadable file, bad TOML, or any invalid field or override.
     """
     from uuvtransport.paths import scenario_path
 
@@ -687,7 +697,62 @@ def load_scenario(path: str | Path) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(p, "", f"expected valid TOML ({exc})") from None
+    if overrides:
+        apply_overrides(data, overrides, p)
     return parse_scenario(data, p)
+
+
+_INDEXED = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]$")
+
+
+def apply_overrides(
+    data: dict[str, Any], overrides: Mapping[str, Any], file: str | Path = "<overrides>"
+) -> None:
+    """Set dotted keys (`"controller.k_a"`, `"obstacles[1].size_m"`) in a scenario's raw tables, in place.
+
+    Only the path is checked here (an intermediate that is not a table, an index out of range);
+    the values are validated with the whole scenario by `parse_scenario`.
+
+    Raises:
+        ScenarioError: naming the key.
+    """
+    for key, value in overrides.items():
+        parts = str(key).split(".")
+        if not key or any(not part for part in parts):
+            raise ScenarioError(file, str(key), "expected a dotted key such as 'controller.k_a'")
+        node: Any = data
+        for i, part in enumerate(parts):
+            last = i == len(parts) - 1
+            m = _INDEXED.match(part)
+            name, index = (m.group(1), int(m.group(2))) if m else (part, None)
+            if not isinstance(node, dict):
+                raise ScenarioError(file, key, f"'{'.'.join(parts[:i])}' is not a table")
+            if index is None:
+                if last:
+                    node[name] = list(value) if isinstance(value, tuple) else value
+                else:
+                    node = node.setdefault(name, {})
+                continue
+            items = node.get(name)
+            if not isinstance(items, list) or not 0 <= index < len(items):
+                n = len(items) if isinstance(items, list) else 0
+                raise ScenarioError(file, key, f"an index below {n} (the file has {n} [[{name}]] entries)")
+            if last:
+                items[index] = value
+            else:
+                node = items[index]
+
+
+def override(sc: Scenario, overrides: Mapping[str, Any]) -> Scenario:
+    """The scenario with dotted overrides applied, validated like a file (unlike `dataclasses.replace`).
+
+    Raises:
+        ScenarioError: naming the key.
+    """
+    data = tomllib.loads(scenario_to_toml(sc))
+    apply_overrides(data, overrides, sc.source or sc.name)
+    out = parse_scenario(data, sc.source or sc.name)
+    return dataclasses.replace(out, name=sc.name, source=sc.source)
 
 
 def _toml_value(v: Any) -> str:

@@ -1,4 +1,7 @@
-"""Turn a Scenario into the parts of a simulation: the design model, the controller, the start state."""
+"""Turn a Scenario into the parts of a simulation: controller, planner, obstacles' motion, start state.
+
+The one place where the scenario's tables become the parts `Simulation` is given or builds.
+"""
 
 from __future__ import annotations
 
@@ -13,8 +16,11 @@ from uuvtransport.control.interface import (
     Controller,
     VehicleDesign,
 )
-from uuvtransport.guidance.planner import formation_geometry
+from uuvtransport.guidance.iff import ObstacleField
+from uuvtransport.guidance.planner import Guidance, formation_geometry, planner_obstacle
 from uuvtransport.model.scene import InitialState
+
+__all__ = ["vehicle_design", "make_controller", "make_planner", "obstacle_field", "initial_state"]
 
 
 def vehicle_design(sc: Scenario) -> VehicleDesign:
@@ -82,3 +88,17 @@ def initial_state(sc: Scenario, rng: np.random.Generator) -> InitialState:
     return InitialState(
         hand=hand, heading=heading, speed=np.full(N_VEHICLES, sc.vehicle.initial_speed_m_s), payload_node=node
     )
+
+
+def make_planner(sc: Scenario) -> Guidance:
+    """The default planner: IFF guidance and the formation scaler from the scenario.
+
+    Raises:
+        PlanningError: the start or the goal lies inside an (inflated) obstacle.
+    """
+    return Guidance(sc)
+
+
+def obstacle_field(sc: Scenario) -> ObstacleField:
+    """The real (not inflated) obstacles and their motion: where the world puts them at any time."""
+    return ObstacleField(tuple(planner_obstacle(o) for o in sc.obstacles))

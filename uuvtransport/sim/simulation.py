@@ -1,0 +1,525 @@
+"""The steppable simulation: per control tick, measure, plan, control, step MuJoCo.
+
+`Simulation` owns the world (the compiled scene, MuJoCo's data, the fault schedule, the obstacles'
+motion) and is handed the parts that decide (a controller, a planner) and the observers that watch
+(the MCAP recorder, a video writer, a progress bar, a user's own). Only this module and the scene
+builder step MuJoCo; the parts see plain arrays.
+
+    sim = Simulation(load_scenario("single_lift"))
+    tick = sim.reset(seed=1)
+    while not tick.done:
+        tick = sim.step()
+    res = sim.result()          # .summary (typed), .trace (per-tick arrays)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import signal
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+
+import mujoco
+import numpy as np
+
+from uuvtransport.config.schema import Scenario
+from uuvtransport.control.interface import N_VEHICLES, Command, Controller, Measurement, Reference
+from uuvtransport.guidance.formation import EDGES
+from uuvtransport.model import names
+from uuvtransport.model.scene import CHILD_MASS, GRAVITY, Scene, build_scene
+from uuvtransport.sim.build import initial_state, make_controller, make_planner, obstacle_field
+from uuvtransport.sim.faults import Schedule, describe
+from uuvtransport.sim.live import (
+    SLACK_TENSION_N,
+    _check_breaks,
+    _Metrics,
+    _summary,
+    _update_contacts,
+    _update_metrics,
+)
+from uuvtransport.sim.measure import Measurer
+from uuvtransport.sim.summary import SimResult, Summary, TraceBuffer
+
+if TYPE_CHECKING:
+    from uuvtransport.guidance.iff import ObstacleField
+
+__all__ = ["Simulation", "Tick", "LogEvent", "Observer", "Planner", "RUNNING", "SLACK_TENSION_N"]
+
+RUNNING = "running"
+_BROKEN_LENGTH = 1e6  # m; a tendon limit that is never reached
+_RUNAWAY_SPEED = 50.0  # m/s; no body of this system moves near this unless the physics has blown up
+
+
+@dataclass(frozen=True)
+class LogEvent:
+    """Something that happened at one instant: a fault, a cable going slack, a contact.
+
+    Attributes:
+        t: simulation time, s.
+        text: one line for a person.
+        level: "info", "warning" or "error".
+    """
+
+    t: float
+    text: str
+    level: str = "info"
+
+
+@dataclass(frozen=True)
+class Tick:
+    """The state of a simulation at one control tick, and what the parts made of it.
+
+    Attributes:
+        index: tick number (0 at reset).
+        t: simulation time, s.
+        measurement: what the controller was told (plain arrays, SI).
+        reference: what the planner asked for.
+        command: what the controller answered (`tau_bar` (4, 3) is applied over the next tick).
+        tension: (4,) cable tensions at t, N.
+        peak_tension: (4,) the largest tension over the physics steps that led to t, N.
+        status: "running" until the run ends, then one of summary.STATUSES.
+        reason: why it ended ("" while running).
+        done: True once the run has ended; `step()` then raises.
+        events: what happened at this tick (also written to the log's events by the recorder).
+        log: True where the recorder writes the tick's state (the log rate).
+    """
+
+    index: int
+    t: float
+    measurement: Measurement
+    reference: Reference
+    command: Command
+    tension: np.ndarray
+    peak_tension: np.ndarray
+    status: str
+    reason: str
+    done: bool
+    events: tuple[LogEvent, ...] = ()
+    log: bool = False
+
+
+@runtime_checkable
+class Observer(Protocol):
+    """Watches a simulation; never changes it. Every method is optional to implement meaningfully."""
+
+    def on_reset(self, sim: Simulation, tick: Tick) -> None:
+        """After `reset`: the first tick (t = 0)."""
+
+    def on_tick(self, sim: Simulation, tick: Tick) -> None:
+        """After each `step`: the new tick (also the final one, with `done`)."""
+
+    def on_close(self, sim: Simulation, result: SimResult) -> None:
+        """Once, when the run has ended (whatever ended it)."""
+
+
+@runtime_checkable
+class Planner(Protocol):
+    """Makes each tick's `Reference` (waypoint and desired formation) from the measured payload.
+
+    `uuvtransport.guidance.planner.Guidance` (IFF + formation scaler) is the default.
+    """
+
+    def __call__(self, t: float, dt: float, payload: np.ndarray) -> Reference:
+        """The reference at time t (s) over a tick dt (s), given the payload node (3,) m."""
+        ...
+
+
+class _Events:
+    """The per-tick event sink the metrics write into (`.event(t, text, level)`, as the log has)."""
+
+    def __init__(self) -> None:
+        self.items: list[LogEvent] = []
+
+    def event(self, t: float, text: str, level: str = "info") -> None:
+        self.items.append(LogEvent(float(t), text, level))
+
+    def take(self) -> tuple[LogEvent, ...]:
+        out = tuple(self.items)
+        self.items.clear()
+        return out
+
+
+class Simulation:
+    """A scenario's world, stepped one control tick at a time.
+
+    Args:
+        scenario: the validated scenario (`load_scenario`).
+        controller: decides τ̄ each tick (`control.interface.Controller`); None: the one that
+            `controller.kind` names.
+        planner: makes each tick's `Reference` (`Planner`); None: IFF guidance from the scenario.
+            A planner passed in is reset by `reset` if it has a `reset()` method.
+        observers: see every tick (`Observer`): the MCAP recorder, a video writer, a progress bar.
+
+    Raises:
+        uuvtransport.guidance.iff.PlanningError: the start or goal lies inside an obstacle.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        *,
+        controller: Controller | None = None,
+        planner: Planner | None = None,
+        observers: Sequence[Observer] = (),
+    ) -> None:
+        self.scenario = sc = scenario
+        self.controller: Controller = controller if controller is not None else make_controller(sc)
+        self.controller_name = sc.controller.kind if controller is None else type(controller).__name__
+        self._own_planner = planner is None
+        self.planner: Planner = planner if planner is not None else make_planner(sc)
+        self.observers: list[Observer] = list(observers)
+        self.dt = sc.sim.timestep_s * sc.substeps
+        self.n_ticks = int(math.ceil(sc.duration_s / self.dt - 1e-9))
+        self.obstacles: ObstacleField = obstacle_field(sc)
+        self._has_obstacles = bool(sc.obstacles)
+        self.scene: Scene | None = None
+        self.model: mujoco.MjModel | None = None
+        self.data: mujoco.MjData | None = None
+        self.seed = sc.seed
+        self._stop: list[str] = []
+        self._tick: Tick | None = None
+        self._result: SimResult | None = None
+
+    # ---------------------------------------------------------------------------------- reset
+
+    def reset(self, seed: int | None = None) -> Tick:
+        """Build the world at t = 0 from the seed (default: the scenario's) and return the first tick.
+
+        The same seed gives the same run: initial offsets and headings, disturbances, NN weights.
+        """
+        sc = self.scenario
+        self.seed = sc.seed if seed is None else int(seed)
+        rng = np.random.default_rng(self.seed)
+        self.initial = init = initial_state(sc, rng)
+        self.scene = scene = build_scene(sc, init)
+        self.model = model = scene.model
+        self.data = data = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, data, model.key("start").id)
+        mujoco.mj_forward(model, data)
+        if self._tick is not None and self._own_planner:
+            self.planner = make_planner(sc)  # a fresh waypoint and scale for the new run
+        elif self._tick is not None and hasattr(self.planner, "reset"):
+            self.planner.reset()
+        self.controller.reset(self.seed)
+        self.measure = Measurer(scene, sc.vehicle.hand_offset_m)
+        limits = np.array([sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm])
+        self.metrics = _Metrics(tolerance=sc.formation.tolerance_m, limits=limits, n_ticks=self.n_ticks)
+        self._events = _Events()
+        self._act = scene.actuators.ravel()
+        self._moving = scene.obstacle_mocap >= 0
+        self._any_moving = bool(self._moving.any())
+        self.rest_length = np.full(N_VEHICLES, sc.cable.length_m)
+        self.broken = np.zeros(N_VEHICLES, dtype=bool)
+        self._any_broken = False  # broken.any(), kept up to date where broken changes
+        self.schedule = Schedule(sc, self.seed)
+        self._gain = np.ones(N_VEHICLES)
+        self._degraded = False  # some thruster gives less than commanded
+        self.force = np.zeros((N_VEHICLES, 3))
+        self._payload_buoy = model.body(names.PAYLOAD_BUOYANCY_BODY).id
+        self._base_gravcomp = float(model.body_gravcomp[self._payload_buoy])
+        sens = scene.cable_sensors
+        self._sens = sens
+        # the cable sensors are contiguous, so a basic slice is a view that tracks every physics step
+        self._sens_view = data.sensordata[sens[0] : sens[-1] + 1] if np.all(np.diff(sens) == 1) else None
+        self._peak = np.zeros(N_VEHICLES)
+        self._badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
+        self._goal = np.asarray(sc.planner.goal_m, dtype=float)
+        self._goal_xyz = self._goal.tolist()
+        self._trace = TraceBuffer(EDGES)
+        self._k = 0
+        self._stop.clear()
+        self._result = None
+        self._wall = 0.0
+        t0 = time.perf_counter()
+        self._tick = self._observe(0)
+        for ob in self.observers:
+            ob.on_reset(self, self._tick)
+        self._wall += time.perf_counter() - t0
+        return self._tick
+
+    def obstacle_state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(k, 3) centres, m, and velocities, m/s, of the obstacles at time t."""
+        if not self._has_obstacles:
+            return np.zeros((0, 3)), np.zeros((0, 3))
+        return self.obstacles.centers(t), self.obstacles.velocities(t)
+
+    # ----------------------------------------------------------------------------------- step
+
+    def step(self) -> Tick:
+        """Apply the last tick's command over one control tick (`substeps` physics steps); the new tick.
+
+        Raises:
+            RuntimeError: before `reset`, or once the run is done.
+        """
+        tick = self._tick
+        if tick is None:
+            raise RuntimeError("call reset() before step()")
+        if tick.done:
+            raise RuntimeError(f"the run has ended ({tick.status}); call reset() to start another")
+        t0 = time.perf_counter()
+        try:
+            if self._stop:
+                new = self._end(tick, "interrupted", f"{self._stop[0]} at t = {self.data.time:.3f} s")
+            else:
+                new = self._advance_and_observe(tick)
+            self._tick = new
+            for ob in self.observers:
+                ob.on_tick(self, new)
+        except KeyboardInterrupt:
+            # Ctrl-C without a handler (or raised by an observer): the run ends, its log stays whole
+            new = self._tick = self._end(self._tick, "interrupted", f"SIGINT at t = {self.data.time:.3f} s")
+        except BaseException as exc:
+            self._wall += time.perf_counter() - t0
+            self._tick = self._end(
+                self._tick, "error", f"{exc.__class__.__name__}: {exc} at t = {self.data.time:.3f} s"
+            )
+            self._close()
+            raise
+        self._wall += time.perf_counter() - t0  # the tick's whole cost, observers included
+        if new.done:
+            self._close()
+        return new
+
+    def _advance_and_observe(self, tick: Tick) -> Tick:
+        sc, model, data = self.scenario, self.model, self.data
+        assert model is not None and data is not None and self.scene is not None
+        data.ctrl[self._act] = tick.command.tau_bar.ravel()
+        if self._any_moving:
+            centers = self.obstacles.centers(tick.t + self.dt)
+            data.mocap_pos[self.scene.obstacle_mocap[self._moving]] = centers[self._moving]
+        warn0 = data.warning[self._badqacc].number
+        peak = self._peak
+        if self._sens_view is not None:
+            # step by step so that tension peaks (snatch loads) between control ticks are seen
+            peak[:] = 0.0
+            for _ in range(sc.substeps):
+                mujoco.mj_step(model, data)
+                np.maximum(peak, self._sens_view, out=peak)
+        else:
+            mujoco.mj_step(model, data, nstep=sc.substeps)
+            peak[:] = data.sensordata[self._sens]
+        m = self.metrics
+        m.peaks[m.n_peaks] = peak
+        m.n_peaks += 1
+        self._trace.col("peak_tension")[self._trace.n - 1] = peak
+        # A bad acceleration makes MuJoCo reset the state silently; NaN or runaway speeds mean the same.
+        vmax = float(np.abs(data.qvel).max())
+        if data.warning[self._badqacc].number > warn0 or not math.isfinite(vmax) or vmax > _RUNAWAY_SPEED:
+            return self._end(
+                tick,
+                "diverged",
+                f"numerical divergence in the tick from t = {tick.t:.3f} s (max |qvel| {vmax:.3g} m/s, "
+                f"{data.warning[self._badqacc].number - warn0} bad-acceleration warnings)",
+            )
+        self._k += 1
+        if self._k >= self.n_ticks:
+            status, reason = "timeout", f"the payload did not reach the goal within {sc.duration_s:g} s"
+            if self.broken.any():
+                status, reason = (
+                    "cable_broken",
+                    f"cables {[int(i) + 1 for i in np.nonzero(self.broken)[0]]} broke; {reason}",
+                )
+            return self._end(tick, status, reason)
+        return self._observe(self._k)
+
+    def _end(self, last: Tick, status: str, reason: str) -> Tick:
+        """The final tick: the state where the run stopped, with the last reference and command."""
+        assert self.data is not None
+        meas = self.measure(self.data)
+        return dataclasses.replace(
+            last,
+            index=self._k,
+            t=float(self.data.time),
+            measurement=meas,
+            status=status,
+            reason=reason,
+            done=True,
+            events=self._events.take(),
+            log=False,
+            tension=self.data.sensordata[self._sens].copy(),
+            peak_tension=self._peak.copy(),
+        )
+
+    def _observe(self, k: int) -> Tick:
+        """Tick k's measurement, reference, command and bookkeeping (before its physics steps)."""
+        sc, model, data, m = self.scenario, self.model, self.data, self.metrics
+        assert model is not None and data is not None and self.scene is not None
+        scene, broken = self.scene, self.broken
+        meas = self.measure(data)
+        t = meas.t
+        ref = self.planner(t, self.dt, meas.payload_pos)
+        if self._any_broken:
+            ref = dataclasses.replace(ref, tethered=~broken)
+        cmd = self.controller(meas, ref, self.dt)
+        ev = self._events
+        if self.schedule.active:
+            st = self.schedule.at(t)
+            for e in self.schedule.fired(t):
+                m.events.append({"type": e.type, "time_s": t, "vehicle": e.vehicle or None})
+                ev.event(t, describe(e), "warning")
+                if e.type == "cable_break" and not broken[e.vehicle - 1]:
+                    m.breaks.append({"cable": e.vehicle, "time_s": t, "cause": "event"})
+            model.opt.wind[:] = st.current
+            broken |= st.broken
+            self._any_broken = bool(broken.any())
+            self.rest_length[:] = st.rest_length
+            self._gain = st.thruster_gain
+            self._degraded = bool((self._gain != 1.0).any())
+            self.force = st.force
+            model.body_gravcomp[self._payload_buoy] = self._base_gravcomp - st.weight_delta_n / (
+                CHILD_MASS * GRAVITY
+            )
+            data.xfrc_applied[scene.vehicle_bodies, :3] = self.force
+        if self._any_broken or self.schedule.active:
+            # a broken cable is a tendon that can never go taut again
+            model.tendon_range[scene.cables, 1] = np.where(broken, _BROKEN_LENGTH, self.rest_length)
+        if self._degraded:
+            # a degraded or failed thruster: what is logged and applied is what it gives
+            cmd = dataclasses.replace(cmd, tau_bar=cmd.tau_bar * self._gain[:, None])
+        tension = data.sensordata[self._sens].copy()
+        if k and _check_breaks(m, sc, t, self._peak, broken, ev):
+            self._any_broken = True
+        _update_metrics(m, meas, ref, cmd, tension, self.dt, ev)
+        self._record_trace(meas, ref, cmd, tension)
+        status, reason = RUNNING, ""
+        log = k % sc.log_every == 0
+        if self._has_obstacles:
+            _update_contacts(m, model, data, scene, ev, check_clearance=log)
+            if m.collisions:
+                status, reason, log = "collision", f"contact with an obstacle at t = {t:.2f} s", False
+        if (
+            status == RUNNING
+            and math.dist(meas.payload_pos.tolist(), self._goal_xyz) <= sc.planner.goal_tolerance_m
+        ):
+            status, reason = "reached_goal", f"payload within {sc.planner.goal_tolerance_m} m of the goal"
+        return Tick(
+            index=k,
+            t=t,
+            measurement=meas,
+            reference=ref,
+            command=cmd,
+            tension=tension,
+            peak_tension=self._peak.copy() if k else np.zeros(N_VEHICLES),
+            status=status,
+            reason=reason,
+            done=status != RUNNING,
+            events=ev.take(),
+            log=log,
+        )
+
+    def _record_trace(self, meas: Measurement, ref: Reference, cmd: Command, tension: np.ndarray) -> None:
+        tr = self._trace
+        i = tr.row()
+        tr.col("t")[i] = meas.t
+        p = np.vstack([meas.hand_pos, meas.payload_pos])
+        e = ref.edges
+        diff = p[e[:, 0]] - p[e[:, 1]]
+        tr.col("edge_error")[i] = np.sqrt((diff * diff).sum(axis=1)) - ref.d
+        tr.col("tension")[i] = tension
+        tr.col("tau_bar")[i] = cmd.tau_bar
+        tr.col("payload_pos")[i] = meas.payload_pos
+        tr.col("payload_vel")[i] = meas.payload_vel
+        tr.col("waypoint")[i] = ref.waypoint
+        tr.col("scale")[i] = ref.scale
+
+    # ------------------------------------------------------------------------------------ run
+
+    def request_stop(self, reason: str) -> None:
+        """End the run at the next tick as `interrupted` (safe from a signal handler: it only sets a flag)."""
+        self._stop.append(reason)
+
+    def run(self, seed: int | None = None, *, handle_signals: bool = True) -> SimResult:
+        """Reset (if not yet reset) and step to the end; the result.
+
+        Args:
+            seed: the run's seed, if this call resets (default: the scenario's).
+            handle_signals: on the main thread, SIGINT and SIGTERM end the run between ticks as
+                `interrupted` (the observers still close: the log stays readable).
+        """
+        if self._tick is None or self._tick.done or seed is not None:
+            self.reset(seed)
+        tick = self._tick
+        assert tick is not None
+        restore: list[tuple[int, Any]] = []
+        if handle_signals and threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                restore.append((sig, signal.signal(sig, self._on_signal)))
+        try:
+            while not tick.done:
+                tick = self.step()
+        finally:
+            for sig, old in restore:
+                signal.signal(sig, old)
+        return self.result()
+
+    def _on_signal(self, signum: int, frame: Any) -> None:  # noqa: ARG002
+        # A signal only raises a flag, which `step` reads between ticks: raised from the handler, an
+        # exception could land inside a log write and leave a torn message in the MCAP file.
+        self.request_stop(signal.Signals(signum).name)
+
+    def stop(self, reason: str = "stopped by the caller") -> SimResult:
+        """End a running simulation now as `interrupted`; the result (observers close)."""
+        tick = self._tick
+        if tick is None:
+            raise RuntimeError("call reset() first")
+        if not tick.done:
+            self._tick = self._end(tick, "interrupted", f"{reason} at t = {self.data.time:.3f} s")
+            for ob in self.observers:
+                ob.on_tick(self, self._tick)
+            self._close()
+        return self.result()
+
+    def result(self) -> SimResult:
+        """The summary and trace so far (final once `done`)."""
+        if self._result is not None:
+            return self._result
+        return self._make_result()
+
+    def _make_result(self) -> SimResult:
+        tick = self._tick
+        if tick is None:
+            raise RuntimeError("call reset() first")
+        assert self.data is not None and self.scene is not None
+        status = tick.status if tick.done else RUNNING
+        d = _summary(
+            self.metrics,
+            self.scenario,
+            self.data,
+            status,
+            tick.reason,
+            self._wall,
+            self.seed,
+            self._goal,
+            self.scene,
+        )
+        d["controller"] = self.controller_name
+        return SimResult(summary=Summary.from_dict(d), trace=self._trace.freeze())
+
+    def _close(self) -> None:
+        if self._result is not None:
+            return
+        self._result = self._make_result()
+        errors: list[BaseException] = []
+        for ob in self.observers:
+            try:
+                ob.on_close(self, self._result)
+            except Exception as exc:  # every observer closes, whichever fails
+                errors.append(exc)
+        if errors:
+            raise errors[0]
+
+    @property
+    def tick(self) -> Tick | None:
+        """The current tick (None before `reset`)."""
+        return self._tick
+
+    @property
+    def done(self) -> bool:
+        return self._tick is not None and self._tick.done
+
+
+ObserverFactory = Callable[[Simulation], Observer]

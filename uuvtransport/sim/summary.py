@@ -1,0 +1,172 @@
+"""What a run leaves behind in memory: the typed `Summary` (summary.json) and the per-tick `Trace`."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = ["STATUSES", "Summary", "Trace", "TraceBuffer", "SimResult", "strict_json"]
+
+# The contract's six, plus "error" for an exception inside the loop (the log is still closed).
+STATUSES = ("reached_goal", "timeout", "collision", "cable_broken", "diverged", "interrupted", "error")
+
+
+@dataclass(frozen=True)
+class Summary:
+    """The figures of one run, as summary.json holds them (`to_dict`), in SI units.
+
+    The field order is summary.json's key order. Times are simulated seconds; None where a figure
+    does not exist for the run (e.g. no settling).
+    """
+
+    status: str
+    reason: str
+    scenario: str
+    seed: int
+    controller: str  # `controller.kind`, or the class name of a controller passed in
+    sim_time_s: float
+    wall_time_s: float
+    steps: int
+    realtime_factor: float | None
+    settling_time_s: float | None
+    max_abs_edge_error_after_settling_m: float | None
+    rms_edge_error_m: float | None
+    final_goal_distance_m: float
+    min_obstacle_clearance_m: float | None
+    collisions: int
+    max_cable_tension_n: float
+    slack_events: int
+    max_payload_swing_deg: float
+    control_effort: float
+    cable_overloads: int
+    cable_breaks: list[dict[str, Any]]
+    settling_time_outside_reconfig_s: float | None
+    max_abs_edge_error_outside_reconfig_m: float | None
+    formation_time_s: float | None
+    time_out_of_tolerance_s: float
+    fraction_out_of_tolerance: float
+    reconfiguration_time_s: float
+    cables: list[dict[str, Any]]
+    events: list[dict[str, Any]]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The summary.json dict (key order as the fields)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Summary:
+        """From a summary.json dict; unknown keys are errors."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise KeyError(f"unknown summary keys: {sorted(unknown)}")
+        return cls(**d)
+
+
+def strict_json(x: Any) -> Any:
+    """`x` with every non-finite float replaced by None, so that json.dumps writes strict JSON."""
+    if isinstance(x, float | np.floating):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    if isinstance(x, dict):
+        return {k: strict_json(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [strict_json(v) for v in x]
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
+
+
+def _dumps(d: dict[str, Any]) -> str:
+    return json.dumps(strict_json(d), indent=2, allow_nan=False) + "\n"
+
+
+@dataclass(frozen=True)
+class Trace:
+    """Per-tick histories of a run, one row per control tick (n rows), SI units.
+
+    Attributes:
+        t: (n,) tick times, s.
+        edge_error: (n, m) |p_i - p_j| - d_ij per formation edge, m (edges as `edges`).
+        edges: (m, 2) the edges' node pairs (0-based, payload node = 4).
+        tension: (n, 4) cable tensions at the tick, N.
+        peak_tension: (n, 4) largest tension over the physics steps that follow the tick, N
+            (the last row is zero when the run ended before stepping).
+        tau_bar: (n, 4, 3) the applied command per vehicle (surge N, pitch N·m, yaw N·m).
+        payload_pos: (n, 3) payload node position, m.
+        payload_vel: (n, 3) payload node velocity, m/s.
+        waypoint: (n, 3) planned waypoint, m.
+        scale: (n,) formation scale s.
+    """
+
+    t: np.ndarray
+    edge_error: np.ndarray
+    edges: np.ndarray
+    tension: np.ndarray
+    peak_tension: np.ndarray
+    tau_bar: np.ndarray
+    payload_pos: np.ndarray
+    payload_vel: np.ndarray
+    waypoint: np.ndarray
+    scale: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+class TraceBuffer:
+    """Growing per-tick buffers (memory grows with the run, never sized ahead for its duration)."""
+
+    _SHAPES: dict[str, tuple[int, ...]] = {
+        "t": (),
+        "tension": (4,),
+        "peak_tension": (4,),
+        "tau_bar": (4, 3),
+        "payload_pos": (3,),
+        "payload_vel": (3,),
+        "waypoint": (3,),
+        "scale": (),
+    }
+
+    def __init__(self, edges: np.ndarray, capacity: int = 1024) -> None:
+        self.edges = np.array(edges, dtype=np.int64)
+        self.n = 0
+        self._cols = {k: np.zeros((capacity, *s)) for k, s in self._SHAPES.items()}
+        self._cols["edge_error"] = np.zeros((capacity, len(self.edges)))
+
+    def _grow(self) -> None:
+        for k, a in self._cols.items():
+            b = np.zeros((2 * len(a), *a.shape[1:]))
+            b[: len(a)] = a
+            self._cols[k] = b
+
+    def row(self) -> int:
+        """Index of a new row (zero-filled)."""
+        if self.n == len(self._cols["t"]):
+            self._grow()
+        self.n += 1
+        return self.n - 1
+
+    def col(self, name: str) -> np.ndarray:
+        """The live column (write rows through it)."""
+        return self._cols[name]
+
+    def freeze(self) -> Trace:
+        """The rows so far as a `Trace` (copies)."""
+        n = self.n
+        return Trace(edges=self.edges.copy(), **{k: a[:n].copy() for k, a in self._cols.items()})
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """What `Simulation.result()` returns."""
+
+    summary: Summary
+    trace: Trace = field(repr=False)
