@@ -3,8 +3,13 @@
 The public API, imported lazily so that `import uuvtransport.guidance.iff` (plain numpy) does not pull
 in MuJoCo:
 
-    from uuvtransport import load_scenario, run, read_run
-    result = run(load_scenario("single_lift"), "runs/latest")
+    from uuvtransport import Simulation, load_scenario, run
+    sc = load_scenario("single_lift", overrides={"duration_s": 60.0})
+    result = run(sc, "runs/latest")                    # run.mcap + summary.json
+    sim = Simulation(sc); tick = sim.reset(seed=1)     # or step it yourself
+    while not tick.done:
+        tick = sim.step()
+    sim.result().trace.edge_error                      # (n, 9) per-tick edge errors, m
 """
 
 from __future__ import annotations
@@ -19,6 +24,15 @@ _EXPORTS = {
     "ScenarioError": "config.schema",
     "load_scenario": "config.schema",
     "parse_scenario": "config.schema",
+    "override": "config.schema",
+    "Simulation": "sim.simulation",
+    "Tick": "sim.simulation",
+    "Observer": "sim.simulation",
+    "Planner": "sim.simulation",
+    "SimResult": "sim.summary",
+    "Summary": "sim.summary",
+    "Trace": "sim.summary",
+    "McapRecorder": "sim.observers",
     "run": "sim.loop",
     "RunResult": "sim.loop",
     "build_scene": "model.scene",

@@ -134,15 +134,16 @@ def measure(sc: Scenario, settle_s: float, out_dir: str | Path) -> dict[str, Any
         settle_s: the after-settling figures count from this time, s.
         out_dir: where the run's log and summary go.
     """
-    from uuvtransport.io.log import read_run
     from uuvtransport.sim.loop import run
 
     res = run(sc, out_dir, progress=False, command_line="uuvtransport.regression.suite")
     s = res.summary
-    assert res.mcap_path is not None
-    rec = read_run(res.mcap_path)
-    after = rec.t >= settle_s - _EPS
-    err = np.abs(rec.error[after]) if after.any() else np.zeros((0, rec.error.shape[1]))
+    assert res.result is not None
+    tr = res.result.trace
+    # the figures are taken at the log rate (every log_every-th tick), as the bounds were measured
+    t, error, tension = (a[:: sc.log_every] for a in (tr.t, tr.edge_error, tr.tension))
+    after = t >= settle_s - _EPS
+    err = np.abs(error[after]) if after.any() else np.zeros((0, error.shape[1]))
     cables = s["cables"]
     start = np.asarray(sc.planner.start_m, dtype=float)
     goal = np.asarray(sc.planner.goal_m, dtype=float)
@@ -151,7 +152,7 @@ def measure(sc: Scenario, settle_s: float, out_dir: str | Path) -> dict[str, Any
         "cable_breaks": [f"{b['cable']}:{b['cause']}" for b in s["cable_breaks"]],
         "peak_tension_n": float(s["max_cable_tension_n"]),
         "snatch_peak_n": max((c["snatch_peak_n"] for c in cables), default=0.0),
-        "sustained_tension_after_settle_n": _sustained(rec.t[after], rec.tension[after]),
+        "sustained_tension_after_settle_n": _sustained(t[after], tension[after]),
         "slack_intervals": int(sum(c["slack_intervals"] for c in cables)),
         "slack_time_s": float(sum(c["slack_time_s"] for c in cables)),
         "time_above_threshold_s": float(sum(c["time_above_threshold_s"] for c in cables)),

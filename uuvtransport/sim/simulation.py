@@ -206,7 +206,9 @@ class Simulation:
             self.planner.reset()
         self.controller.reset(self.seed)
         self.measure = Measurer(scene, sc.vehicle.hand_offset_m)
-        limits = np.array([sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm])
+        self._limits = limits = np.array(
+            [sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm]
+        )
         self.metrics = _Metrics(tolerance=sc.formation.tolerance_m, limits=limits, n_ticks=self.n_ticks)
         self._events = _Events()
         self._act = scene.actuators.ravel()
@@ -249,8 +251,13 @@ class Simulation:
 
     # ----------------------------------------------------------------------------------- step
 
-    def step(self) -> Tick:
+    def step(self, tau_bar: np.ndarray | None = None) -> Tick:
         """Apply the last tick's command over one control tick (`substeps` physics steps); the new tick.
+
+        Args:
+            tau_bar: (4, 3) apply this instead of the controller's command (surge N, pitch N·m,
+                yaw N·m per vehicle; clipped to the actuator limits, and degraded by any thruster
+                fault as a command would be). For agents that act through `uuvtransport.env`.
 
         Raises:
             RuntimeError: before `reset`, or once the run is done.
@@ -265,7 +272,7 @@ class Simulation:
             if self._stop:
                 new = self._end(tick, "interrupted", f"{self._stop[0]} at t = {self.data.time:.3f} s")
             else:
-                new = self._advance_and_observe(tick)
+                new = self._advance_and_observe(tick, tau_bar)
             self._tick = new
             for ob in self.observers:
                 ob.on_tick(self, new)
@@ -284,10 +291,14 @@ class Simulation:
             self._close()
         return new
 
-    def _advance_and_observe(self, tick: Tick) -> Tick:
+    def _advance_and_observe(self, tick: Tick, tau_bar: np.ndarray | None = None) -> Tick:
         sc, model, data = self.scenario, self.model, self.data
         assert model is not None and data is not None and self.scene is not None
-        data.ctrl[self._act] = tick.command.tau_bar.ravel()
+        if tau_bar is None:
+            data.ctrl[self._act] = tick.command.tau_bar.ravel()
+        else:
+            u = np.clip(np.asarray(tau_bar, dtype=float).reshape(N_VEHICLES, 3), -self._limits, self._limits)
+            data.ctrl[self._act] = (u * self._gain[:, None]).ravel()
         if self._any_moving:
             centers = self.obstacles.centers(tick.t + self.dt)
             data.mocap_pos[self.scene.obstacle_mocap[self._moving]] = centers[self._moving]
