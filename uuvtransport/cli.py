@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from uuvtransport.config.schema import ScenarioError, load_scenario
+from uuvtransport.errors import OutputError, WriteFailed
 from uuvtransport.guidance.iff import PlanningError
 
 __all__ = ["main"]
@@ -44,6 +45,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         command_line=shlex.join(["uuvtransport", *sys.argv[1:]]),
     )
     s = result.summary
+    if args.video and observers[0].error:
+        print(f"uuvtransport: warning: {observers[0].error}", file=sys.stderr)
     rows = [
         ("status", s["status"]),
         ("reason", s["reason"]),
@@ -63,30 +66,57 @@ def _cmd_run(args: argparse.Namespace) -> int:
     for k, v in rows:
         print(f"  {k:<{width}}  {v}")
     print(f"  {'wrote':<{width}}  {result.mcap_path}, {result.summary_path}")
+    if s["status"] == "interrupted":
+        # a scheduler must not read an interrupted job as done: 128 + the signal's number
+        for name, code in _SIGNAL_EXIT.items():
+            if s["reason"].startswith(name):
+                return code
+        return 130
     # a diverged run is a failure of the tool, not an outcome of the scenario: say so in the exit status
     return 1 if s["status"] == "diverged" else 0
 
 
+_SIGNAL_EXIT = {"SIGINT": 130, "SIGTERM": 143, "SIGHUP": 129}
+
+
 class _VideoObserver:
-    """Renders DIR/run.mp4 as the run goes (off-screen, EGL): viz's VideoWriter as a Simulation observer."""
+    """Renders DIR/run.mp4 as the run goes (off-screen, EGL): viz's VideoWriter as a Simulation observer.
+
+    A video that cannot be made (no EGL) never costs the run: the error is kept and reported, and the
+    log and summary are written as without --video.
+    """
 
     def __init__(self, path: Path) -> None:
         self.path = path
         self.writer: Any = None
+        self.error: str | None = None
 
     def on_reset(self, sim: Any, tick: Any) -> None:
-        from uuvtransport.viz.render import VideoWriter  # lazily: plain runs need no GL
+        try:
+            from uuvtransport.viz.render import VideoWriter  # lazily: plain runs need no GL
 
-        self.writer = VideoWriter(sim.model, self.path)
-        self.writer.on_tick(tick.t, sim.model, sim.data)
+            self.writer = VideoWriter(sim.model, self.path)
+            self.writer.on_tick(tick.t, sim.model, sim.data)
+        except Exception as exc:  # noqa: BLE001 - reported after the run
+            self.writer, self.error = None, f"{self.path}: no video ({_one_line(exc)})"
 
     def on_tick(self, sim: Any, tick: Any) -> None:
         if self.writer is not None and tick.status != "diverged":
-            self.writer.on_tick(tick.t, sim.model, sim.data)
+            try:
+                self.writer.on_tick(tick.t, sim.model, sim.data)
+            except Exception as exc:  # noqa: BLE001
+                self.writer, self.error = None, f"{self.path}: video stopped ({_one_line(exc)})"
 
     def on_close(self, sim: Any, result: Any) -> None:
         if self.writer is not None:
-            self.writer.close()
+            try:
+                self.writer.close()
+            except Exception as exc:  # noqa: BLE001
+                self.error = f"{self.path}: video not finished ({_one_line(exc)})"
+
+
+def _one_line(exc: BaseException) -> str:
+    return (str(exc).splitlines() or [exc.__class__.__name__])[0][:200]
 
 
 def _fmt(x: float | None, unit: str) -> str:
@@ -255,6 +285,10 @@ def main(argv: list[str] | None = None) -> int:
     except ScenarioError as exc:
         print(f"uuvtransport: error: {exc}", file=sys.stderr)
         return 2
+    except OutputError as exc:
+        # a folder that cannot be used is bad input (2); a write that failed midway is not (1)
+        print(f"uuvtransport: error: {exc}", file=sys.stderr)
+        return 1 if isinstance(exc, WriteFailed) else 2
     except PlanningError as exc:
         # a start or goal inside an obstacle is bad input in the scenario file
         print(f"uuvtransport: error: {getattr(args, 'scenario', '')}: planner: {exc}", file=sys.stderr)

@@ -6,9 +6,11 @@ tick, `on_tick` after every step and `on_close` once, however the run ended.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import sys
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -17,6 +19,7 @@ import mujoco
 
 from uuvtransport import __version__
 from uuvtransport.config.schema import scenario_to_toml
+from uuvtransport.errors import OutputError, WriteFailed
 from uuvtransport.io.log import RunLog
 from uuvtransport.sim.recorder import Recorder
 from uuvtransport.sim.summary import SimResult, strict_json
@@ -24,25 +27,48 @@ from uuvtransport.sim.summary import SimResult, strict_json
 if TYPE_CHECKING:
     from uuvtransport.sim.simulation import Simulation, Tick
 
-__all__ = ["McapRecorder", "ProgressBar", "TickCallback", "write_summary"]
+__all__ = ["McapRecorder", "OutputError", "ProgressBar", "TickCallback", "write_summary"]
+
+
+def _exclusive_temp(folder: Path, name: str) -> Path:
+    """A new, uniquely named hidden file beside `name` in `folder`, created exclusively (O_EXCL).
+
+    An existing file or a planted symlink is never followed or reused: the name is new.
+    """
+    fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".partial", dir=folder)
+    os.close(fd)
+    return Path(tmp)
 
 
 def write_summary(path: Path, summary: dict[str, Any]) -> None:
-    """Write summary.json atomically (a reader never sees half a file) and as strict JSON."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(strict_json(summary), indent=2, allow_nan=False) + "\n")
-    os.replace(tmp, path)
+    """Write summary.json atomically (a reader never sees half a file) and as strict JSON.
+
+    The text goes to a new exclusive temporary beside it, renamed over `path` (a symlink at
+    `path` is replaced, its target untouched).
+    """
+    text = json.dumps(strict_json(summary), indent=2, allow_nan=False) + "\n"
+    tmp = _exclusive_temp(path.parent, path.name)
+    try:
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 class McapRecorder:
     """Writes DIR/run.mcap (the contract's topics at the log rate, events, metadata) and DIR/summary.json.
 
-    The log is written to a hidden partial file and renamed when the run closes, so run.mcap is
-    always a whole, readable file.
+    The folder is locked for the run (a second run into it is refused), the log is written to a new
+    hidden temporary and renamed when the run closes, so run.mcap is always a whole, readable file,
+    and run.mcap and summary.json always come from the same run.
 
     Args:
         out_dir: the run's folder (created).
         command_line: recorded in the log's `run` metadata.
+
+    Raises:
+        OutputError: the folder is a file, or lies below one, or another run holds it.
     """
 
     def __init__(self, out_dir: str | Path, command_line: str = "") -> None:
@@ -52,11 +78,41 @@ class McapRecorder:
         self.recorder: Recorder | None = None
         self.mcap_path: Path | None = None
         self.summary_path: Path | None = None
+        self.error: str | None = None
+        self._lock_fd = -1
+        if str(out_dir) == "":
+            raise OutputError("'': expected a folder for the run's files, got an empty path")
+        try:
+            self.out.mkdir(parents=True, exist_ok=True)
+        except (FileExistsError, NotADirectoryError):
+            raise OutputError(
+                f"{self.out}: expected a folder for the run's files, but a file is in the way"
+            ) from None
+        if not self.out.is_dir():
+            raise OutputError(f"{self.out}: expected a folder for the run's files, got a file")
+        try:
+            self._lock_fd = os.open(self.out / ".lock", os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+        except OSError as exc:
+            raise OutputError(f"{self.out}: cannot write into this folder ({exc.strerror})") from None
+        try:
+            fcntl.flock(self._lock_fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._unlock()
+            raise OutputError(
+                f"{self.out}: another run is writing into this folder; choose another --out"
+            ) from None
+
+    def _unlock(self) -> None:
+        if self._lock_fd >= 0:
+            os.close(self._lock_fd)  # the lock goes with the descriptor (also when the process dies)
+            self._lock_fd = -1
+
+    def __del__(self) -> None:
+        self._unlock()
 
     def on_reset(self, sim: Simulation, tick: Tick) -> None:
         sc = sim.scenario
-        self.out.mkdir(parents=True, exist_ok=True)
-        self._tmp = self.out / ".run.mcap.partial"
+        self._tmp = _exclusive_temp(self.out, "run.mcap")
         run_meta = {
             "package_version": __version__,
             "mujoco_version": mujoco.__version__,
@@ -103,18 +159,37 @@ class McapRecorder:
     def on_close(self, sim: Simulation, result: SimResult) -> None:
         log = self.log
         if log is None:
+            self._unlock()
             return
-        s = result.summary
-        summary = s.to_dict()
-        level = "info" if s.status in ("reached_goal", "timeout") else "error"
-        assert sim.data is not None
-        log.event(float(sim.data.time), f"run ended: {s.status} ({s.reason})", level)
-        log.close(summary)
         self.log = None
-        self.mcap_path = self.out / "run.mcap"
-        os.replace(self._tmp, self.mcap_path)
-        self.summary_path = self.out / "summary.json"
-        write_summary(self.summary_path, summary)
+        summary = strict_json(result.summary.to_dict())
+        assert sim.data is not None
+        try:
+            level = "info" if summary["status"] in ("reached_goal", "timeout") else "error"
+            log.event(float(sim.data.time), f"run ended: {summary['status']} ({summary['reason']})", level)
+            log.close(summary)
+            self.mcap_path = self.out / "run.mcap"
+            os.replace(self._tmp, self.mcap_path)
+        except OSError as exc:
+            # the disk is full or a file size limit was hit: the log is lost, the summary says so
+            self._tmp.unlink(missing_ok=True)
+            stale = self.out / "run.mcap"
+            stale.unlink(missing_ok=True)  # it came from an earlier run: never pair it with this summary
+            self.mcap_path = None
+            self.error = f"{self._tmp}: the run's log could not be written ({exc.strerror or exc})"
+            summary["reason"] = f"{summary['reason']}; no log: {self.error}"
+        try:
+            self.summary_path = self.out / "summary.json"
+            write_summary(self.summary_path, summary)
+        except OSError as exc:
+            self.summary_path = None
+            raise OutputError(
+                f"{self.out / 'summary.json'}: could not be written ({exc.strerror or exc})"
+            ) from None
+        finally:
+            self._unlock()
+        if self.error:
+            raise WriteFailed(self.error)
 
 
 class ProgressBar:

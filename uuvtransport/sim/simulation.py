@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -50,6 +51,8 @@ if TYPE_CHECKING:
 __all__ = ["Simulation", "Tick", "LogEvent", "Observer", "Planner", "RUNNING", "SLACK_TENSION_N"]
 
 RUNNING = "running"
+# SIGINT, SIGTERM and SIGHUP end a run between ticks; a second one while it closes changes nothing
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 _BROKEN_LENGTH = 1e6  # m; a tendon limit that is never reached
 _RUNAWAY_SPEED = 50.0  # m/s; no body of this system moves near this unless the physics has blown up
 
@@ -128,6 +131,51 @@ class Planner(Protocol):
         ...
 
 
+def _first_nonfinite(meas: Measurement, ref: Reference, cmd: Command) -> str:
+    """The name of the first non-finite quantity of a tick ("" when all are finite).
+
+    The fast test sums what every other quantity flows into (NaN and ±inf survive a sum); every
+    array is scanned by name only when it fails.
+    """
+    quick = float(cmd.tau_bar.sum()) + float(ref.waypoint.sum()) + float(meas.hand_pos.sum())
+    if math.isfinite(quick + float(meas.payload_pos.sum()) + float(ref.d.sum())):
+        return ""
+    groups = (
+        ("state", (("hand_pos", meas.hand_pos), ("hand_vel", meas.hand_vel), ("eta", meas.eta),
+                   ("payload_pos", meas.payload_pos), ("payload_vel", meas.payload_vel))),
+        ("reference", (("waypoint", ref.waypoint), ("waypoint_vel", ref.waypoint_vel), ("d", ref.d),
+                       ("d_dot", ref.d_dot), ("shape", ref.shape))),
+        ("command", (("tau_bar", cmd.tau_bar),)),
+    )  # fmt: skip
+    for group, arrays in groups:
+        for name, a in arrays:
+            if not np.isfinite(a).all():
+                return f"{group} ({name})"
+    return "value overflow"
+
+
+class _WarningRouter:
+    """MuJoCo's warnings go to the stepping simulation's events, not to MUJOCO_LOG.TXT in the cwd."""
+
+    def __init__(self) -> None:
+        self.sink: _Events | None = None
+        self.installed = False
+
+    def install(self) -> None:
+        if not self.installed:
+            mujoco.set_mju_user_warning(self)
+            self.installed = True
+
+    def __call__(self, text: str) -> None:
+        if self.sink is not None:
+            self.sink.event(-1.0, f"MuJoCo warning: {text.strip()}", "warning")
+        else:
+            print(f"MuJoCo warning: {text.strip()}", file=sys.stderr)
+
+
+_WARNINGS = _WarningRouter()
+
+
 class _Events:
     """The per-tick event sink the metrics write into (`.event(t, text, level)`, as the log has)."""
 
@@ -137,8 +185,9 @@ class _Events:
     def event(self, t: float, text: str, level: str = "info") -> None:
         self.items.append(LogEvent(float(t), text, level))
 
-    def take(self) -> tuple[LogEvent, ...]:
-        out = tuple(self.items)
+    def take(self, t: float | None = None) -> tuple[LogEvent, ...]:
+        """The events so far (those without a time, such as MuJoCo's warnings, get `t`)."""
+        out = tuple(e if e.t >= 0 or t is None else dataclasses.replace(e, t=t) for e in self.items)
         self.items.clear()
         return out
 
@@ -198,6 +247,7 @@ class Simulation:
         self.scene = scene = build_scene(sc, init)
         self.model = model = scene.model
         self.data = data = mujoco.MjData(model)
+        _WARNINGS.install()
         mujoco.mj_resetDataKeyframe(model, data, model.key("start").id)
         mujoco.mj_forward(model, data)
         if self._tick is not None and self._own_planner:
@@ -229,6 +279,11 @@ class Simulation:
         self._sens_view = data.sensordata[sens[0] : sens[-1] + 1] if np.all(np.diff(sens) == 1) else None
         self._peak = np.zeros(N_VEHICLES)
         self._badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
+        # the warnings after which MuJoCo has reset the state (or it holds NaN): the run has diverged
+        self._fatal_warnings = [
+            int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+                             mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADCTRL)
+        ]  # fmt: skip
         self._goal = np.asarray(sc.planner.goal_m, dtype=float)
         self._goal_xyz = self._goal.tolist()
         self._trace = TraceBuffer(EDGES)
@@ -268,6 +323,7 @@ class Simulation:
         if tick.done:
             raise RuntimeError(f"the run has ended ({tick.status}); call reset() to start another")
         t0 = time.perf_counter()
+        _WARNINGS.sink = self._events
         try:
             if self._stop:
                 new = self._end(tick, "interrupted", f"{self._stop[0]} at t = {self.data.time:.3f} s")
@@ -286,6 +342,8 @@ class Simulation:
             )
             self._close()
             raise
+        finally:
+            _WARNINGS.sink = None
         self._wall += time.perf_counter() - t0  # the tick's whole cost, observers included
         if new.done:
             self._close()
@@ -302,7 +360,7 @@ class Simulation:
         if self._any_moving:
             centers = self.obstacles.centers(tick.t + self.dt)
             data.mocap_pos[self.scene.obstacle_mocap[self._moving]] = centers[self._moving]
-        warn0 = data.warning[self._badqacc].number
+        warn0 = sum(data.warning[w].number for w in self._fatal_warnings)
         peak = self._peak
         if self._sens_view is not None:
             # step by step so that tension peaks (snatch loads) between control ticks are seen
@@ -317,14 +375,16 @@ class Simulation:
         m.peaks[m.n_peaks] = peak
         m.n_peaks += 1
         self._trace.col("peak_tension")[self._trace.n - 1] = peak
-        # A bad acceleration makes MuJoCo reset the state silently; NaN or runaway speeds mean the same.
+        # A bad acceleration, position, velocity or control makes MuJoCo reset the state silently;
+        # NaN or runaway speeds mean the same.
         vmax = float(np.abs(data.qvel).max())
-        if data.warning[self._badqacc].number > warn0 or not math.isfinite(vmax) or vmax > _RUNAWAY_SPEED:
+        nwarn = sum(data.warning[w].number for w in self._fatal_warnings) - warn0
+        if nwarn or not math.isfinite(vmax) or vmax > _RUNAWAY_SPEED:
             return self._end(
                 tick,
                 "diverged",
                 f"numerical divergence in the tick from t = {tick.t:.3f} s (max |qvel| {vmax:.3g} m/s, "
-                f"{data.warning[self._badqacc].number - warn0} bad-acceleration warnings)",
+                f"{nwarn} MuJoCo warnings that reset the state)",
             )
         self._k += 1
         if self._k >= self.n_ticks:
@@ -349,7 +409,7 @@ class Simulation:
             status=status,
             reason=reason,
             done=True,
-            events=self._events.take(),
+            events=self._events.take(float(self.data.time)),
             log=False,
             tension=self.data.sensordata[self._sens].copy(),
             peak_tension=self._peak.copy(),
@@ -392,6 +452,14 @@ class Simulation:
             # a degraded or failed thruster: what is logged and applied is what it gives
             cmd = dataclasses.replace(cmd, tau_bar=cmd.tau_bar * self._gain[:, None])
         tension = data.sensordata[self._sens].copy()
+        bad = _first_nonfinite(meas, ref, cmd)
+        if bad:
+            ev.event(t, f"non-finite {bad} at t = {t:.3f} s", "error")
+            return Tick(
+                index=k, t=t, measurement=meas, reference=ref, command=cmd, tension=tension,
+                peak_tension=self._peak.copy(), status="diverged",
+                reason=f"non-finite {bad} at t = {t:.3f} s", done=True, events=ev.take(t), log=False,
+            )  # fmt: skip
         if k and _check_breaks(m, sc, t, self._peak, broken, ev):
             self._any_broken = True
         _update_metrics(m, meas, ref, cmd, tension, self.dt, ev)
@@ -418,7 +486,7 @@ class Simulation:
             status=status,
             reason=reason,
             done=status != RUNNING,
-            events=ev.take(),
+            events=ev.take(t),
             log=log,
         )
 
@@ -443,6 +511,11 @@ class Simulation:
         """End the run at the next tick as `interrupted` (safe from a signal handler: it only sets a flag)."""
         self._stop.append(reason)
 
+    @property
+    def stopped_by(self) -> str | None:
+        """The first stop request's reason (a signal's name such as "SIGTERM"), or None."""
+        return self._stop[0] if self._stop else None
+
     def run(self, seed: int | None = None, *, handle_signals: bool = True) -> SimResult:
         """Reset (if not yet reset) and step to the end; the result.
 
@@ -457,8 +530,10 @@ class Simulation:
         assert tick is not None
         restore: list[tuple[int, Any]] = []
         if handle_signals and threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
+            for sig in _STOP_SIGNALS:
                 restore.append((sig, signal.signal(sig, self._on_signal)))
+            # past a file size limit a write fails (and the run closes) instead of killing the process
+            restore.append((signal.SIGXFSZ, signal.signal(signal.SIGXFSZ, signal.SIG_IGN)))
         try:
             while not tick.done:
                 tick = self.step()
