@@ -1,12 +1,14 @@
-"""The README's comparison table: every paper scenario under every controller, from real runs.
+"""The comparison tables of docs/results.md: every paper scenario under every controller, from real runs.
 
-    python scripts/compare_controllers.py [--jobs 2] [--out runs/compare] [--readme README.md]
-    python scripts/compare_controllers.py --kinds paper --seeds 11 12 13 14   # spread over seeds
+    python scripts/compare_controllers.py [--jobs 2] [--out runs/compare] [--doc docs/results.md]
+    python scripts/compare_controllers.py --kinds paper --seeds 11 12 13 14 --out runs/seeds \
+        --doc docs/results.md   # spread over seeds
 
 Runs each of the four paper scenarios with `controller.kind` = paper, baseline, paper_no_nn and
 paper_no_adapt (each with its scenario's seed), writes every run's log and summary under --out,
-the table as JSON (--out/table.json) and Markdown (--out/table.md), and, with --readme, replaces
-the block between `<!-- compare:start -->` and `<!-- compare:end -->` in that file.
+the table as JSON (--out/table.json) and Markdown (--out/table.md), and, with --doc FILE, replaces
+the block between `<!-- compare:start -->` and `<!-- compare:end -->` in FILE (with --seeds, the
+`<!-- seeds:start -->` ... `<!-- seeds:end -->` block). --readme is the old name of --doc.
 """
 
 from __future__ import annotations
@@ -68,7 +70,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default="runs/compare")
-    ap.add_argument("--readme", default=None)
+    ap.add_argument(
+        "--doc",
+        "--readme",
+        dest="doc",
+        default=None,
+        metavar="FILE",
+        help="rewrite the marked table block in FILE (docs/results.md); --readme is the old name",
+    )
     ap.add_argument("--scenarios", nargs="*", default=SCENARIOS)
     ap.add_argument("--kinds", nargs="*", default=KINDS)
     ap.add_argument("--seeds", nargs="*", type=int, default=None, help="default: each scenario's own seed")
@@ -83,18 +92,16 @@ def main() -> None:
     md = table_markdown(rows)
     (out / "table.md").write_text(md + "\n")
     print(md)
-    if args.readme:
-        readme = Path(args.readme)
-        text = readme.read_text()
+    if args.doc:
+        doc = Path(args.doc)
+        text = doc.read_text()
         marker = "compare" if not args.seeds else "seeds"
         block = f"<!-- {marker}:start -->\n{md}\n<!-- {marker}:end -->"
         new, n = re.subn(rf"<!-- {marker}:start -->.*?<!-- {marker}:end -->", block, text, flags=re.S)
         if n != 1:
-            raise SystemExit(
-                f"{readme}: expected one <!-- {marker}:start --> ... <!-- {marker}:end --> block"
-            )
-        readme.write_text(new)
-        print(f"updated {readme}")
+            raise SystemExit(f"{doc}: expected one <!-- {marker}:start --> ... <!-- {marker}:end --> block")
+        doc.write_text(new)
+        print(f"updated {doc}")
 
 
 if __name__ == "__main__":
