@@ -35,7 +35,7 @@
         <geom contype="2" conaffinity="3" group="3" density="0"/>
       </default>
       <site group="4" size="0.02"/>
-      <!-- Limits: surge 40 N, pitch 15 N·m, yaw 10 N·m (see README, "The model"). -->
+      <!-- Limits: surge 40 N, pitch 15 N·m, yaw 10 N·m (see docs/model.md). -->
       <default class="surge">
         <general ctrlrange="-40 40" gear="1 0 0 0 0 0"/>
       </default>
