@@ -304,11 +304,12 @@ def test_sigterm_leaves_a_valid_log(tmp_path, signame):
         text=True,
     )
     deadline = time.time() + 60
-    while not (out / ".run.mcap.partial").exists() and time.time() < deadline:
+    while not list(out.glob(".run.mcap.*.partial")) and time.time() < deadline:
         time.sleep(0.1)
     time.sleep(1.5)
     p.send_signal(getattr(signal, signame))
     p.communicate(timeout=60)
+    assert p.returncode == {"SIGTERM": 143, "SIGINT": 130}[signame]  # a scheduler sees it did not finish
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "interrupted" and signame in s["reason"]
     msgs, meta, _ = _read(out / "run.mcap")

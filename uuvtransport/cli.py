@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import shlex
+import signal
 import sys
 from pathlib import Path
 from typing import Any, NoReturn
@@ -44,6 +45,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         progress=True,
         command_line=shlex.join(["uuvtransport", *sys.argv[1:]]),
     )
+    # the run's files are whole: a signal from now on (a second Ctrl-C) must not cut the exit short
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        _RESTORE.setdefault(sig, signal.signal(sig, signal.SIG_IGN))
     s = result.summary
     if args.video and observers[0].error:
         print(f"uuvtransport: warning: {observers[0].error}", file=sys.stderr)
@@ -77,6 +81,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 _SIGNAL_EXIT = {"SIGINT": 130, "SIGTERM": 143, "SIGHUP": 129}
+_RESTORE: dict[int, Any] = {}  # signal handlers a finished run set aside, given back unless exiting
 
 
 class _VideoObserver:
@@ -219,8 +224,26 @@ def _planner_obstacles(sc):  # noqa: ANN001, ANN202 - small adapter
     return [planner_obstacle(o) for o in sc.obstacles]
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the `uuvtransport` console script."""
+def script() -> None:
+    """The `uuvtransport` console script: `main` on sys.argv, then exit with its status.
+
+    Signals stay ignored after a run's files are written, up to the exit itself.
+    """
+    sys.exit(main(_exiting=True))
+
+
+def main(argv: list[str] | None = None, *, _exiting: bool = False) -> int:
+    """The command line on `argv` (default sys.argv[1:]); returns the exit status."""
+    try:
+        return _main(argv)
+    finally:
+        if not _exiting:
+            while _RESTORE:
+                sig, old = _RESTORE.popitem()
+                signal.signal(sig, old)
+
+
+def _main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["regression"]:
         # the suite has its own options (uuvtransport.regression.suite); hand them over whole
@@ -309,4 +332,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    script()
