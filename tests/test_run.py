@@ -114,6 +114,91 @@ def test_mcap_decodes_with_standard_readers(short_run):
     assert times == sorted(times) and times[0] == 0  # log time is simulation time, ns
 
 
+def _xyz(vs) -> list[list[float]]:
+    return [[v.x, v.y, v.z] for v in vs]
+
+
+def test_log_messages_decode_to_the_values_of_their_own_call(tmp_path):
+    """`RunLog` fills one template per layout in place: each message decodes (standard decoder) to the
+    values of its own call and nothing of an earlier one, across ticks that change every value (zeros
+    included), a controller without the optional fields after one with them (and one without Ŵ only),
+    and a change of edge set."""
+    from uuvtransport.io.log import RunLog
+
+    rng = np.random.default_rng(4)
+    frames = ["uuv_1", "uuv_2", "uuv_3", "uuv_4", "payload", "waypoint"]
+    path = tmp_path / "t.mcap"
+    calls: list[tuple[str, float, dict]] = []
+    with RunLog(path, {}, "", frames) as log:
+        for i in range(6):
+            t = 0.2 * i
+            zero = i == 3  # all-zero values: proto3 leaves them out
+            r = (lambda *shape: np.zeros(shape)) if zero else (lambda *shape: rng.normal(size=shape))
+            phi = None if i == 4 else r(4, 12)
+            w = None if phi is None or i == 5 else r(4)
+            edges = np.array([[0, 1], [1, 2], [0, 4]]) if i < 2 else np.array([[0, 1], [0, 4]])
+            tick = {
+                "tf": dict(pos=r(6, 3), quat=r(6, 4)),
+                "control": dict(
+                    tau_bar=r(4, 3), tau_hand=r(4, 3), phi_hat=phi, w_hat_norm=w,
+                    disturbance_estimate=None if phi is None else r(4, 3), disturbance_true=r(4, 3),
+                ),
+                "scene_cables": dict(tow=r(4, 3), hook=r(4, 3), rgba=np.abs(r(4, 4))),
+                "cables": dict(
+                    tension=np.abs(r(4)), length=r(4), taut=r(4) > 0, broken=r(4) > 1.0, rest_length=r(4)
+                ),
+                "state": dict(
+                    hand=r(4, 3), body=r(4, 3), payload=r(3), payload_velocity=r(3), waypoint=r(3),
+                    waypoint_velocity=r(3), hand_velocity=r(4, 3), pitch=r(4), heading=r(4), roll=r(4),
+                    payload_swing_deg=float(r(1)[0]), current=r(3),
+                ),
+                "formation": dict(
+                    edges=edges, desired=r(len(edges)), actual=r(len(edges)), scale=float(r(1)[0])
+                ),
+            }  # fmt: skip
+            for name, kw in tick.items():
+                getattr(log, name)(t, **kw)
+                calls.append((name, t, kw))
+    msgs, _, _ = _read(path)
+    assert len(msgs) == len(calls)
+    topic = {"tf": "/tf", "scene_cables": "/uuvtransport/scene"}
+    for (name, t, kw), (top, log_time, m) in zip(calls, msgs, strict=True):
+        assert top == topic.get(name, f"/uuvtransport/{name}") and log_time == round(t * 1e9)
+        if name == "tf":
+            assert [tr.child_frame_id for tr in m.transforms] == frames
+            assert [tr.timestamp.ToNanoseconds() for tr in m.transforms] == [log_time] * 6
+            assert [[tr.translation.x, tr.translation.y, tr.translation.z] for tr in m.transforms] == kw[
+                "pos"
+            ].tolist()
+            assert [[q.w, q.x, q.y, q.z] for q in (tr.rotation for tr in m.transforms)] == kw["quat"].tolist()
+        elif name == "scene_cables":
+            line = m.entities[0].lines[0]
+            assert m.entities[0].timestamp.ToNanoseconds() == log_time
+            ends = np.stack([kw["tow"], kw["hook"]], axis=1).reshape(8, 3)
+            assert _xyz(line.points) == ends.tolist()
+            assert [[c.r, c.g, c.b, c.a] for c in line.colors] == np.repeat(kw["rgba"], 2, axis=0).tolist()
+        elif name == "formation":
+            assert [[e.i, e.j] for e in m.edges] == kw["edges"].tolist()
+            assert list(m.desired) == kw["desired"].tolist() and list(m.actual) == kw["actual"].tolist()
+            assert list(m.error) == (kw["actual"] - kw["desired"]).tolist() and m.scale == kw["scale"]
+        else:
+            assert m.t == t
+            for field, want in kw.items():
+                got = getattr(m, field)
+                if want is None:  # left out
+                    assert len(got) == 0, (name, field)
+                elif field == "phi_hat":
+                    assert [list(v.values) for v in got] == want.tolist()
+                elif isinstance(want, float):
+                    assert got == want, (name, field)
+                elif want.ndim == 2:
+                    assert _xyz(got) == want.tolist(), (name, field)
+                elif hasattr(got, "x"):
+                    assert [got.x, got.y, got.z] == want.tolist(), (name, field)
+                else:
+                    assert list(got) == want.tolist(), (name, field)
+
+
 def test_same_seed_same_log(tmp_path):
     sc = load_scenario("single_lift")
     a = run(sc, tmp_path / "a", duration=2.0, progress=False)
@@ -487,55 +572,3 @@ def test_kernels_off_and_on_give_the_same_closed_loop(monkeypatch):
     ):
         assert on[key] == pytest.approx(off[key], rel=1e-6, abs=1e-9), key
     assert on["slack_events"] == off["slack_events"] and on["status"] == off["status"]
-
-
-def test_log_templates_write_the_bytes_of_built_messages(tmp_path):
-    """`RunLog`'s in-place templates against messages built from keyword arguments: the same bytes,
-    across ticks that change every value (zeros included), both controller layouts and a change of
-    the edge set."""
-    from mcap.reader import make_reader as reader
-
-    from uuvtransport.io.log import RunLog
-
-    rng = np.random.default_rng(4)
-    frames = ["uuv_1", "uuv_2", "uuv_3", "uuv_4", "payload", "waypoint"]
-    calls = []
-    for i in range(6):
-        zero = i == 3  # all-zero values: proto3 leaves them out, both ways
-        r = (lambda *shape: np.zeros(shape)) if zero else (lambda *shape: rng.normal(size=shape))
-        calls.append(("tf", (0.2 * i, r(6, 3), r(6, 4)), {}))
-        phi = None if i == 4 else r(4, 12)
-        calls.append(("control", (0.2 * i,), dict(
-            tau_bar=r(4, 3), tau_hand=r(4, 3), phi_hat=phi, w_hat_norm=None if phi is None else r(4),
-            disturbance_estimate=None if phi is None else r(4, 3), disturbance_true=r(4, 3),
-        )))  # fmt: skip
-        calls.append(("scene_cables", (0.2 * i,), dict(tow=r(4, 3), hook=r(4, 3), rgba=np.abs(r(4, 4)))))
-        calls.append(("cables", (0.2 * i,), dict(
-            tension=np.abs(r(4)), length=r(4), taut=r(4) > 0, broken=r(4) > 1.0, rest_length=r(4),
-        )))  # fmt: skip
-        centers = np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [0.2 * i, 0.0, 1.0]])  # one moving
-        calls.append(("obstacles", (0.2 * i,), dict(
-            names=["a", "b", "c"], center=centers, size=np.ones((3, 3)), exponents=np.ones((3, 3)),
-            velocity=np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]),
-        )))  # fmt: skip
-        calls.append(("state", (0.2 * i,), dict(
-            hand=r(4, 3), body=r(4, 3), payload=r(3), payload_velocity=r(3), waypoint=r(3),
-            waypoint_velocity=r(3), hand_velocity=r(4, 3), pitch=r(4), heading=r(4), roll=r(4),
-            payload_swing_deg=float(r(1)[0]), current=r(3),
-        )))  # fmt: skip
-        edges = np.array([[0, 1], [1, 2], [0, 4]]) if i < 2 else np.array([[0, 1], [0, 4]])
-        calls.append(("formation", (0.2 * i,), dict(
-            edges=edges, desired=r(len(edges)), actual=r(len(edges)), scale=float(r(1)[0]),
-        )))  # fmt: skip
-    out = []
-    for templates in (True, False):
-        path = tmp_path / f"{templates}.mcap"
-        log = RunLog(path, {}, "", frames)
-        log.templates = templates
-        for name, args, kw in calls:
-            getattr(log, name)(*args, **kw)
-        log.close()
-        with open(path, "rb") as f:
-            out.append([(c.topic, m.log_time, m.data) for _, c, m in reader(f).iter_messages()])
-    assert len(out[0]) == len(calls)
-    assert out[0] == out[1]

@@ -16,7 +16,7 @@ per cent of the loop; see benchmarks/bench_loop.py.
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
@@ -154,7 +154,7 @@ def _descriptor_set(fd: FileDescriptor) -> bytes:
 
 
 def _vecs(arr: np.ndarray) -> list[dict[str, float]]:
-    """(k, 3) array -> repeated Vector3 initialisers (constructor kwargs are ~4x faster than setters)."""
+    """(k, 3) array -> repeated Vector3 initialisers."""
     return [{"x": x, "y": y, "z": z} for x, y, z in arr.tolist()]
 
 
@@ -163,23 +163,38 @@ def _vec(arr: np.ndarray) -> dict[str, float]:
     return {"x": x, "y": y, "z": z}
 
 
+def _set_vec(v: Any, arr: np.ndarray) -> None:
+    v.x, v.y, v.z = arr.tolist()
+
+
 def _set_vecs(field: Any, arr: np.ndarray) -> None:
     """Write (k, 3) arr into the k Vector3 messages of a template's repeated field, in place."""
     for v, (x, y, z) in zip(field, arr.tolist(), strict=True):
         v.x, v.y, v.z = x, y, z
 
 
+def _split_ns(t: float) -> tuple[int, int]:
+    """t s -> (seconds, nanoseconds) of a google.protobuf.Timestamp."""
+    return divmod(int(round(t * 1e9)), 1_000_000_000)
+
+
 def _set_stamp(stamp: Any, t: float) -> None:
-    stamp.seconds, stamp.nanos = divmod(int(round(t * 1e9)), 1_000_000_000)
+    stamp.seconds, stamp.nanos = _split_ns(t)
 
 
 def _stamp(t: float) -> dict[str, int]:
-    sec, nsec = divmod(int(round(t * 1e9)), 1_000_000_000)
+    sec, nsec = _split_ns(t)
     return {"seconds": sec, "nanos": nsec}
 
 
 class RunLog:
     """Writes one run's MCAP. A context manager: closing writes the summary and index.
+
+    The per-tick messages are templates: each is built once per layout (how many vehicles, edges,
+    optional controller fields) with its sub-messages present, then filled in place and serialised
+    every log tick (measured ~40 % cheaper than building it from keyword arguments). Every field of
+    a template is written each tick, so a message holds its own call's values and nothing of an
+    earlier tick's (tests/test_run.py decodes them back).
 
     Args:
         path: the .mcap file to create.
@@ -210,15 +225,19 @@ class RunLog:
         self._frames = list(frames)
         self._closed = False
         self._obstacle_cache: dict[str, tuple[tuple[Any, ...], bytes]] = {}
-        # Messages whose layout is fixed for the run, filled in place each log tick and serialised:
-        # the same bytes as building them from keyword arguments (tested), ~40 % cheaper.
-        self._templates: dict[Any, Any] = {}
-        self.templates = True
+        self._templates: dict[tuple[Any, ...], Any] = {}  # (topic, layout...) -> the message to fill
 
     @property
     def counts(self) -> dict[str, int]:
         """Messages written per topic."""
         return dict(self._counts)
+
+    def _template(self, key: tuple[Any, ...], make: Callable[[], Any]) -> Any:
+        """The template for `key` (its topic and layout), made by `make()` the first time."""
+        tm = self._templates.get(key)
+        if tm is None:
+            tm = self._templates[key] = make()
+        return tm
 
     def _write(self, topic: str, t: float, msg: Any) -> None:
         self._write_bytes(topic, t, msg.SerializeToString())
@@ -230,29 +249,14 @@ class RunLog:
 
     def tf(self, t: float, pos: np.ndarray, quat: np.ndarray) -> None:
         """`/tf`: (k, 3) positions, m, and (k, 4) quaternions (w, x, y, z) of the frames, in order."""
-        if not self.templates:
-            stamp = _stamp(t)
-            msg = FrameTransforms(
-                transforms=[
-                    {
-                        "timestamp": stamp,
-                        "parent_frame_id": "world",
-                        "child_frame_id": name,
-                        "translation": {"x": p[0], "y": p[1], "z": p[2]},
-                        "rotation": {"w": q[0], "x": q[1], "y": q[2], "z": q[3]},
-                    }
-                    for name, p, q in zip(self._frames, pos.tolist(), quat.tolist(), strict=True)
-                ]
-            )
-            self._write("/tf", t, msg)
-            return
-        tm = self._templates.get("/tf")
-        if tm is None:
+
+        def make() -> tuple[Any, list[Any]]:
             msg = FrameTransforms(
                 transforms=[{"parent_frame_id": "world", "child_frame_id": n} for n in self._frames]  # type: ignore[misc]
             )
-            tm = self._templates["/tf"] = (msg, list(msg.transforms))
-        msg, items = tm
+            return msg, list(msg.transforms)
+
+        msg, items = self._template(("/tf",), make)
         for tr, (px, py, pz), (qw, qx, qy, qz) in zip(items, pos.tolist(), quat.tolist(), strict=True):
             _set_stamp(tr.timestamp, t)
             a, b = tr.translation, tr.rotation
@@ -278,75 +282,43 @@ class RunLog:
         current: np.ndarray,
     ) -> None:
         """`/uuvtransport/state`: positions m, velocities m/s, angles rad (swing in degrees)."""
-        if self.templates:
-            key = ("/uuvtransport/state", len(hand), len(body), len(hand_velocity))
-            m = self._templates.get(key)
-            if m is None:
-                m = self._templates[key] = MESSAGES["State"](
-                    hand=[{}] * len(hand), body=[{}] * len(body), hand_velocity=[{}] * len(hand_velocity),
-                    payload={}, payload_velocity={}, waypoint={}, waypoint_velocity={}, current={},
-                )  # fmt: skip
-            m.t = t
-            _set_vecs(m.hand, hand)
-            _set_vecs(m.body, body)
-            _set_vecs(m.hand_velocity, hand_velocity)
-            for v, a in (
-                (m.payload, payload),
-                (m.payload_velocity, payload_velocity),
-                (m.waypoint, waypoint),
-                (m.waypoint_velocity, waypoint_velocity),
-                (m.current, current),
-            ):
-                v.x, v.y, v.z = a.tolist()
-            m.pitch[:] = pitch.tolist()
-            m.heading[:] = heading.tolist()
-            m.roll[:] = roll.tolist()
-            m.payload_swing_deg = payload_swing_deg
-            self._write("/uuvtransport/state", t, m)
-            return
-        m = MESSAGES["State"](
-            t=t,
-            hand=_vecs(hand),
-            body=_vecs(body),
-            payload=_vec(payload),
-            payload_velocity=_vec(payload_velocity),
-            waypoint=_vec(waypoint),
-            waypoint_velocity=_vec(waypoint_velocity),
-            hand_velocity=_vecs(hand_velocity),
-            pitch=pitch.tolist(),
-            heading=heading.tolist(),
-            roll=roll.tolist(),
-            payload_swing_deg=payload_swing_deg,
-            current=_vec(current),
-        )
+        m = self._template(
+            ("/uuvtransport/state", len(hand), len(body), len(hand_velocity)),
+            lambda: MESSAGES["State"](
+                hand=[{}] * len(hand), body=[{}] * len(body), hand_velocity=[{}] * len(hand_velocity),
+                payload={}, payload_velocity={}, waypoint={}, waypoint_velocity={}, current={},
+            ),
+        )  # fmt: skip
+        m.t = t
+        _set_vecs(m.hand, hand)
+        _set_vecs(m.body, body)
+        _set_vec(m.payload, payload)
+        _set_vec(m.payload_velocity, payload_velocity)
+        _set_vec(m.waypoint, waypoint)
+        _set_vec(m.waypoint_velocity, waypoint_velocity)
+        _set_vecs(m.hand_velocity, hand_velocity)
+        m.pitch[:] = pitch.tolist()
+        m.heading[:] = heading.tolist()
+        m.roll[:] = roll.tolist()
+        m.payload_swing_deg = payload_swing_deg
+        _set_vec(m.current, current)
         self._write("/uuvtransport/state", t, m)
 
     def formation(
         self, t: float, *, edges: np.ndarray, desired: np.ndarray, actual: np.ndarray, scale: float
     ) -> None:
         """`/uuvtransport/formation`: per edge desired and actual length and error, m; the shape's scale."""
-        if self.templates:
-            pairs = edges.tolist()
-            tm = self._templates.get("/uuvtransport/formation")
-            if tm is None or tm[1] != pairs:  # the edge set changes only when a vehicle drops out
-                msg = MESSAGES["Formation"](edges=[{"i": i, "j": j} for i, j in pairs])
-                tm = self._templates["/uuvtransport/formation"] = (msg, pairs)
-            m = tm[0]
-            m.t = t
-            m.desired[:] = desired.tolist()
-            m.actual[:] = actual.tolist()
-            m.error[:] = (actual - desired).tolist()
-            m.scale = scale
-            self._write("/uuvtransport/formation", t, m)
-            return
-        m = MESSAGES["Formation"](
-            t=t,
-            edges=[{"i": i, "j": j} for i, j in edges.tolist()],
-            desired=desired.tolist(),
-            actual=actual.tolist(),
-            error=(actual - desired).tolist(),
-            scale=scale,
+        # the edge set is the layout: it changes only when a vehicle drops out
+        pairs = tuple(map(tuple, edges.tolist()))
+        m = self._template(
+            ("/uuvtransport/formation", pairs),
+            lambda: MESSAGES["Formation"](edges=[{"i": i, "j": j} for i, j in pairs]),
         )
+        m.t = t
+        m.desired[:] = desired.tolist()
+        m.actual[:] = actual.tolist()
+        m.error[:] = (actual - desired).tolist()
+        m.scale = scale
         self._write("/uuvtransport/formation", t, m)
 
     def cables(
@@ -360,26 +332,13 @@ class RunLog:
         rest_length: np.ndarray,
     ) -> None:
         """`/uuvtransport/cables`: tension N, length m, per cable."""
-        if self.templates:
-            m = self._templates.get("/uuvtransport/cables")
-            if m is None:
-                m = self._templates["/uuvtransport/cables"] = MESSAGES["Cables"]()
-            m.t = t
-            m.tension[:] = tension.tolist()
-            m.length[:] = length.tolist()
-            m.taut[:] = taut.tolist()
-            m.broken[:] = broken.tolist()
-            m.rest_length[:] = rest_length.tolist()
-            self._write("/uuvtransport/cables", t, m)
-            return
-        m = MESSAGES["Cables"](
-            t=t,
-            tension=tension.tolist(),
-            length=length.tolist(),
-            taut=taut.tolist(),
-            broken=broken.tolist(),
-            rest_length=rest_length.tolist(),
-        )
+        m = self._template(("/uuvtransport/cables",), MESSAGES["Cables"])
+        m.t = t
+        m.tension[:] = tension.tolist()
+        m.length[:] = length.tolist()
+        m.taut[:] = taut.tolist()
+        m.broken[:] = broken.tolist()
+        m.rest_length[:] = rest_length.tolist()
         self._write("/uuvtransport/cables", t, m)
 
     def control(
@@ -393,49 +352,32 @@ class RunLog:
         disturbance_estimate: np.ndarray | None,
         disturbance_true: np.ndarray | None,
     ) -> None:
-        """`/uuvtransport/control`: τ̄ (N, N·m, N·m) as x, y, z; hand forces N; ϕ̂ 12 per UUV."""
-        if not self.templates:
-            kw: dict[str, Any] = {"t": t, "tau_bar": _vecs(tau_bar), "tau_hand": _vecs(tau_hand)}
-            if phi_hat is not None:
-                kw["phi_hat"] = [{"values": row} for row in phi_hat.tolist()]
-            if w_hat_norm is not None:
-                kw["w_hat_norm"] = w_hat_norm.tolist()
-            if disturbance_estimate is not None:
-                kw["disturbance_estimate"] = _vecs(disturbance_estimate)
-            if disturbance_true is not None:
-                kw["disturbance_true"] = _vecs(disturbance_true)
-            self._write("/uuvtransport/control", t, MESSAGES["Control"](**kw))
-            return
+        """`/uuvtransport/control`: τ̄ (N, N·m, N·m) as x, y, z; hand forces N; ϕ̂ 12 per UUV.
+
+        A field given as None (a controller without ϕ̂, Ŵ or a disturbance estimate) is left out.
+        """
         vecs = {
             "tau_bar": tau_bar,
             "tau_hand": tau_hand,
             "disturbance_estimate": disturbance_estimate,
             "disturbance_true": disturbance_true,
         }
-        # one template per layout: which optional fields this controller gives, and how many rows
-        key = (
-            "/uuvtransport/control",
-            *(None if a is None else len(a) for a in vecs.values()),
-            None if phi_hat is None else phi_hat.shape,
-            w_hat_norm is None,
-        )
-        tm = self._templates.get(key)
-        if tm is None:
-            init: dict[str, Any] = {k: [{}] * len(a) for k, a in vecs.items() if a is not None}
-            if phi_hat is not None:
-                init["phi_hat"] = [{}] * len(phi_hat)
-            msg = MESSAGES["Control"](**init)
-            tm = self._templates[key] = (msg, list(msg.phi_hat))
-        msg, rows = tm
+        # the layout: how many rows each repeated message field has (0: left out)
+        rows = {k: 0 if a is None else len(a) for k, a in (*vecs.items(), ("phi_hat", phi_hat))}
+
+        def make() -> tuple[Any, list[Any]]:
+            msg = MESSAGES["Control"](**{k: [{}] * n for k, n in rows.items() if n})
+            return msg, list(msg.phi_hat)
+
+        msg, phi_rows = self._template(("/uuvtransport/control", *rows.values()), make)
         msg.t = t
         for k, a in vecs.items():
             if a is not None:
                 _set_vecs(getattr(msg, k), a)
         if phi_hat is not None:
-            for row, vals in zip(rows, phi_hat.tolist(), strict=True):
+            for row, vals in zip(phi_rows, phi_hat.tolist(), strict=True):
                 row.values[:] = vals
-        if w_hat_norm is not None:
-            msg.w_hat_norm[:] = w_hat_norm.tolist()
+        msg.w_hat_norm[:] = [] if w_hat_norm is None else w_hat_norm.tolist()
         self._write("/uuvtransport/control", t, msg)
 
     def obstacles(
@@ -515,25 +457,16 @@ class RunLog:
         """`/uuvtransport/scene`: the four cables as line segments, (4, 3) ends in m and (4, 4) colours."""
         pts = np.empty((2 * len(tow), 3))
         pts[0::2], pts[1::2] = tow, hook
-        if not self.templates:
-            colors = [dict(zip("rgba", c, strict=True)) for c in np.repeat(rgba, 2, axis=0).tolist()]
-            entity = {
-                "timestamp": _stamp(t), "frame_id": "world", "id": "cables", "frame_locked": False,
-                "lines": [{"type": LinePrimitive.Type.LINE_LIST, "pose": {"orientation": {"w": 1.0}},
-                           "thickness": 0.02, "points": _vecs(pts), "colors": colors}],
-            }  # fmt: skip
-            self._write("/uuvtransport/scene", t, SceneUpdate(entities=[entity]))
-            return
-        key = ("/uuvtransport/scene", len(pts))
-        tm = self._templates.get(key)
-        if tm is None:
+
+        def make() -> tuple[Any, Any, Any]:
             msg = SceneUpdate(entities=[{  # type: ignore[list-item]  # protobuf takes dict initialisers
                 "frame_id": "world", "id": "cables", "frame_locked": False,
                 "lines": [{"type": LinePrimitive.Type.LINE_LIST, "pose": {"orientation": {"w": 1.0}},
                            "thickness": 0.02, "points": [{}] * len(pts), "colors": [{}] * len(pts)}],
             }])  # fmt: skip
-            tm = self._templates[key] = (msg, msg.entities[0], msg.entities[0].lines[0])
-        msg, entity, line = tm
+            return msg, msg.entities[0], msg.entities[0].lines[0]
+
+        msg, entity, line = self._template(("/uuvtransport/scene", len(pts)), make)
         _set_stamp(entity.timestamp, t)
         _set_vecs(line.points, pts)
         for c, (r, g, b, a) in zip(line.colors, np.repeat(rgba, 2, axis=0).tolist(), strict=True):
