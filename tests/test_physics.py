@@ -11,7 +11,7 @@ import pytest
 
 from uuvtransport.config.schema import load_scenario, parse_scenario
 from uuvtransport.model import names
-from uuvtransport.model.scene import GRAVITY, build_scene, build_spec, yaw_pitch_quat
+from uuvtransport.model.scene import build_scene, build_spec, yaw_pitch_quat
 from uuvtransport.paths import resource_path
 from uuvtransport.sim.build import initial_state
 
@@ -222,6 +222,23 @@ def test_buoyancy_budget_of_the_shipped_scenarios_balances():
         assert 4 * sc.vehicle.net_buoyancy_n == pytest.approx(sc.payload.net_weight_n), name
 
 
-def test_gravity_constant_matches_model():
-    _, scene, _ = _scene()
-    assert scene.model.opt.gravity[2] == -GRAVITY
+def test_a_body_without_buoyancy_falls_at_g():
+    """With every gravcomp zeroed and the water's drag off, each free body falls from rest at 9.81 m/s²
+    (the g that the buoyancy budget's gravcomp is computed with) and does not drift sideways."""
+    _, scene, data = _scene()
+    m = scene.model
+    _slacken(scene)
+    m.body_gravcomp[:] = 0.0
+    m.opt.density, m.opt.viscosity = 0.0, 0.0
+    m.opt.wind[:] = 0.0
+    data.qvel[:] = 0
+    mujoco.mj_forward(m, data)
+    dofs = [scene.vehicle_dof[i] for i in range(4)] + [scene.payload_dof]
+    z0 = data.qpos[[m.jnt_qposadr[m.dof_jntid[d]] + 2 for d in dofs]].copy()
+    n = 50
+    mujoco.mj_step(m, data, nstep=n)
+    t = n * m.opt.timestep
+    for d in dofs:
+        np.testing.assert_allclose(data.qvel[d : d + 3], [0.0, 0.0, -9.81 * t], rtol=1e-9, atol=1e-12)
+    fall = z0 - data.qpos[[m.jnt_qposadr[m.dof_jntid[d]] + 2 for d in dofs]]
+    np.testing.assert_allclose(fall, 0.5 * 9.81 * t**2, rtol=0.05)  # ½ g t², to the integrator's step
