@@ -22,7 +22,6 @@ from typing import Any
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from uuvtransport.cli import main
 from uuvtransport.config import schema as config
 
 Vec3 = tuple[float, float, float]
@@ -342,17 +341,15 @@ BROKEN = st.one_of(
 )
 
 
-def _check_refusal(capsys, argv: list[str], path: Path, key: str | None) -> None:
-    code = main(argv)
-    cap = capsys.readouterr()
-    lines = cap.err.strip("\n").splitlines()
-    assert code == 2, (argv, cap.err, cap.out)
-    assert len(lines) == 1, cap.err
-    assert "Traceback" not in cap.err
-    assert str(path) in lines[0], lines[0]
+def _check_refusal(cli, argv: list[str], path: Path, key: str | None) -> None:
+    p = cli(*argv)
+    assert p.code == 2, (argv, p.err, p.out)
+    assert len(p.err_lines) == 1, p.err
+    assert "Traceback" not in p.err
+    assert str(path) in p.err_lines[0], p.err_lines[0]
     if key is not None:
-        assert f": {key}" in lines[0], (key, lines[0])
-    assert cap.out == ""
+        assert f": {key}" in p.err_lines[0], (key, p.err_lines[0])
+    assert p.out == ""
 
 
 @settings(
@@ -362,14 +359,14 @@ def _check_refusal(capsys, argv: list[str], path: Path, key: str | None) -> None
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
 @given(BROKEN)
-def test_broken_scenario_is_refused_with_one_line(capsys, broken):
+def test_broken_scenario_is_refused_with_one_line(cli, broken):
     content, key = broken
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "broken.toml"
         path.write_bytes(content if isinstance(content, bytes) else content.encode())
-        _check_refusal(capsys, ["check", str(path)], path, key)
+        _check_refusal(cli, ["check", str(path)], path, key)
         out = Path(tmp) / "out"
-        _check_refusal(capsys, ["run", str(path), "--out", str(out)], path, key)
+        _check_refusal(cli, ["run", str(path), "--out", str(out)], path, key)
         assert not out.exists()  # no half-written output
         assert sorted(p.name for p in Path(tmp).iterdir()) == ["broken.toml"]
 

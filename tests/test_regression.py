@@ -26,7 +26,6 @@ from uuvtransport.regression.suite import (
     compare,
     format_table,
     list_cases,
-    main,
     run_case,
     run_suite,
 )
@@ -168,20 +167,21 @@ def test_update_bounds_regenerates_and_keeps_settings(tmp_path):
     assert all(new["metrics"][k]["bound"] != 0.0 for k in new["metrics"] if k.startswith("peak"))
 
 
-def test_command_line_prints_the_table_and_writes_json(tmp_path, capsys):
+def test_command_line_prints_the_table_and_writes_json(tmp_path, cli):
     out = tmp_path / "r.json"
-    assert main(["--json", str(out), "--out", str(tmp_path / "runs"), "-j", "1", "snatch_single"]) == 0
-    text = capsys.readouterr().out
+    p = cli("regression", "--json", out, "--out", tmp_path / "runs", "-j", "1", "snatch_single")
+    assert p.code == 0, p.err
+    text = p.out
     assert "snatch_single" in text and "all within bounds" in text and "measured" in text
     rows = json.loads(out.read_text())["cases"][0]["rows"]
     assert {r["metric"] for r in rows} >= {"status", "peak_tension_n", "recovery_time_s.1_cable_snatch"}
     assert (tmp_path / "runs" / "snatch_single" / "run.mcap").is_file()
 
 
-def test_command_line_refuses_an_unknown_case(capsys, tmp_path):
-    assert main(["--json", str(tmp_path / "r.json"), "no_such_case"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "no_such_case" in err[0]
+def test_command_line_refuses_an_unknown_case(cli, tmp_path):
+    p = cli("regression", "--json", tmp_path / "r.json", "no_such_case")
+    assert p.code == 2
+    assert len(p.err_lines) == 1 and "no_such_case" in p.err_lines[0]
     assert not (tmp_path / "r.json").exists()
 
 

@@ -18,16 +18,13 @@ DURATION_S = 4.0
 
 
 @pytest.fixture(scope="module")
-def mcap(tmp_path_factory) -> Path:
-    from uuvtransport.config.schema import load_scenario
-    from uuvtransport.sim.loop import run
-
-    # the paper's law, so that the ϕ̂, ‖Ŵ‖ and disturbance panels have data
-    sc = load_scenario("single_lift")
-    sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, kind="paper"))
-    out = tmp_path_factory.mktemp("replay_run")
-    run(sc, out, duration=DURATION_S, progress=False)
-    return out / "run.mcap"
+def mcap(single_lift, short_run) -> Path:
+    # the paper's law, so that the ϕ̂, ‖Ŵ‖ and disturbance panels have data (single_lift's own: the run
+    # is shared with tests/test_run.py)
+    sc = dataclasses.replace(
+        single_lift, controller=dataclasses.replace(single_lift.controller, kind="paper")
+    )
+    return short_run(sc, duration=DURATION_S).mcap
 
 
 @pytest.fixture(scope="module")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -15,7 +16,6 @@ import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from uuvtransport.cli import main
 from uuvtransport.config.schema import Sim, load_scenario, parse_scenario
 from uuvtransport.io.log import read_run
 from uuvtransport.sim.loop import STATUSES, run
@@ -48,14 +48,6 @@ SUMMARY_KEYS = {
 }
 
 
-@pytest.fixture(scope="module")
-def short_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("run")
-    sc = load_scenario("single_lift")
-    result = run(sc, out, duration=4.0, progress=False, command_line="test")
-    return sc, result, out
-
-
 def _read(path: Path):
     with open(path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
@@ -66,7 +58,8 @@ def _read(path: Path):
 
 
 def test_run_writes_summary_with_contract_fields(short_run):
-    sc, result, out = short_run
+    r = short_run("single_lift", duration=4.0)
+    sc, result, out = r.scenario, r.result, r.out
     s = json.loads((out / "summary.json").read_text())
     assert SUMMARY_KEYS <= s.keys()
     assert s["status"] in STATUSES
@@ -77,7 +70,8 @@ def test_run_writes_summary_with_contract_fields(short_run):
 
 
 def test_mcap_decodes_with_standard_readers(short_run):
-    sc, _, out = short_run
+    r = short_run("single_lift", duration=4.0)
+    sc, out = r.scenario, r.out
     msgs, meta, summary = _read(out / "run.mcap")
     topics = {t for t, _, _ in msgs}
     assert topics == CONTRACT_TOPICS
@@ -199,16 +193,16 @@ def test_log_messages_decode_to_the_values_of_their_own_call(tmp_path):
                     assert list(got) == want.tolist(), (name, field)
 
 
-def test_same_seed_same_log(tmp_path):
-    sc = load_scenario("single_lift")
-    a = run(sc, tmp_path / "a", duration=2.0, progress=False)
-    b = run(sc, tmp_path / "b", duration=2.0, progress=False)
-    ma, _, _ = _read(a.mcap_path)
+def test_same_seed_same_log(tmp_path, short_run):
+    a = short_run("single_lift", duration=2.0)  # shared: made in another folder, perhaps by another test
+    sc = a.scenario
+    b = run(sc, tmp_path / "b", duration=2.0, progress=False, seed=a.seed)
+    ma, _, _ = _read(a.mcap)
     mb, _, _ = _read(b.mcap_path)
     assert [(t, lt, p.SerializeToString()) for t, lt, p in ma] == [
         (t, lt, p.SerializeToString()) for t, lt, p in mb
     ]
-    c = run(sc, tmp_path / "c", duration=2.0, progress=False, seed=sc.seed + 1)
+    c = run(sc, tmp_path / "c", duration=2.0, progress=False, seed=a.seed + 1)
     mc, _, _ = _read(c.mcap_path)
     assert [p.SerializeToString() for t, _, p in ma if t == "/tf"] != [
         p.SerializeToString() for t, _, p in mc if t == "/tf"
@@ -269,18 +263,6 @@ def test_interrupt_leaves_a_valid_log(tmp_path):
     assert max(lt for _, lt, _ in msgs) >= 1.4e9
 
 
-def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    env = dict(os.environ, PYTHONWARNINGS="ignore")
-    return subprocess.run(
-        [sys.executable, "-m", "uuvtransport.cli", *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=300,
-    )
-
-
 @pytest.mark.parametrize(
     ("content", "key"),
     [
@@ -298,53 +280,81 @@ def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
         ("unknown = 1", "unknown"),
     ],
 )
-def test_bad_scenario_is_refused_cleanly(tmp_path, content, key):
+def test_bad_scenario_is_refused_cleanly(tmp_path, cli, content, key):
     bad = tmp_path / "bad.toml"
     bad.write_text(content)
     out = tmp_path / "out"
     for cmd in (
-        ["check", str(bad)],
-        ["run", str(bad), "--out", str(out)],
-        ["export-model", str(bad), "-o", str(out / "x.xml")],
+        ["check", bad],
+        ["run", bad, "--out", out],
+        ["export-model", bad, "-o", out / "x.xml"],
     ):
-        p = _cli(*cmd, cwd=tmp_path)
-        assert p.returncode == 2, p.stderr
-        lines = p.stderr.strip().splitlines()
-        assert len(lines) == 1, p.stderr
-        assert str(bad) in lines[0] and key in lines[0]
-        assert "Traceback" not in p.stderr
+        p = cli(*cmd, cwd=tmp_path)
+        assert p.code == 2, p.err
+        assert len(p.err_lines) == 1, p.err
+        assert str(bad) in p.err_lines[0] and key in p.err_lines[0]
+        assert "Traceback" not in p.err and p.out == ""
     assert not out.exists()
 
 
-def test_missing_file_and_bad_arguments(tmp_path):
-    p = _cli("run", str(tmp_path / "nope.toml"), cwd=tmp_path)
-    assert p.returncode == 2 and "nope.toml" in p.stderr and len(p.stderr.strip().splitlines()) == 1
-    p = _cli("run", "--duration", "-3", cwd=tmp_path)
-    assert p.returncode == 2 and "--duration" in p.stderr
-    p = _cli("frobnicate", cwd=tmp_path)
-    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1
+def test_missing_file_and_bad_arguments(tmp_path, cli):
+    p = cli("run", tmp_path / "nope.toml", cwd=tmp_path)
+    assert p.code == 2 and "nope.toml" in p.err and len(p.err_lines) == 1
+    p = cli("run", "--duration", "-3", cwd=tmp_path)
+    assert p.code == 2 and "--duration" in p.err and len(p.err_lines) == 1
+    p = cli("frobnicate", cwd=tmp_path)
+    assert p.code == 2 and len(p.err_lines) == 1 and p.err_lines[0].startswith("uuvtransport: error: ")
     assert not (tmp_path / "runs").exists()
 
 
-def test_bad_input_keeps_earlier_outputs(tmp_path):
+def test_console_script_exit_status_and_one_line_error(tmp_path):
+    """The one spawned command line (the rest call `main` in-process): `python -m uuvtransport.cli`,
+    from a folder outside the repository, checks a shipped scenario and refuses a broken file with
+    exit status 2 and one line on stderr."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[cable]\nlength_m = -1.0")
+    p = subprocess.run(
+        [sys.executable, "-m", "uuvtransport.cli", "check", "single_lift", str(bad)],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env=dict(os.environ, PYTHONWARNINGS="ignore"),
+        timeout=300,
+    )
+    assert p.returncode == 2, p.stderr
+    assert p.stdout.startswith("single_lift: ok")
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("uuvtransport: error: ") and "Traceback" not in p.stderr
+    assert str(bad) in lines[0] and "cable.length_m" in lines[0]
+
+
+def test_bad_input_keeps_earlier_outputs(tmp_path, cli):
     out = tmp_path / "out"
-    assert main(["run", "single_lift", "--out", str(out), "--duration", "0.5"]) == 0
+    assert cli("run", "single_lift", "--out", out, "--duration", "0.5").code == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     bad = tmp_path / "bad.toml"
     bad.write_text("seed = -1")
-    assert main(["run", str(bad), "--out", str(out)]) == 2
+    assert cli("run", bad, "--out", out).code == 2
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
 
-def test_cli_run_check_and_export_from_any_folder(tmp_path):
-    p = _cli("run", "--out", "o", "--duration", "1", cwd=tmp_path)
-    assert p.returncode == 0, p.stderr
+def test_cli_run_check_and_export_from_any_folder(tmp_path, cli):
+    p = cli("run", "--out", "o", "--duration", "1", cwd=tmp_path)
+    assert p.code == 0, p.err
     assert (tmp_path / "o" / "run.mcap").exists() and (tmp_path / "o" / "summary.json").exists()
-    assert "status" in p.stdout
-    p = _cli("check", "single_lift", "double_lift", "dense_disturbance", "dynamic_obstacles", cwd=tmp_path)
-    assert p.returncode == 0, p.stderr
-    p = _cli("export-model", "dense_disturbance", "-o", "scene.xml", cwd=tmp_path)
-    assert p.returncode == 0, p.stderr
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    rows = dict(re.split(r"\s{2,}", ln.strip(), maxsplit=1) for ln in p.out.splitlines())
+    assert rows["status"] == s["status"] and rows["sim time"] == f"{s['sim_time_s']:.1f} s"
+    assert read_run(tmp_path / "o" / "run.mcap").metadata["run"]["command_line"] == (
+        "uuvtransport run --out o --duration 1"
+    )
+    p = cli("check", "single_lift", "double_lift", "dense_disturbance", "dynamic_obstacles", cwd=tmp_path)
+    assert p.code == 0, p.err
+    assert [ln.split(":")[0] for ln in p.out.splitlines()] == [
+        "single_lift", "double_lift", "dense_disturbance", "dynamic_obstacles"
+    ]  # fmt: skip
+    p = cli("export-model", "dense_disturbance", "-o", "scene.xml", cwd=tmp_path)
+    assert p.code == 0, p.err
     model = mujoco.MjModel.from_xml_path(str(tmp_path / "scene.xml"))
     assert model.ntendon == 4 and model.ngravcomp >= 5 and model.nkey == 1
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -360,7 +370,7 @@ def test_rerun_checker_reports_every_topic_ok(short_run):
     exe = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
     if not Path(exe).exists():
         pytest.skip("the rerun CLI (rerun-sdk) is not installed")
-    _, _, out = short_run
+    out = short_run("single_lift", duration=4.0).out
     p = subprocess.run(
         [exe, "mcap", "check", "--full", str(out / "run.mcap")], capture_output=True, text=True, timeout=120
     )
@@ -372,8 +382,9 @@ def test_rerun_checker_reports_every_topic_ok(short_run):
     assert all(r[0] == "ok" for r in rows), p.stdout
 
 
-@pytest.mark.parametrize("signame", ["SIGTERM", "SIGINT"])
-def test_sigterm_leaves_a_valid_log(tmp_path, signame):
+def test_sigterm_and_sigint_leave_a_valid_log(tmp_path):
+    """A signal to the command line's process ends the run as interrupted, with a readable log. The two
+    signals go to two processes running side by side (each process takes a second to start)."""
     import signal
     import time
 
@@ -381,24 +392,36 @@ def test_sigterm_leaves_a_valid_log(tmp_path, signame):
     # within 2 s of wall time, before the signal)
     far = tmp_path / "far.toml"
     far.write_text("duration_s = 3600.0\n[planner]\nstart_m = [0.0, 0.0, 0.0]\ngoal_m = [2000.0, 0.0, 0.0]\n")
-    out = tmp_path / "out"
-    p = subprocess.Popen(
-        [sys.executable, "-m", "uuvtransport.cli", "run", str(far), "--out", str(out)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    deadline = time.time() + 60
-    while not (out / ".run.mcap.partial").exists() and time.time() < deadline:
-        time.sleep(0.1)
-    time.sleep(1.5)
-    p.send_signal(getattr(signal, signame))
-    p.communicate(timeout=60)
-    s = json.loads((out / "summary.json").read_text())
-    assert s["status"] == "interrupted" and signame in s["reason"]
-    msgs, meta, _ = _read(out / "run.mcap")
-    assert json.loads(meta["summary"]["json"])["status"] == "interrupted"
-    assert max(lt for _, lt, _ in msgs) > 0
+    procs = {
+        name: subprocess.Popen(
+            [sys.executable, "-m", "uuvtransport.cli", "run", str(far), "--out", str(tmp_path / name)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for name in ("SIGTERM", "SIGINT")
+    }
+    try:
+        for name in procs:
+            deadline = time.time() + 60
+            while not (tmp_path / name / ".run.mcap.partial").exists() and time.time() < deadline:
+                time.sleep(0.1)
+        time.sleep(1.5)
+        for name, p in procs.items():
+            p.send_signal(getattr(signal, name))
+        for p in procs.values():
+            p.communicate(timeout=60)
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.kill()
+    for name in procs:
+        out = tmp_path / name
+        s = json.loads((out / "summary.json").read_text())
+        assert s["status"] == "interrupted" and name in s["reason"], name
+        msgs, meta, _ = _read(out / "run.mcap")
+        assert json.loads(meta["summary"]["json"])["status"] == "interrupted"
+        assert max(lt for _, lt, _ in msgs) > 0
 
 
 def test_exception_in_the_loop_closes_the_log(tmp_path):

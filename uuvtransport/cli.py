@@ -40,7 +40,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         seed=args.seed,
         duration=args.duration,
         progress=True,
-        command_line=shlex.join(["uuvtransport", *sys.argv[1:]]),
+        command_line=shlex.join(["uuvtransport", *args.argv]),
     )
     s = result.summary
     rows = [
@@ -225,6 +225,7 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=_cmd_plan)
 
     args = parser.parse_args(argv)
+    args.argv = argv  # the run records its own command line, called in-process or not
     try:
         if hasattr(args, "mcap"):
             _log_path(args.mcap)
