@@ -8,6 +8,7 @@ where each number came from.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import shutil
@@ -52,9 +53,15 @@ def _explain(result) -> str:
 # ------------------------------------------------------------------------------ the cases themselves
 
 
+@pytest.fixture(scope="module")
+def case_result():
+    """`case_result(name)`: the case run once in this process (`run_case`), shared by the tests below."""
+    return functools.cache(run_case)
+
+
 @pytest.mark.parametrize("case", FAST)
-def test_fast_case_within_bounds(case):
-    result = run_case(case)
+def test_fast_case_within_bounds(case, case_result):
+    result = case_result(case)
     assert result.passed, f"{case} is outside its bounds:\n{_explain(result)}"
 
 
@@ -245,11 +252,12 @@ def test_same_seed_gives_identical_summary_and_log(tmp_path):
     assert len(ra.t) == math.ceil(sc.duration_s * sc.sim.log_rate_hz - 1e-9)
 
 
-def test_results_do_not_depend_on_the_process_pool():
+def test_results_do_not_depend_on_the_process_pool(case_result):
     names = ["snatch_double", "cable_break_overload"]
+    assert set(names) <= set(FAST)  # run in this process by test_fast_case_within_bounds too
     pooled = run_suite(names, jobs=2)
-    alone = run_suite(names, jobs=1)
-    for p, q in zip(pooled.cases, alone.cases, strict=True):
+    alone = [case_result(n) for n in names]
+    for p, q in zip(pooled.cases, alone, strict=True):
         assert p.case == q.case
         assert [(r.metric, r.measured) for r in p.rows] == [(r.metric, r.measured) for r in q.rows]
         assert _without_wall(p.summary) == _without_wall(q.summary)
