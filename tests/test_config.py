@@ -129,7 +129,6 @@ def test_every_field_is_documented_with_a_unit():
 
     walk(Scenario)
     assert {"Sim.timestep_s", "Obstacle.center_m", "Event.time_s", "Controller.k_a"} <= set(seen)
-    walk(Scenario)
     text = reference_markdown()
     for section in (
         "[sim]",
