@@ -8,6 +8,7 @@ where each number came from.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import shutil
@@ -26,7 +27,6 @@ from uuvtransport.regression.suite import (
     compare,
     format_table,
     list_cases,
-    main,
     run_case,
     run_suite,
 )
@@ -53,9 +53,15 @@ def _explain(result) -> str:
 # ------------------------------------------------------------------------------ the cases themselves
 
 
+@pytest.fixture(scope="module")
+def case_result():
+    """`case_result(name)`: the case run once in this process (`run_case`), shared by the tests below."""
+    return functools.cache(run_case)
+
+
 @pytest.mark.parametrize("case", FAST)
-def test_fast_case_within_bounds(case):
-    result = run_case(case)
+def test_fast_case_within_bounds(case, case_result):
+    result = case_result(case)
     assert result.passed, f"{case} is outside its bounds:\n{_explain(result)}"
 
 
@@ -168,20 +174,21 @@ def test_update_bounds_regenerates_and_keeps_settings(tmp_path):
     assert all(new["metrics"][k]["bound"] != 0.0 for k in new["metrics"] if k.startswith("peak"))
 
 
-def test_command_line_prints_the_table_and_writes_json(tmp_path, capsys):
+def test_command_line_prints_the_table_and_writes_json(tmp_path, cli):
     out = tmp_path / "r.json"
-    assert main(["--json", str(out), "--out", str(tmp_path / "runs"), "-j", "1", "snatch_single"]) == 0
-    text = capsys.readouterr().out
+    p = cli("regression", "--json", out, "--out", tmp_path / "runs", "-j", "1", "snatch_single")
+    assert p.code == 0, p.err
+    text = p.out
     assert "snatch_single" in text and "all within bounds" in text and "measured" in text
     rows = json.loads(out.read_text())["cases"][0]["rows"]
     assert {r["metric"] for r in rows} >= {"status", "peak_tension_n", "recovery_time_s.1_cable_snatch"}
     assert (tmp_path / "runs" / "snatch_single" / "run.mcap").is_file()
 
 
-def test_command_line_refuses_an_unknown_case(capsys, tmp_path):
-    assert main(["--json", str(tmp_path / "r.json"), "no_such_case"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "no_such_case" in err[0]
+def test_command_line_refuses_an_unknown_case(cli, tmp_path):
+    p = cli("regression", "--json", tmp_path / "r.json", "no_such_case")
+    assert p.code == 2
+    assert len(p.err_lines) == 1 and "no_such_case" in p.err_lines[0]
     assert not (tmp_path / "r.json").exists()
 
 
@@ -245,11 +252,12 @@ def test_same_seed_gives_identical_summary_and_log(tmp_path):
     assert len(ra.t) == math.ceil(sc.duration_s * sc.sim.log_rate_hz - 1e-9)
 
 
-def test_results_do_not_depend_on_the_process_pool():
+def test_results_do_not_depend_on_the_process_pool(case_result):
     names = ["snatch_double", "cable_break_overload"]
+    assert set(names) <= set(FAST)  # run in this process by test_fast_case_within_bounds too
     pooled = run_suite(names, jobs=2)
-    alone = run_suite(names, jobs=1)
-    for p, q in zip(pooled.cases, alone.cases, strict=True):
+    alone = [case_result(n) for n in names]
+    for p, q in zip(pooled.cases, alone, strict=True):
         assert p.case == q.case
         assert [(r.metric, r.measured) for r in p.rows] == [(r.metric, r.measured) for r in q.rows]
         assert _without_wall(p.summary) == _without_wall(q.summary)

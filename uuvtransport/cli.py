@@ -43,7 +43,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         seed=args.seed,
         duration=args.duration,
         progress=True,
-        command_line=shlex.join(["uuvtransport", *sys.argv[1:]]),
+        command_line=shlex.join(["uuvtransport", *args.argv]),
     )
     # the run's files are whole: a signal from now on (a second Ctrl-C) must not cut the exit short
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
@@ -301,6 +301,7 @@ def _main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=_cmd_plan)
 
     args = parser.parse_args(argv)
+    args.argv = argv  # the run records its own command line, called in-process or not
     try:
         if hasattr(args, "mcap"):
             _log_path(args.mcap)

@@ -64,16 +64,16 @@ def run(
     """
     if duration is not None:
         sc = override(sc, {"duration_s": float(duration)})
-    obs: list[Observer] = []
+    # the parts first: a scenario the planner refuses writes nothing
+    sim = Simulation(sc, controller=controller, planner=planner)
     recorder = McapRecorder(out_dir, command_line) if out_dir is not None else None
     if recorder is not None:
-        obs.append(recorder)
+        sim.observers.append(recorder)
     if progress:
-        obs.append(ProgressBar())
+        sim.observers.append(ProgressBar())
     if on_tick is not None:
-        obs.append(TickCallback(on_tick))
-    obs.extend(observers)
-    sim = Simulation(sc, controller=controller, planner=planner, observers=obs)
+        sim.observers.append(TickCallback(on_tick))
+    sim.observers.extend(observers)
     res = sim.run(seed)
     return RunResult(
         summary=res.summary.to_dict(),
