@@ -1,48 +1,220 @@
-"""Compiled (numba) kernels for the hot path of `adaptive_nn.AdaptiveNNLaw.step`.
+"""The adaptive NN law's tick (method.md §2-§4, eq. 5-9, 46-50) as numba kernels: the one implementation.
 
-Plain numpy semantics, no MuJoCo: the same equations as `adaptive_nn` (eq. 46-50, method.md §1-§4),
-written as loops over the few vehicles and edges so that one control tick costs a few microseconds
-instead of the ~100 numpy calls of the vectorised code, each of which costs ~1 µs whatever its size.
-`adaptive_nn` stays the reference: it runs whenever a kernel declines (a degenerate framework, a
-disabled vehicle, nodes in another order) and tests hold the two to the same numbers (1e-9).
-
-Kernels compile on first use and are cached on disk (numba's `cache=True`).
+Plain arrays in and out, no MuJoCo: loops over the few vehicles and edges, so that one control tick
+costs a few microseconds (a vectorised numpy tick pays ~1 µs for each of its ~100 calls). The inputs
+travel as four named groups (`LawGains`, `LawInput`, `LawMemory`, `LawBuffers`, typing.NamedTuple,
+which numba takes as tuples): fields are read by name, so no two can be swapped by index.
+`uuvtransport.reference.control` holds the same equations written plainly; tests hold these kernels
+to it on random inputs, degenerate frameworks and disabled vehicles included.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-__all__ = ["reference_velocity_kernel", "law_kernel", "tick_kernel", "warm_up"]
+__all__ = ["LawGains", "LawInput", "LawMemory", "LawBuffers", "tick_kernel", "reference_velocity_kernel"]
 
 
-@njit(cache=True, fastmath=False)
-def reference_velocity_kernel(
-    p: np.ndarray,
-    edges: np.ndarray,
-    d: np.ndarray,
-    d_dot: np.ndarray,
-    waypoint: np.ndarray,
-    waypoint_vel: np.ndarray,
-    leader: int,
-    k_v: float,
-    k_m: float,
-    shape: np.ndarray,
-    k_o: float,
-    rcond: float,
-    v_f: np.ndarray,
-    z: np.ndarray,
-    R: np.ndarray,
-    dist: np.ndarray,
-) -> bool:
-    """eq. 47-48 with the k_o term, as `adaptive_nn._reference_velocity`, into v_f (n, 3), z (m,), R (m, 3n)
-    and dist (m,). Returns False (outputs undefined) when the Gram certificate of `_solve_gram` fails, so
-    that the caller takes the numpy path, which decides degeneracy by the eigenvalues."""
+class LawGains(NamedTuple):
+    """The law's settings, fixed for a run (see `control.adaptive_nn.AdaptiveNNLaw` for each choice)."""
+
+    L: float  # hand offset, m
+    cos_floor: float  # floor on |cos θ| inside J
+    k_a: float  # eq. 46, N·s/m
+    k_v: float  # eq. 47, 1/s per m²
+    k_m: float  # eq. 48, 1/s
+    k_o: float  # orientation gain, 1/s (0: the paper's law)
+    k_c: float  # eq. 50 leakage, s/m
+    lam: float  # Λ = lam·I (eq. 49)
+    s: float  # S = s·I (eq. 50)
+    phi_leak: float  # σ-modification of eq. 49, 1/s
+    phi_deadzone: float  # |ṽ_i| below which ϕ̂_i is held, m/s
+    pitch_guard: float  # |θ| beyond which the pitch guard acts, rad
+    pitch_kp: float  # the guard's restoring PD, N·m/rad
+    pitch_kd: float  # N·m·s/rad
+    inv_lp: float  # 1 / the NN's length scale, 1/m
+    inv_lv: float  # 1 / the NN's speed scale, s/m
+    rcond: float  # R Rᵀ is degenerate when λ_min ≤ rcond·λ_max
+    use_nn: bool  # the NN term and eq. 50
+    adapt: bool  # eq. 49
+    freeze_when_saturated: bool  # no adaptation on a tick a vehicle's command was clipped or guarded
+    limits: np.ndarray  # (3,) actuator limits (N, N·m, N·m)
+    act: np.ndarray  # (k,) int64: the node of each actuated row
+    leader: int  # the node e_v refers to (the payload)
+
+
+class LawInput(NamedTuple):
+    """One tick's inputs (n nodes, k actuated, m edges used)."""
+
+    p: np.ndarray  # (n, 3) node positions (hand points, payload), m
+    v: np.ndarray  # (n, 3) their velocities, m/s
+    theta: np.ndarray  # (k,) pitch, rad
+    phi: np.ndarray  # (k,) heading, rad
+    eta: np.ndarray  # (k, 3) η = (surge m/s, θ̇, φ̇ rad/s)
+    enabled: np.ndarray  # (k,) bool: a disabled vehicle gets τ̄ = 0 and does not adapt
+    edges: np.ndarray  # (m, 2) int64 node pairs
+    d: np.ndarray  # (m,) desired lengths, m
+    d_dot: np.ndarray  # (m,) their rates, m/s
+    waypoint: np.ndarray  # (3,) p_v, m
+    waypoint_vel: np.ndarray  # (3,) v_v, m/s
+    shape: np.ndarray  # (n, 3) desired positions relative to the leader, m; (0, 3): no orientation term
+    dt: float  # tick length, s
+    vf_gain: float  # the v̇_f filter's 1 - exp(-dt/T)
+    vf_seed: bool  # the filter's first sample: vf_y ← v_f, v̇_f = 0
+
+
+class LawMemory(NamedTuple):
+    """What the law carries from tick to tick, updated in place."""
+
+    phi_hat: np.ndarray  # (k, 12) ϕ̂ (eq. 49)
+    w_hat: np.ndarray  # (k, L, 3) Ŵ (eq. 50)
+    V: np.ndarray  # (k, 10, L) the NN's fixed input weights
+    vf_y: np.ndarray  # (n, 3) the v̇_f filter's state
+
+
+class LawBuffers(NamedTuple):
+    """One tick's outputs, written by `tick_kernel`."""
+
+    v_f: np.ndarray  # (n, 3) eq. 47, m/s
+    v_f_dot: np.ndarray  # (n, 3) filtered derivative, m/s²
+    v_tilde: np.ndarray  # (n, 3) ṽ = v - v_f (eq. 39), m/s
+    z: np.ndarray  # (m,) z_ij, m²
+    edge_error: np.ndarray  # (m,) |p_i - p_j| - d_ij, m
+    R: np.ndarray  # (m, 3n) rigidity matrix, m
+    tau_bar: np.ndarray  # (k, 3) clipped actuator inputs
+    tau_hand: np.ndarray  # (k, 3) the hand force τ̄ realises, N
+    tau_law: np.ndarray  # (k, 3) unclipped τ of eq. 46, N
+    disturbance: np.ndarray  # (k, 3) the NN's τ̂_w, N
+    saturated: np.ndarray  # (k,) bool: clipped or pitch-guarded
+    degenerate: np.ndarray  # (1,) bool: R Rᵀ was near singular
+
+
+@njit(cache=True)
+def _cholesky(G: np.ndarray, shift: float, Lc: np.ndarray) -> bool:
+    """Lc Lcᵀ = G + shift·I (m, m); False if a pivot is not positive (G + shift·I not positive definite)."""
+    m = G.shape[0]
+    for a in range(m):
+        for b in range(a + 1):
+            s = G[a, b]
+            if a == b:
+                s += shift  # the diagonal is a sum of squares: + 0.0 leaves it exactly as it is
+            for c in range(b):
+                s -= Lc[a, c] * Lc[b, c]
+            if a == b:
+                if not s > 0.0:
+                    return False
+                Lc[a, a] = math.sqrt(s)
+            else:
+                Lc[a, b] = s / Lc[b, b]
+    return True
+
+
+@njit(cache=True)
+def _cholesky_solve(Lc: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> None:
+    """out = (Lc Lcᵀ)⁻¹ rhs, by forward and back substitution."""
+    m = Lc.shape[0]
+    for a in range(m):
+        s = rhs[a]
+        for c in range(a):
+            s -= Lc[a, c] * out[c]
+        out[a] = s / Lc[a, a]
+    for a in range(m - 1, -1, -1):
+        s = out[a]
+        for c in range(a + 1, m):
+            s -= Lc[c, a] * out[c]
+        out[a] = s / Lc[a, a]
+
+
+@njit(cache=True)
+def _eig_extremes(G: np.ndarray) -> tuple[float, float]:
+    """(λ_min, λ_max) of the symmetric G (m, m) by cyclic Jacobi rotations (m ≤ a dozen here)."""
+    m = G.shape[0]
+    A = G.copy()
+    for _ in range(60):
+        off, diag = 0.0, 0.0
+        for a in range(m):
+            diag += A[a, a] * A[a, a]
+            for b in range(a + 1, m):
+                off += A[a, b] * A[a, b]
+        if not off > 1e-32 * diag:
+            break
+        for a in range(m):
+            for b in range(a + 1, m):
+                if A[a, b] == 0.0:
+                    continue
+                th = (A[b, b] - A[a, a]) / (2.0 * A[a, b])
+                t = 0.5 / th if abs(th) > 1e150 else math.copysign(1.0, th) / (abs(th) + math.sqrt(th * th + 1.0))
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for r in range(m):  # A ← A J
+                    x, y = A[r, a], A[r, b]
+                    A[r, a], A[r, b] = c * x - s * y, s * x + c * y
+                for r in range(m):  # A ← Jᵀ A
+                    x, y = A[a, r], A[b, r]
+                    A[a, r], A[b, r] = c * x - s * y, s * x + c * y
+    lo, hi = A[0, 0], A[0, 0]
+    for a in range(1, m):
+        lo, hi = min(lo, A[a, a]), max(hi, A[a, a])
+    return lo, hi
+
+
+@njit(cache=True)
+def _solve_gram(G: np.ndarray, x: np.ndarray, rcond: float, y: np.ndarray) -> bool:
+    """y = (R Rᵀ)⁻¹ x for the Gram matrix G (m, m), m ≥ 1; returns whether G is degenerate
+    (λ_min ≤ rcond·λ_max), where it solves with G + rcond·max(λ_max, 1)·I instead (damped least squares).
+
+    A cheap certificate first: G is positive semi-definite, so λ_max ≤ tr G and λ_min ≥ 1/|G⁻¹|_F, and
+    1/|G⁻¹|_F > rcond·tr G proves "not degenerate". Only where it fails (near degenerate, a failed
+    Cholesky factorisation, non-finite entries) are the extreme eigenvalues computed.
+    """
+    m = G.shape[0]
+    tr = 0.0
+    for k in range(m):
+        tr += G[k, k]
+    if not math.isfinite(tr):  # a diverged state: let the loop's divergence check see NaNs
+        y[:] = np.nan
+        return True
+    Lc = np.zeros((m, m))
+    if _cholesky(G, 0.0, Lc):
+        # G⁻¹ column by column from its Cholesky factor, for the certificate and the solve
+        Gi = np.empty((m, m))
+        col = np.empty(m)
+        unit = np.zeros(m)
+        for e in range(m):
+            unit[e] = 1.0
+            _cholesky_solve(Lc, unit, col)
+            unit[e] = 0.0
+            for a in range(m):
+                Gi[a, e] = col[a]
+        bound = rcond * max(tr, 1e-300)
+        fro = 0.0
+        for a in range(m):
+            for b in range(m):
+                fro += Gi[a, b] * Gi[a, b]
+        if fro * (bound * bound) < 1.0:  # NaN and inf fail
+            y[:] = Gi @ x
+            return False
+    lo, hi = _eig_extremes(G)
+    degenerate = lo <= rcond * max(hi, 1e-300)
+    shift = rcond * max(hi, 1.0) if degenerate else 0.0
+    if not _cholesky(G, shift, Lc):  # rounding on the threshold: damp it after all
+        degenerate = True
+        _cholesky(G, rcond * max(hi, 1.0), Lc)
+    _cholesky_solve(Lc, x, y)
+    return degenerate
+
+
+@njit(cache=True)
+def reference_velocity_kernel(g: LawGains, inp: LawInput, out: LawBuffers) -> None:
+    """eq. 47-48 with the orientation term: out.v_f (n, 3), z, edge_error (m,), R (m, 3n), degenerate."""
+    p, edges, d = inp.p, inp.edges, inp.d
     n = p.shape[0]
     m = edges.shape[0]
+    R, z, v_f = out.R, out.z, out.v_f
     R[:, :] = 0.0
     x = np.empty(m)
     for k in range(m):
@@ -54,65 +226,27 @@ def reference_velocity_kernel(
             R[k, 3 * j + c] = -dc
             s2 += dc * dc
         z[k] = s2 - d[k] * d[k]
-        dist[k] = math.sqrt(s2)
-        x[k] = d[k] * d_dot[k] - k_v * z[k]
-    # G = R Rᵀ, then G⁻¹ column by column from its Cholesky factor
-    G = R @ R.T
-    tr = 0.0
-    for k in range(m):
-        tr += G[k, k]
-    Lc = np.zeros((m, m))
-    for a in range(m):
-        for b in range(a + 1):
-            s = G[a, b]
-            for c in range(b):
-                s -= Lc[a, c] * Lc[b, c]
-            if a == b:
-                if not s > 0.0:
-                    return False
-                Lc[a, a] = math.sqrt(s)
-            else:
-                Lc[a, b] = s / Lc[b, b]
-    Gi = np.empty((m, m))
-    col = np.empty(m)
-    for e in range(m):
-        for a in range(m):  # forward: Lc y = unit e
-            s = 1.0 if a == e else 0.0
-            for c in range(a):
-                s -= Lc[a, c] * col[c]
-            col[a] = s / Lc[a, a]
-        for a in range(m - 1, -1, -1):  # back: Lcᵀ g = y
-            s = col[a]
-            for c in range(a + 1, m):
-                s -= Lc[c, a] * col[c]
-            col[a] = s / Lc[a, a]
-        for a in range(m):
-            Gi[a, e] = col[a]
-    bound = rcond * max(tr, 1e-300)
-    fro = 0.0
-    for a in range(m):
-        for b in range(m):
-            fro += Gi[a, b] * Gi[a, b]
-    if not fro * (bound * bound) < 1.0:
-        return False
-    y = Gi @ x
+        out.edge_error[k] = math.sqrt(s2) - d[k]
+        x[k] = d[k] * inp.d_dot[k] - g.k_v * z[k]
+    y = np.zeros(m)
+    out.degenerate[0] = _solve_gram(R @ R.T, x, g.rcond, y) if m > 0 else False
     # R⁺x = Rᵀ y, plus v_d (eq. 48)
     for i in range(n):
         for c in range(3):
-            v_f[i, c] = waypoint_vel[c] + k_m * (waypoint[c] - p[leader, c])
+            v_f[i, c] = inp.waypoint_vel[c] + g.k_m * (inp.waypoint[c] - p[g.leader, c])
     for k in range(m):
         i, j = edges[k, 0], edges[k, 1]
         for c in range(3):
             v_f[i, c] += R[k, 3 * i + c] * y[k]
             v_f[j, c] += R[k, 3 * j + c] * y[k]
-    if k_o > 0.0:
-        _add_orientation(p, shape, leader, k_o, v_f)
-    return True
+    if g.k_o > 0.0 and inp.shape.shape[0] == n:
+        _add_orientation(p, inp.shape, g.leader, g.k_o, v_f)
 
 
 @njit(cache=True)
 def _add_orientation(p: np.ndarray, shape: np.ndarray, leader: int, k_o: float, v_f: np.ndarray) -> None:
-    """v_f += `adaptive_nn.orientation_velocity`(p, k_o (p_leader + shape - p))."""
+    """v_f += ω × r_i, the rigid rotation about the centroid that best fits k_o (p_leader + shape - p)
+    (`reference.control.orientation_velocity`), by the adjugate of the unit-mass inertia tensor."""
     n = p.shape[0]
     mean = np.zeros(3)
     for i in range(n):
@@ -143,50 +277,23 @@ def _add_orientation(p: np.ndarray, shape: np.ndarray, leader: int, k_o: float, 
 
 
 @njit(cache=True)
-def law_kernel(
-    p: np.ndarray,
-    v: np.ndarray,
-    v_f: np.ndarray,
-    v_f_dot: np.ndarray,
-    z: np.ndarray,
-    R: np.ndarray,
-    theta: np.ndarray,
-    phi: np.ndarray,
-    eta: np.ndarray,
-    leader: int,
-    prm: np.ndarray,
-    limits: np.ndarray,
-    V: np.ndarray,
-    phi_hat: np.ndarray,
-    w_hat: np.ndarray,
-    dt: float,
-    tau_bar: np.ndarray,
-    tau_hand: np.ndarray,
-    tau_law: np.ndarray,
-    disturbance: np.ndarray,
-    saturated: np.ndarray,
-) -> None:
-    """eq. 5-9, 46, the pitch guard and limits, and eq. 49-50 for actuated nodes 0..k-1, as
-    `AdaptiveNNLaw.step` computes them (all enabled). Updates phi_hat (k, 12) and w_hat (k, L, 3) in place.
-
-    prm = (L, cos_floor, k_a, lam, phi_leak, phi_deadzone, k_c, s, pitch_guard, pitch_kp, pitch_kd,
-    inv_lp, inv_lv, use_nn, adapt, freeze_when_saturated).
-    """
+def _law_kernel(g: LawGains, inp: LawInput, mem: LawMemory, out: LawBuffers) -> None:
+    """eq. 5-9, 46, the pitch guard and limits, and eq. 49-50 for the actuated rows, given out.v_f,
+    v_f_dot, z and R. Updates mem.phi_hat (k, 12) and mem.w_hat (k, L, 3) in place."""
+    p, v, theta, eta = inp.p, inp.v, inp.theta, inp.eta
+    v_f, v_f_dot = out.v_f, out.v_f_dot
+    phi_hat, w_hat, V = mem.phi_hat, mem.w_hat, mem.V
+    tau_bar, saturated, disturbance = out.tau_bar, out.saturated, out.disturbance
+    limits, leader, act = g.limits, g.leader, g.act
+    Lh, cos_floor, k_a, lam, phi_leak, dz = g.L, g.cos_floor, g.k_a, g.lam, g.phi_leak, g.phi_deadzone
+    k_c, s_metric, guard_at, kp, kd, inv_lp, inv_lv = (
+        g.k_c, g.s, g.pitch_guard, g.pitch_kp, g.pitch_kd, g.inv_lp, g.inv_lv,
+    )  # fmt: skip
+    use_nn, adapt, freeze, dt = g.use_nn, g.adapt, g.freeze_when_saturated, inp.dt
     k = theta.shape[0]
     n_hidden = V.shape[2]
-    Lh, cos_floor, k_a, lam, phi_leak, dz = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5]
-    k_c, s_metric, guard_at, kp, kd, inv_lp, inv_lv = (
-        prm[6],
-        prm[7],
-        prm[8],
-        prm[9],
-        prm[10],
-        prm[11],
-        prm[12],
-    )
-    use_nn, adapt, freeze = prm[13] != 0.0, prm[14] != 0.0, prm[15] != 0.0
     # Rᵀz per node, eq. 46's distance term
-    rz = z @ R
+    rz = out.z @ out.R
     F = np.empty((3, 3))
     J = np.empty((3, 3))
     Jd = np.empty((3, 3))
@@ -201,9 +308,11 @@ def law_kernel(
     chi = np.empty(10)
     psi = np.empty(n_hidden)
     for i in range(k):
+        nd = act[i]
         ct, st = math.cos(theta[i]), math.sin(theta[i])
-        cp, sp = math.cos(phi[i]), math.sin(phi[i])
+        cp, sp = math.cos(inp.phi[i]), math.sin(inp.phi[i])
         th_d, ph_d = eta[i, 1], eta[i, 2]
+        # the frame F = [e1ᵀ; e2ᵀ; e3ᵀ] (method.md §1)
         F[0, 0], F[0, 1], F[0, 2] = ct * cp, ct * sp, st
         F[1, 0], F[1, 1], F[1, 2] = -st * cp, -st * sp, ct
         F[2, 0], F[2, 1], F[2, 2] = -sp, cp, 0.0
@@ -213,7 +322,7 @@ def law_kernel(
         else:
             ilc = 1.0 / (Lh * math.copysign(cos_floor, ct))
             icd = 0.0
-        # J = S F, J̇ = (S Ω + Ṡ) F (see adaptive_nn._frames)
+        # J = S F (eq. 5, 6, with the floor on |cθ|), J̇ = (S Ω + Ṡ) F with Ḟ = Ω F
         for c in range(3):
             J[0, c] = F[0, c]
             J[1, c] = F[1, c] / Lh
@@ -225,36 +334,37 @@ def law_kernel(
             for c in range(3):
                 Jd[r_, c] = Om[r_, 0] * F[0, c] + Om[r_, 1] * F[1, c] + Om[r_, 2] * F[2, c]
         for c in range(3):
-            vt[c] = v[i, c] - v_f[i, c]
-        # a = J μ̇ + J̇ μ, b = J ṗ, u = J ṽ (eq. 9, 49)
+            vt[c] = v[nd, c] - v_f[nd, c]
+        # a = J μ̇ + J̇ μ, b = J ṗ (eq. 9 at μ = v_f), u = J ṽ (eq. 49)
         for r_ in range(3):
             a[r_] = (
-                J[r_, 0] * v_f_dot[i, 0]
-                + J[r_, 1] * v_f_dot[i, 1]
-                + J[r_, 2] * v_f_dot[i, 2]
-                + (Jd[r_, 0] * v_f[i, 0] + Jd[r_, 1] * v_f[i, 1] + Jd[r_, 2] * v_f[i, 2])
+                J[r_, 0] * v_f_dot[nd, 0]
+                + J[r_, 1] * v_f_dot[nd, 1]
+                + J[r_, 2] * v_f_dot[nd, 2]
+                + (Jd[r_, 0] * v_f[nd, 0] + Jd[r_, 1] * v_f[nd, 1] + Jd[r_, 2] * v_f[nd, 2])
             )
-            b[r_] = J[r_, 0] * v[i, 0] + J[r_, 1] * v[i, 1] + J[r_, 2] * v[i, 2]
+            b[r_] = J[r_, 0] * v[nd, 0] + J[r_, 1] * v[nd, 1] + J[r_, 2] * v[nd, 2]
             u[r_] = J[r_, 0] * vt[0] + J[r_, 1] * vt[1] + J[r_, 2] * vt[2]
-        # Y ϕ̂ = Jᵀ (a ⊙ ϕ̂_1:3 + D̂ b)
+        # Y ϕ̂ = Jᵀ (a ⊙ ϕ̂_1:3 + D̂ b), D̂ = ϕ̂_4:12 as 3 × 3
         for r_ in range(3):
             h[r_] = (
                 phi_hat[i, 3 + 3 * r_] * b[0] + phi_hat[i, 4 + 3 * r_] * b[1] + phi_hat[i, 5 + 3 * r_] * b[2]
             ) + a[r_] * phi_hat[i, r_]
         # eq. 46: τ = Y ϕ̂ - k_a ṽ - Rᵀz - τ̂_w
         for c in range(3):
-            tau[c] = (h[0] * J[0, c] + h[1] * J[1, c] + h[2] * J[2, c]) - k_a * vt[c] - rz[3 * i + c]
+            tau[c] = (h[0] * J[0, c] + h[1] * J[1, c] + h[2] * J[2, c]) - k_a * vt[c] - rz[3 * nd + c]
         if use_nn:
+            # method.md §4: χ = (1, (p_i - p_leader)/ℓ_p, ṗ_i/ℓ_v, ṽ_i/ℓ_v), τ̂_w = Ŵᵀ ψ(Vᵀχ)
             chi[0] = 1.0
             for c in range(3):
-                chi[1 + c] = (p[i, c] - p[leader, c]) * inv_lp
-                chi[4 + c] = v[i, c] * inv_lv
+                chi[1 + c] = (p[nd, c] - p[leader, c]) * inv_lp
+                chi[4 + c] = v[nd, c] * inv_lv
                 chi[7 + c] = vt[c] * inv_lv
             for l_ in range(n_hidden):
                 x = 0.0
                 for q in range(10):
                     x += chi[q] * V[i, q, l_]
-                x = min(max(x, -50.0), 50.0)
+                x = min(max(x, -50.0), 50.0)  # the sigmoid is flat there; exp must not overflow
                 psi[l_] = 1.0 / (math.exp(-x) + 1.0)
             for c in range(3):
                 w = 0.0
@@ -266,8 +376,8 @@ def law_kernel(
             for c in range(3):
                 disturbance[i, c] = 0.0
         for c in range(3):
-            tau_law[i, c] = tau[c]
-        # τ̄ = Aᵀτ with the true cθ, the pitch guard, the limits
+            out.tau_law[i, c] = tau[c]
+        # τ̄ = Aᵀτ with the true cθ (after eq. 8), the pitch guard, the limits
         for r_ in range(3):
             tb[r_] = F[r_, 0] * tau[0] + F[r_, 1] * tau[1] + F[r_, 2] * tau[2]
         tb[1] *= Lh
@@ -277,18 +387,22 @@ def law_kernel(
             restore = -kp * (theta[i] - math.copysign(guard_at, theta[i])) - kd * th_d
             tb[1] = min(tb[1], restore) if theta[i] > 0.0 else max(tb[1], restore)
         sat = guard
+        on = inp.enabled[i]
         for c in range(3):
             cl = min(max(tb[c], -limits[c]), limits[c])
             if cl != tb[c]:
                 sat = True
-            tau_bar[i, c] = cl
+            tau_bar[i, c] = cl if on else 0.0
         saturated[i] = sat
+        # the hand force the clipped τ̄ realises: τ = Jᵀτ̄ (eq. 8)
         for c in range(3):
-            tau_hand[i, c] = tau_bar[i, 0] * J[0, c] + tau_bar[i, 1] * J[1, c] + tau_bar[i, 2] * J[2, c]
-        step = 0.0 if (freeze and sat) else dt
+            out.tau_hand[i, c] = tau_bar[i, 0] * J[0, c] + tau_bar[i, 1] * J[1, c] + tau_bar[i, 2] * J[2, c]
+        # eq. 49-50, explicit Euler; frozen where saturated or disabled
+        step = 0.0 if ((freeze and sat) or not on) else dt
         if adapt:
             hold = dz > 0.0 and not (vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2] > dz * dz)
             if not hold:
+                # ϕ̂̇ = -Λ Yᵀṽ with ṽᵀY = (u ⊙ a, u ⊗ b), minus the σ term
                 for r_ in range(3):
                     pd = -lam * (u[r_] * a[r_])
                     if phi_leak != 0.0:
@@ -302,6 +416,7 @@ def law_kernel(
                             pd -= phi_leak * phi_hat[i, q]
                         phi_hat[i, q] += pd * step
         if use_nn:
+            # Ŵ̇ = S⁻¹ (ψ ṽᵀ - k_c |ṽ| Ŵ)
             leak = k_c * math.sqrt(vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2])
             for l_ in range(n_hidden):
                 for c in range(3):
@@ -312,95 +427,30 @@ def law_kernel(
 
 
 @njit(cache=True)
-def tick_kernel(
-    p: np.ndarray,
-    v: np.ndarray,
-    edges: np.ndarray,
-    d: np.ndarray,
-    d_dot: np.ndarray,
-    waypoint: np.ndarray,
-    waypoint_vel: np.ndarray,
-    leader: int,
-    k_v: float,
-    k_m: float,
-    shape: np.ndarray,
-    k_o: float,
-    theta: np.ndarray,
-    phi: np.ndarray,
-    eta: np.ndarray,
-    prm: np.ndarray,
-    limits: np.ndarray,
-    V: np.ndarray,
-    phi_hat: np.ndarray,
-    w_hat: np.ndarray,
-    dt: float,
-    vf_y: np.ndarray,
-    vf_gain: float,
-    vf_seed: bool,
-    v_f: np.ndarray,
-    z: np.ndarray,
-    R: np.ndarray,
-    dist: np.ndarray,
-    v_f_dot: np.ndarray,
-    tau_bar: np.ndarray,
-    tau_hand: np.ndarray,
-    tau_law: np.ndarray,
-    disturbance: np.ndarray,
-    saturated: np.ndarray,
-) -> bool:
-    """One whole tick: `reference_velocity_kernel`, the v̇_f filter, `law_kernel`. False (and nothing
-    changed, the filter's state vf_y included) where the framework is near-degenerate.
+def tick_kernel(g: LawGains, inp: LawInput, mem: LawMemory, out: LawBuffers) -> None:
+    """One whole tick: `reference_velocity_kernel`, ṽ, the v̇_f filter, `_law_kernel`.
 
-    The filter is `adaptive_nn.DirtyDerivative.update` on v_f with state vf_y (n, 3), updated in place,
-    and gain vf_gain = 1 - exp(-dt/T); vf_seed: its first sample (vf_y ← v_f, v̇_f = 0).
+    The filter is the washout of `reference.control.DirtyDerivative` on v_f, state mem.vf_y (n, 3)
+    updated in place: y ← y + α (v_f - y), v̇_f = (v_f - y_prev) α/dt with α = inp.vf_gain; on
+    inp.vf_seed, y ← v_f and v̇_f = 0.
     """
-    if not reference_velocity_kernel(
-        p, edges, d, d_dot, waypoint, waypoint_vel, leader, k_v, k_m, shape, k_o, 1e-8, v_f, z, R, dist
-    ):
-        return False
+    reference_velocity_kernel(g, inp, out)
+    v_f, vf_y, v_f_dot = out.v_f, mem.vf_y, out.v_f_dot
     n = v_f.shape[0]
-    if vf_seed:
+    for i in range(n):
+        for c in range(3):
+            out.v_tilde[i, c] = inp.v[i, c] - v_f[i, c]
+    if inp.vf_seed:
         for i in range(n):
             for c in range(3):
                 vf_y[i, c] = v_f[i, c]
                 v_f_dot[i, c] = 0.0
     else:
-        rate = vf_gain / dt
+        alpha = inp.vf_gain
+        rate = alpha / inp.dt
         for i in range(n):
             for c in range(3):
                 delta = v_f[i, c] - vf_y[i, c]
-                vf_y[i, c] = vf_y[i, c] + vf_gain * delta
+                vf_y[i, c] = vf_y[i, c] + alpha * delta
                 v_f_dot[i, c] = delta * rate
-    law_kernel(
-        p, v, v_f, v_f_dot, z, R, theta, phi, eta, leader, prm, limits, V, phi_hat, w_hat, dt, tau_bar,
-        tau_hand, tau_law, disturbance, saturated,
-    )  # fmt: skip
-    return True
-
-
-_WARM = False
-
-
-def warm_up() -> None:
-    """Load (or compile, the first time on a machine) `tick_kernel` now, on a small dummy framework, so
-    that a run's first control tick does not pay for it (~0.3 s from the disk cache)."""
-    global _WARM
-    if _WARM:
-        return
-    p = np.array([[1.0, -1.0, 2.0], [1.0, 1.0, 2.0], [-1.0, 1.0, 2.0], [-1.0, -1.0, 2.0], [0.0, 0.0, 0.0]])
-    edges = np.array([[0, 1], [1, 2], [2, 3], [3, 0], [0, 2], [0, 4], [1, 4], [2, 4], [3, 4]], dtype=np.int64)
-    d = np.sqrt(((p[edges[:, 0]] - p[edges[:, 1]]) ** 2).sum(axis=1))
-    m, n, k = edges.shape[0], p.shape[0], 4
-    v_f, z, R, dist = np.empty((n, 3)), np.empty(m), np.empty((m, 3 * n)), np.empty(m)
-    zero3 = np.zeros(3)
-    prm = np.zeros(16)
-    prm[0], prm[1], prm[7], prm[13], prm[14] = 0.5, 0.5, 1.0, 1.0, 1.0
-    out = [np.empty((k, 3)) for _ in range(4)]
-    # the law's only entry point: compiling it compiles the two kernels it calls
-    tick_kernel(  # type: ignore[call-arg]  # numba's Dispatcher stub knows no signature
-        p, np.zeros((n, 3)), edges, d, np.zeros(m), zero3, zero3, 4, 1.0, 0.5, p, 1.0, np.zeros(k),
-        np.zeros(k), np.zeros((k, 3)), prm, np.ones(3), np.zeros((k, 10, 9)), np.zeros((k, 12)),
-        np.zeros((k, 9, 3)), 0.05, np.zeros((n, 3)), 0.9, True, v_f, z, R, dist, np.empty((n, 3)),
-        *out, np.empty(k, dtype=np.bool_),
-    )  # fmt: skip
-    _WARM = True
+    _law_kernel(g, inp, mem, out)

@@ -1,37 +1,42 @@
-"""Compiled (numba) kernel for the sim loop's measurement (`sim.Measurer`): plain arrays in and out.
+"""The sim loop's measurement (`sim.measure.Measurer`) as a numba kernel: plain arrays in and out.
 
-It takes MuJoCo's data arrays as numpy arrays and knows nothing of MuJoCo itself; `sim.Measurer`
-reads them by the ids the scene looked up by name. Tests hold it to the numpy expressions it replaces.
+It takes MuJoCo's data arrays as numpy arrays and knows nothing of MuJoCo itself; `sim.Measurer` reads
+them by the ids the scene looked up by name. `reference.control.vehicle_kinematics` writes the same
+equations plainly; tests hold the two together.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-__all__ = ["vehicle_kinematics", "warm_up"]
+__all__ = ["Kinematics", "vehicle_kinematics"]
+
+
+class Kinematics(NamedTuple):
+    """What `vehicle_kinematics` writes, for k vehicles."""
+
+    hand_vel: np.ndarray  # (k, 3) hand-point velocity, m/s
+    theta: np.ndarray  # (k,) pitch, rad
+    phi: np.ndarray  # (k,) heading, rad
+    eta: np.ndarray  # (k, 3) η = (surge m/s, θ̇ rad/s, φ̇ rad/s)
 
 
 @njit(cache=True)
 def vehicle_kinematics(
-    xmat: np.ndarray,
-    qvel: np.ndarray,
-    bodies: np.ndarray,
-    dofs: np.ndarray,
-    L: float,
-    hand_vel: np.ndarray,
-    theta: np.ndarray,
-    phi: np.ndarray,
-    eta: np.ndarray,
+    xmat: np.ndarray, qvel: np.ndarray, bodies: np.ndarray, dofs: np.ndarray, L: float, out: Kinematics
 ) -> None:
-    """Each vehicle's hand velocity (k, 3) m/s, θ, φ (k,) rad and η = (surge m/s, θ̇, φ̇ rad/s) (k, 3).
+    """Each vehicle's hand velocity, θ, φ and η (method.md §1, eq. 1a, 3), into `out`.
 
     xmat: (nbody, 9) body orientations, row-major; qvel: (nv,); bodies, dofs: (k,) the vehicles' body
-    ids and free-joint dof addresses (linear velocity in the world frame, angular in the body frame).
-    e1 = R e_x, ė1 = ω_bz R e_y - ω_by R e_z, the hand point L ahead on e1 (eq. 3).
+    ids and free-joint dof addresses (linear velocity in the world frame, angular in the body frame);
+    L: hand offset, m. e1 = R e_x, and with ω = R ω_b, ė1 = ω × e1 = ω_bz R e_y - ω_by R e_z; the hand
+    point is L ahead on e1, so its velocity is v + L ė1.
     """
+    hand_vel, theta, phi, eta = out.hand_vel, out.theta, out.phi, out.eta
     for i in range(bodies.shape[0]):
         b, a = bodies[i], dofs[i]
         wy, wz = qvel[a + 4], qvel[a + 5]
@@ -45,20 +50,7 @@ def vehicle_kinematics(
         hand_vel[i, 2] = vz + L * dz
         theta[i] = math.asin(min(max(ez, -1.0), 1.0))
         phi[i] = math.atan2(ey, ex)
-        c2 = max(ex * ex + ey * ey, 1e-18)
+        c2 = max(ex * ex + ey * ey, 1e-18)  # cos²θ
         eta[i, 0] = ex * vx + ey * vy + ez * vz
-        eta[i, 1] = dz / math.sqrt(c2)
-        eta[i, 2] = (ex * dy - ey * dx) / c2
-
-
-_WARM = False
-
-
-def warm_up() -> None:
-    """Load (or compile, the first time) the kernel now, so that a run's first tick does not pay for it."""
-    global _WARM
-    if not _WARM:
-        one = np.zeros(1, dtype=np.int64)
-        out = (np.empty((1, 3)), np.empty(1), np.empty(1), np.empty((1, 3)))
-        vehicle_kinematics(np.eye(3).reshape(1, 9), np.zeros(6), one, one, 0.5, *out)
-        _WARM = True
+        eta[i, 1] = dz / math.sqrt(c2)  # d(sin θ)/dt = cθ θ̇
+        eta[i, 2] = (ex * dy - ey * dx) / c2  # d(atan2(ey, ex))/dt

@@ -1,7 +1,9 @@
-"""Compiled (numba) kernel for the sim loop's per-tick figures (`sim._update_metrics`): arrays in, floats out.
+"""The sim loop's per-tick figures and log frame as numba kernels: arrays in, floats and buffers out.
 
-It knows nothing of MuJoCo or MCAP. `sim._update_metrics` keeps the numpy expressions it replaces as
-the reference (`compiled=False`), and tests hold the two to the same numbers.
+They know nothing of MuJoCo or MCAP (they take its data arrays as numpy arrays). The one implementation
+of `sim.live._update_metrics`'s figures and `sim.recorder.Recorder.tick`'s derived values;
+`reference.control.tick_figures`, `cable_figures` and `swing_deg` write them plainly, and tests hold
+the two together.
 """
 
 from __future__ import annotations
@@ -9,9 +11,59 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from typing import NamedTuple
+
 from numba import njit
 
-__all__ = ["tick_figures", "sphere_gaps", "log_frame", "warm_up"]
+__all__ = ["FrameArrays", "FrameIds", "FrameInput", "FrameBuffers", "tick_figures", "swing_deg", "sphere_gaps", "log_frame"]
+
+
+class FrameArrays(NamedTuple):
+    """The MuJoCo data arrays a log frame reads (`mujoco.MjData` fields of the same names)."""
+
+    xpos: np.ndarray  # (nbody, 3) m
+    xquat: np.ndarray  # (nbody, 4)
+    xmat: np.ndarray  # (nbody, 9) row-major
+    site_xpos: np.ndarray  # (nsite, 3) m
+    ten_length: np.ndarray  # (ntendon,) m
+
+
+class FrameIds(NamedTuple):
+    """The ids a log frame reads them by (int64)."""
+
+    tf_bodies: np.ndarray  # (nb,) the bodies on /tf
+    vehicle_bodies: np.ndarray  # (4,)
+    tow_sites: np.ndarray  # (4,) cable ends on the vehicles
+    hook_sites: np.ndarray  # (4,) cable ends on the payload
+    cables: np.ndarray  # (4,) tendons
+
+
+class FrameInput(NamedTuple):
+    """The tick's values a log frame derives from."""
+
+    hand: np.ndarray  # (4, 3) hand points, m
+    payload: np.ndarray  # (3,) payload node (node 4 of edges), m
+    edges: np.ndarray  # (m, 2) int64
+    tension: np.ndarray  # (4,) N
+    force: np.ndarray  # (4, 3) the random force on each vehicle, N
+    broken: np.ndarray  # (4,) bool
+    slack_n: float  # taut threshold, N
+    tension_scale: float  # the tension shown red, N
+
+
+class FrameBuffers(NamedTuple):
+    """What `log_frame` writes."""
+
+    pos: np.ndarray  # (>= nb, 3) rows 0..nb-1: the bodies' positions, m
+    quat: np.ndarray  # (>= nb, 4) their quaternions
+    roll: np.ndarray  # (4,) rad
+    actual: np.ndarray  # (m,) edge lengths, m
+    length: np.ndarray  # (4,) cable lengths, m
+    taut: np.ndarray  # (4,) bool
+    dist_true: np.ndarray  # (4, 3) the cable's pull plus the random force, N
+    tow: np.ndarray  # (4, 3) m
+    hook: np.ndarray  # (4, 3) m
+    rgba: np.ndarray  # (4, 4) the cables' colours
 
 
 @njit(cache=True)
@@ -65,7 +117,14 @@ def tick_figures(
         for c in range(3):
             u = tau_bar[i, c] / limits[c]
             effort += u * u
-    # the angle between the vertical and the line from the hand points' centroid to the node
+    return emax, sq, tmax, effort, swing_deg(hand, payload)
+
+
+@njit(cache=True)
+def swing_deg(hand: np.ndarray, payload: np.ndarray) -> float:
+    """The angle between the vertical and the line from the hand points' centroid (k, 3) to the payload
+    node (3,), deg (0 where they coincide)."""
+    nv = hand.shape[0]
     h = np.zeros(3)
     for i in range(nv):
         for c in range(3):
@@ -74,8 +133,7 @@ def tick_figures(
     y = payload[1] - h[1] * (1.0 / nv)
     z = payload[2] - h[2] * (1.0 / nv)
     n = math.sqrt(x * x + y * y + z * z)
-    swing = math.degrees(math.acos(min(1.0, max(-1.0, -z / n)))) if n > 1e-9 else 0.0
-    return emax, sq, tmax, effort, swing
+    return math.degrees(math.acos(min(1.0, max(-1.0, -z / n)))) if n > 1e-9 else 0.0
 
 
 @njit(cache=True)
@@ -91,97 +149,45 @@ def sphere_gaps(xpos: np.ndarray, g: np.ndarray, o: np.ndarray, rbound: np.ndarr
 
 
 @njit(cache=True)
-def log_frame(
-    xpos: np.ndarray,
-    xquat: np.ndarray,
-    xmat: np.ndarray,
-    site_xpos: np.ndarray,
-    ten_length: np.ndarray,
-    tf_bodies: np.ndarray,
-    vehicle_bodies: np.ndarray,
-    tow_sites: np.ndarray,
-    hook_sites: np.ndarray,
-    cables: np.ndarray,
-    hand: np.ndarray,
-    payload: np.ndarray,
-    edges: np.ndarray,
-    tension: np.ndarray,
-    force: np.ndarray,
-    broken: np.ndarray,
-    slack_n: float,
-    tension_scale: float,
-    pos: np.ndarray,
-    quat: np.ndarray,
-    roll: np.ndarray,
-    actual: np.ndarray,
-    length: np.ndarray,
-    taut: np.ndarray,
-    dist_true: np.ndarray,
-    tow: np.ndarray,
-    hook: np.ndarray,
-    rgba: np.ndarray,
-) -> None:
-    """What a log tick derives from the MuJoCo arrays (`sim._Recorder.tick`), into the given buffers.
+def log_frame(mj: FrameArrays, ids: FrameIds, inp: FrameInput, out: FrameBuffers) -> float:
+    """What a log tick derives from the MuJoCo arrays (`sim.recorder.Recorder.tick`), into `out`; returns
+    the payload's swing from the vertical, deg (`swing_deg`).
 
-    pos, quat: rows 0..len(tf_bodies)-1 get the bodies' positions (m) and quaternions; roll (4,) rad;
-    actual (m,) edge lengths over the hand points and the payload node (node 4), m; length (4,)
-    cable lengths, m; taut (4,) tension > slack_n; dist_true (4, 3) the cable's pull along the cable
-    plus force, N; tow, hook (4, 3) the cable ends, m; rgba (4, 4) the cables' colours (blue to red
-    with tension / tension_scale, grey slack, faint red broken).
+    out.pos, out.quat: rows 0..len(ids.tf_bodies)-1 get the bodies' positions and quaternions; roll:
+    the rotation of each vehicle's z axis about its forward axis; actual: the edge lengths over the
+    hand points and the payload node; length: the cables' lengths; taut: tension > slack_n; dist_true:
+    the cable's pull along the cable plus the random force; tow, hook: the cable ends; rgba: the
+    cables' colours (blue to red with tension / tension_scale, grey slack, faint red broken).
     """
-    for r in range(tf_bodies.shape[0]):
-        b = tf_bodies[r]
+    tension, tow, hook, rgba, taut = inp.tension, out.tow, out.hook, out.rgba, out.taut
+    for r in range(ids.tf_bodies.shape[0]):
+        b = ids.tf_bodies[r]
         for c in range(3):
-            pos[r, c] = xpos[b, c]
+            out.pos[r, c] = mj.xpos[b, c]
         for c in range(4):
-            quat[r, c] = xquat[b, c]
-    for i in range(vehicle_bodies.shape[0]):
-        b = vehicle_bodies[i]
-        roll[i] = math.atan2(xmat[b, 7], xmat[b, 8])
-    for k in range(edges.shape[0]):
-        actual[k] = _node_distance(hand, payload, edges[k, 0], edges[k, 1])
+            out.quat[r, c] = mj.xquat[b, c]
+    for i in range(ids.vehicle_bodies.shape[0]):
+        b = ids.vehicle_bodies[i]
+        out.roll[i] = math.atan2(mj.xmat[b, 7], mj.xmat[b, 8])
+    for k in range(inp.edges.shape[0]):
+        out.actual[k] = _node_distance(inp.hand, inp.payload, inp.edges[k, 0], inp.edges[k, 1])
     for i in range(tension.shape[0]):
-        length[i] = ten_length[cables[i]]
-        taut[i] = tension[i] > slack_n
+        out.length[i] = mj.ten_length[ids.cables[i]]
+        taut[i] = tension[i] > inp.slack_n
         s = 0.0
         for c in range(3):
-            tow[i, c] = site_xpos[tow_sites[i], c]
-            hook[i, c] = site_xpos[hook_sites[i], c]
+            tow[i, c] = mj.site_xpos[ids.tow_sites[i], c]
+            hook[i, c] = mj.site_xpos[ids.hook_sites[i], c]
             u = hook[i, c] - tow[i, c]
             s += u * u
         n = max(math.sqrt(s), 1e-9)
         for c in range(3):
-            dist_true[i, c] = tension[i] * ((hook[i, c] - tow[i, c]) / n) + force[i, c]
-        x = min(tension[i] / tension_scale, 1.0)
-        if broken[i]:
+            out.dist_true[i, c] = tension[i] * ((hook[i, c] - tow[i, c]) / n) + inp.force[i, c]
+        x = min(tension[i] / inp.tension_scale, 1.0)
+        if inp.broken[i]:
             rgba[i, 0], rgba[i, 1], rgba[i, 2], rgba[i, 3] = 1.0, 0.0, 0.0, 0.3
         elif not taut[i]:
             rgba[i, 0], rgba[i, 1], rgba[i, 2], rgba[i, 3] = 0.6, 0.6, 0.6, 0.6
         else:
             rgba[i, 0], rgba[i, 1], rgba[i, 2], rgba[i, 3] = x, 0.2, 1.0 - x, 1.0
-
-
-_WARM = False
-
-
-def warm_up() -> None:
-    """Load (or compile, the first time) the kernel now, so that a run's first tick does not pay for it."""
-    global _WARM
-    if not _WARM:
-        edges = np.array([[0, 1], [0, 4]], dtype=np.int64)
-        tick_figures(
-            np.zeros((4, 3)), np.ones(3), edges, np.ones(2), np.ones(4), 0.1, np.ones((4, 3)), np.ones(3),
-            np.zeros(4, dtype=np.bool_),
-        )  # fmt: skip
-        one = np.zeros(1, dtype=np.int64)
-        sphere_gaps(np.zeros((1, 3)), one, one, np.ones(1), np.empty((1, 1)))
-        four = np.zeros(4, dtype=np.int64)
-        m4 = np.zeros((4, 3))
-        log_frame(
-            np.zeros((1, 3)), np.zeros((1, 4)), np.zeros((1, 9)), np.zeros((1, 3)), np.ones(1), one, four,
-            four, four, four, m4, np.ones(3), edges, np.ones(4), m4, np.zeros(4, dtype=np.bool_), 0.1, 5.0,
-            np.empty((1, 3)), np.empty((1, 4)), np.empty(4), np.empty(2), np.empty(4),
-            np.empty(4, dtype=np.bool_), np.empty((4, 3)), np.empty((4, 3)), np.empty((4, 3)),
-            np.empty((4, 4)),
-        )  # fmt: skip
-        _WARM = True
+    return swing_deg(inp.hand, inp.payload)

@@ -18,7 +18,6 @@ from uuvtransport.control.interface import (
 )
 from uuvtransport.io.log import RunLog
 from uuvtransport.kernels.metrics import sphere_gaps, tick_figures
-from uuvtransport.kernels.metrics import warm_up as _warm_metrics
 from uuvtransport.model.scene import Scene
 from uuvtransport.sim.metrics import formation_time, reconfiguring, recovery_times, settling, tension_metrics
 
@@ -53,18 +52,10 @@ class _Metrics:
     peaks: np.ndarray = field(init=False)  # (n, 4) the largest tension within each tick, N
     tauts: np.ndarray = field(init=False)
     scales: np.ndarray = field(init=False)
-
-    nodes: np.ndarray = field(init=False)  # (5, 3) scratch: hand points and the payload node
-    # the tick's figures by `_metrics_jit` (the same numbers); False: the numpy expressions of
-    # `_update_metrics`, the reference
-    compiled: bool = True
-    _taut_buf: np.ndarray = field(init=False)
+    _taut_buf: np.ndarray = field(init=False)  # the tick's taut flags, written by `tick_figures`
 
     def __post_init__(self) -> None:
-        self.nodes = np.zeros((N_VEHICLES + 1, 3))
         self._taut_buf = np.zeros(N_VEHICLES, dtype=bool)
-        if self.compiled:
-            _warm_metrics()
         n = self.n_ticks
         self.times, self.max_err, self.scales = np.zeros(n), np.zeros(n), np.ones(n)
         self.peaks = np.zeros((n, N_VEHICLES))
@@ -93,14 +84,6 @@ def _clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene, below: 
     return best
 
 
-def _swing_deg(meas: Measurement) -> float:
-    """Angle between the vertical and the line from the vehicles' centroid to the payload node, deg."""
-    h = meas.hand_pos.sum(axis=0) * (1.0 / N_VEHICLES)
-    x, y, z = (meas.payload_pos - h).tolist()
-    n = math.sqrt(x * x + y * y + z * z)
-    return math.degrees(math.acos(min(1.0, max(-1.0, -z / n)))) if n > 1e-9 else 0.0
-
-
 def _update_metrics(
     m: _Metrics,
     meas: Measurement,
@@ -110,27 +93,15 @@ def _update_metrics(
     dt: float,
     log: RunLog | None,
 ) -> None:
+    """Fold one control tick's figures (`kernels.metrics.tick_figures`) into the running ones, and log
+    the cables that went slack or taut again."""
     t = meas.t
-    if m.compiled:
-        taut = m._taut_buf
-        emax, sq, tmax, effort, swing = tick_figures(
-            meas.hand_pos, meas.payload_pos, ref.edges, ref.d, tension, SLACK_TENSION_N, cmd.tau_bar,
-            m.limits, taut,
-        )  # fmt: skip
-        nerr = len(ref.d)
-    else:
-        p = m.nodes
-        p[:N_VEHICLES] = meas.hand_pos
-        p[N_VEHICLES] = meas.payload_pos
-        diff = p[ref.edges[:, 0]] - p[ref.edges[:, 1]]
-        err = np.sqrt((diff * diff).sum(axis=1)) - ref.d
-        emax = float(max(err.max(), -err.min()))
-        sq, nerr = float(err @ err), err.size
-        tmax = float(tension.max())
-        taut = tension > SLACK_TENSION_N
-        u = cmd.tau_bar / m.limits
-        effort = float((u * u).sum())
-        swing = _swing_deg(meas)
+    taut = m._taut_buf
+    emax, sq, tmax, effort, swing = tick_figures(
+        meas.hand_pos, meas.payload_pos, ref.edges, ref.d, tension, SLACK_TENSION_N, cmd.tau_bar,
+        m.limits, taut,
+    )  # fmt: skip
+    nerr = len(ref.d)
     k = m.k
     m.times[k] = t
     m.max_err[k] = emax

@@ -29,6 +29,7 @@ from uuvtransport.control.interface import (
 )
 from uuvtransport.guidance.planner import Guidance
 from uuvtransport.io.log import RunLog
+from uuvtransport.kernels import warm_up
 from uuvtransport.model import names
 from uuvtransport.model.scene import CHILD_MASS, GRAVITY, build_scene
 from uuvtransport.sim.build import initial_state, make_controller
@@ -118,6 +119,7 @@ def run(
     mujoco.mj_forward(model, data)
 
     ctrl = controller if controller is not None else make_controller(sc)
+    warm_up()  # every kernel loaded before the first tick (a run's wall time excludes compiling)
     ctrl.reset(seed)
     guidance = Guidance(sc)
     meas_of = Measurer(scene, sc.vehicle.hand_offset_m)

@@ -13,9 +13,9 @@ from uuvtransport.control.interface import (
     Reference,
 )
 from uuvtransport.io.log import RunLog
-from uuvtransport.kernels.metrics import log_frame
+from uuvtransport.kernels.metrics import FrameArrays, FrameBuffers, FrameIds, FrameInput, log_frame
 from uuvtransport.model.scene import Scene, superquadric_mesh
-from uuvtransport.sim.live import SLACK_TENSION_N, _swing_deg
+from uuvtransport.sim.live import SLACK_TENSION_N
 from uuvtransport.sim.measure import Measurer
 
 
@@ -41,9 +41,14 @@ class Recorder:
         self._quat = np.tile([1.0, 0.0, 0.0, 0.0], (n_frames, 1))
         self._rgba = np.ones((N_VEHICLES, 4))
         self._rgba[:, 1] = 0.2
-        # what a log tick derives from MuJoCo's arrays, by `_metrics_jit.log_frame` (the same numbers);
-        # False: the numpy expressions of `tick`, the reference
-        self.compiled = True
+        i64 = np.int64
+        self._ids = FrameIds(
+            tf_bodies=np.ascontiguousarray(self.tf_bodies, dtype=i64),
+            vehicle_bodies=np.ascontiguousarray(scene.vehicle_bodies, dtype=i64),
+            tow_sites=np.ascontiguousarray(scene.tow_sites, dtype=i64),
+            hook_sites=np.ascontiguousarray(scene.hook_sites, dtype=i64),
+            cables=np.ascontiguousarray(scene.cables, dtype=i64),
+        )
 
     @staticmethod
     def frames(sc: Scenario) -> list[str]:
@@ -97,42 +102,34 @@ class Recorder:
         log, scene = self.log, self.scene
         nb = len(self.tf_bodies)
         pos, quat = self._pos, self._quat
-        if self.compiled:
-            roll, actual, length = np.empty(N_VEHICLES), np.empty(len(ref.d)), np.empty(N_VEHICLES)
-            taut = np.empty(N_VEHICLES, dtype=bool)
-            dist_true, tow, hook = (
-                np.empty((N_VEHICLES, 3)),
-                np.empty((N_VEHICLES, 3)),
-                np.empty((N_VEHICLES, 3)),
-            )
-            rgba = self._rgba
-            log_frame(
-                data.xpos, data.xquat, data.xmat, data.site_xpos, data.ten_length, self.tf_bodies,
-                scene.vehicle_bodies, scene.tow_sites, scene.hook_sites, scene.cables, meas.hand_pos,
-                meas.payload_pos, ref.edges, tension, force, broken, SLACK_TENSION_N, self.tension_scale,
-                pos, quat, roll, actual, length, taut, dist_true, tow, hook, rgba,
-            )  # fmt: skip
-        else:
-            pos[:nb] = data.xpos[self.tf_bodies]
-            quat[:nb] = data.xquat[self.tf_bodies]
-            roll = self.meas_of.roll(data)
-            p = np.vstack([meas.hand_pos, meas.payload_pos[None]])
-            diff = p[ref.edges[:, 0]] - p[ref.edges[:, 1]]
-            actual = np.sqrt((diff * diff).sum(axis=1))
-            length = data.ten_length[scene.cables]
-            taut = tension > SLACK_TENSION_N
-            # The true disturbance on each vehicle: its cable's pull (tension along the cable, towards
-            # the hook) plus the random force; the controller's design model knows neither.
-            tow = data.site_xpos[scene.tow_sites]
-            hook = data.site_xpos[scene.hook_sites]
-            u = hook - tow
-            u /= np.maximum(np.sqrt((u * u).sum(axis=1)), 1e-9)[:, None]
-            dist_true = tension[:, None] * u + force
-            x = np.minimum(tension / self.tension_scale, 1.0)
-            rgba = self._rgba
-            rgba[:, 0], rgba[:, 1], rgba[:, 2], rgba[:, 3] = x, 0.2, 1.0 - x, 1.0
-            rgba[~taut] = (0.6, 0.6, 0.6, 0.6)
-            rgba[broken] = (1.0, 0.0, 0.0, 0.3)
+        out = FrameBuffers(
+            pos=pos,
+            quat=quat,
+            roll=np.empty(N_VEHICLES),
+            actual=np.empty(len(ref.d)),
+            length=np.empty(N_VEHICLES),
+            taut=np.empty(N_VEHICLES, dtype=bool),
+            dist_true=np.empty((N_VEHICLES, 3)),
+            tow=np.empty((N_VEHICLES, 3)),
+            hook=np.empty((N_VEHICLES, 3)),
+            rgba=self._rgba,
+        )
+        swing = log_frame(
+            FrameArrays(data.xpos, data.xquat, data.xmat, data.site_xpos, data.ten_length),
+            self._ids,
+            FrameInput(
+                hand=meas.hand_pos,
+                payload=meas.payload_pos,
+                edges=np.ascontiguousarray(ref.edges, dtype=np.int64),
+                tension=tension,
+                force=force,
+                broken=broken,
+                slack_n=SLACK_TENSION_N,
+                tension_scale=self.tension_scale,
+            ),
+            out,
+        )
+        roll, actual, length, taut, dist_true, tow, hook, rgba = out[2:]
         pos[nb] = ref.waypoint
         if centers is not None and nb + 1 < len(pos):
             pos[nb + 1 :] = centers[self.moving]
@@ -149,7 +146,7 @@ class Recorder:
             pitch=meas.theta,
             heading=meas.phi,
             roll=roll,
-            payload_swing_deg=_swing_deg(meas),
+            payload_swing_deg=swing,
             current=np.asarray(scene.model.opt.wind),
         )
         log.formation(t, edges=ref.edges, desired=ref.d, actual=actual, scale=ref.scale)

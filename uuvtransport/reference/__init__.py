@@ -1,0 +1,1 @@
+"""Plain-numpy, readable equations: the oracle the compiled kernels are tested against."""
