@@ -1,4 +1,5 @@
-"""Tests of the adaptive NN formation law (control.adaptive_nn) on the paper's idealised plant."""
+"""Tests of the adaptive NN formation law: its equations (reference.control) and the law
+(control.adaptive_nn, which runs them compiled) on the paper's idealised plant."""
 
 from __future__ import annotations
 
@@ -9,21 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uuvtransport.control.adaptive_nn import (
-    AdaptiveNNController,
-    AdaptiveNNLaw,
-    DirtyDerivative,
-    PaperGains,
-    design_phi,
-    hand_dynamics,
-    hand_jacobians,
-    hand_matrix,
-    lyapunov,
-    orientation_velocity,
-    reference_velocity,
-    regressor,
-    solve_pseudo_inverse,
-)
+from uuvtransport.control.adaptive_nn import AdaptiveNNController, AdaptiveNNLaw, PaperGains
 from uuvtransport.control.interface import (
     Controller,
     Measurement,
@@ -32,7 +19,19 @@ from uuvtransport.control.interface import (
     tau_bar_from_hand_force,
 )
 from uuvtransport.control.plant import IdealisedPlant
-from uuvtransport.guidance.formation import rigidity_matrix
+from uuvtransport.reference.control import (
+    DirtyDerivative,
+    design_phi,
+    hand_dynamics,
+    hand_jacobians,
+    hand_matrix,
+    lyapunov,
+    orientation_velocity,
+    reference_velocity,
+    regressor,
+    rigidity_matrix,
+    solve_pseudo_inverse,
+)
 
 DESIGN = VehicleDesign()
 # the paper's formation: a square of side 2 m, the payload node 2 m below its centre
@@ -488,73 +487,19 @@ def test_inactive_vehicle_gets_zero_command_and_its_edges_dropped() -> None:
     assert not (kept == 2).any() and kept.shape[0] == 5
 
 
-@pytest.mark.parametrize("k_o", [0.0, 1.0])
-@pytest.mark.parametrize("use_nn, adapt", [(True, True), (False, True), (True, False)])
-def test_compiled_kernels_give_the_numpy_laws_numbers(k_o: float, use_nn: bool, adapt: bool) -> None:
-    """`_law_jit` against the vectorised reference: 300 ticks of random states, including pitch-guarded
-    and saturated vehicles, a change of tick length and a filter reset, the same outputs and the same
-    ϕ̂, Ŵ to 1e-9 (relative)."""
-    gains = PaperGains(k_a=22.0, k_v=2.0, k_c=0.3, k_o=k_o)
-    laws = [
-        AdaptiveNNLaw(
-            5,
-            np.array([1, 1, 1, 1, 0], dtype=bool),
-            DESIGN,
-            gains,
-            use_nn=use_nn,
-            adapt=adapt,
-            phi_leak=0.3,
-            phi_deadzone_mps=0.2,
-            seed=3,
-            compiled=c,
-        )
-        for c in (True, False)
-    ]
-    assert laws[0].compiled and not laws[1].compiled
-    rng = np.random.default_rng(11)
-    fields = ["tau_bar", "tau_hand", "tau_law", "v_f", "v_f_dot", "v_tilde", "z", "edge_error", "disturbance"]
-    n_guarded = n_saturated = 0
-    for i in range(300):
-        if i == 150:  # the v̇_f filter starts again (as after a change of graph)
-            for law in laws:
-                law.vf_dot.reset()
-        args = (
-            SHAPE + rng.normal(0.0, 0.2, (5, 3)),
-            rng.normal(0.0, 0.5, (5, 3)),
-            rng.uniform(-1.3, 1.3, 4),
-            rng.uniform(-np.pi, np.pi, 4),
-            rng.normal(0.0, 1.0, (4, 3)),
-            rng.normal(0.0, 1.0, 3),
-            rng.normal(0.0, 0.5, 3),
-            EDGES,
-            D,
-            rng.normal(0.0, 0.05, 9),
-            0.025 if 100 <= i < 120 else 0.05,  # the filter's gain follows the tick length
-            None,
-            SHAPE - SHAPE[4],
-        )
-        fast, ref = (law.step(*args) for law in laws)
-        for f in fields:
-            x, y = getattr(fast, f), getattr(ref, f)
-            np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-9 * (1.0 + np.abs(y).max()), err_msg=f)
-        np.testing.assert_array_equal(fast.saturated, ref.saturated)
-        np.testing.assert_allclose(laws[0].phi_hat, laws[1].phi_hat, rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(laws[0].w_hat, laws[1].w_hat, rtol=1e-9, atol=1e-12)
-        n_guarded += int((np.abs(args[2]) > laws[1].pitch_guard).sum())
-        n_saturated += int(ref.saturated.sum())
-    assert n_guarded > 50 and n_saturated > n_guarded  # the guard and the limits were exercised
-
-
-def test_compiled_path_declines_where_the_numpy_path_decides() -> None:
-    """A degenerate framework (all nodes coplanar) and a disabled vehicle go through the reference code."""
+def test_degenerate_framework_is_flagged_and_commanded_finitely() -> None:
+    """All nodes coplanar (R Rᵀ singular): the law flags it and still commands finite, damped inputs; a
+    disabled vehicle on top gets zero command and its edges leave the graph."""
     law = AdaptiveNNLaw(5, np.array([1, 1, 1, 1, 0], dtype=bool), DESIGN, seed=0)
     flat = SHAPE.copy()
     flat[:, 2] = 0.0
     args = (np.zeros((5, 3)), np.zeros(4), np.zeros(4), np.zeros((4, 3)), np.zeros(3), WAYPOINT_VEL, EDGES)
     out = law.step(flat, *args, D, np.zeros(9), 0.05)
-    assert out.degenerate and np.isfinite(out.tau_bar).all()
-    out = law.step(SHAPE, *args, D, np.zeros(9), 0.05, np.array([True, False, True, True]))
-    assert not out.edge_mask.all() and (out.tau_bar[1] == 0.0).all()
+    assert out.degenerate and np.isfinite(out.tau_bar).all() and np.isfinite(out.v_f).all()
+    out = law.step(flat, *args, D, np.zeros(9), 0.05, np.array([True, False, True, True]))
+    assert out.degenerate and not out.edge_mask.all() and (out.tau_bar[1] == 0.0).all()
+    out = law.step(SHAPE, *args, D, np.zeros(9), 0.05)
+    assert not out.degenerate and out.edge_mask.all()
 
 
 def test_reset_is_deterministic() -> None:

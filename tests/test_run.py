@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 import json
 import os
 import subprocess
@@ -17,7 +16,6 @@ from mcap_protobuf.decoder import DecoderFactory
 
 from uuvtransport.cli import main
 from uuvtransport.config.schema import Sim, load_scenario, parse_scenario
-from uuvtransport.io.log import read_run
 from uuvtransport.sim.loop import STATUSES, run
 
 CONTRACT_TOPICS = {
@@ -345,40 +343,48 @@ def test_shipped_files_resolve_from_any_folder(tmp_path):
     assert p.returncode == 0, p.stderr
 
 
-def test_compiled_measurement_gives_the_numpy_measurements_numbers():
-    """`_measure_jit` against the numpy expressions of `Measurer`, along 3 s of a real run (every tick)."""
+def test_measurement_gives_the_reference_kinematics_along_a_run():
+    """`Measurer` (its kernel, reading MuJoCo's arrays by id) against reference.control.vehicle_kinematics
+    on the same bodies' rotations and free-joint velocities, along 3 s of a real run (every tick)."""
     from uuvtransport.model.scene import build_scene
+    from uuvtransport.reference.control import vehicle_kinematics
     from uuvtransport.sim.build import initial_state
     from uuvtransport.sim.measure import Measurer
 
     sc = load_scenario("single_lift")
     # the ids are looked up by name, so a scene built the same way has the run's ids
-    m = Measurer(build_scene(sc, initial_state(sc, np.random.default_rng(sc.seed))), sc.vehicle.hand_offset_m)
+    scene = build_scene(sc, initial_state(sc, np.random.default_rng(sc.seed)))
+    m = Measurer(scene, sc.vehicle.hand_offset_m)
+    dofs = scene.vehicle_dof[:, None] + np.arange(6)
     rates = []
 
     def compare(t, model, data):
-        m.compiled = True
         a = m(data)
-        m.compiled = False
-        b = m(data)
-        for f in ("hand_pos", "hand_vel", "body_pos", "theta", "phi", "eta", "payload_pos", "payload_vel"):
-            np.testing.assert_allclose(getattr(a, f), getattr(b, f), rtol=1e-12, atol=1e-12, err_msg=f)
-        rates.append(float(np.abs(b.eta[:, 1:]).max()))
+        want = vehicle_kinematics(
+            data.xmat[scene.vehicle_bodies].reshape(-1, 3, 3), data.qvel[dofs], sc.vehicle.hand_offset_m
+        )
+        for f, y in zip(("hand_vel", "theta", "phi", "eta"), want, strict=True):
+            np.testing.assert_allclose(getattr(a, f), y, rtol=1e-10, atol=1e-12, err_msg=f)
+        np.testing.assert_array_equal(a.hand_pos, data.site_xpos[scene.hand_sites])
+        rates.append(float(np.abs(a.eta[:, 1:]).max()))
 
     run(sc, None, duration=3.0, progress=False, on_tick=compare)
     assert len(rates) > 50 and max(rates) > 0.05  # the vehicles were pitching and turning
 
 
-def test_compiled_tick_figures_give_the_numpy_figures():
-    """`_metrics_jit` against the numpy expressions of `_update_metrics`, on random ticks (slack and taut
-    cables, payload above and below the hands, saturated commands)."""
+def test_running_metrics_fold_the_reference_tick_figures():
+    """`_update_metrics` folds each tick's figures (reference.control.tick_figures) into the running
+    ones: the per-tick maximum error and taut flags, the sums, the maxima and the slack events."""
     from uuvtransport.control.interface import Command, Measurement, Reference
     from uuvtransport.guidance.formation import EDGES
-    from uuvtransport.sim.live import _Metrics, _update_metrics
+    from uuvtransport.reference.control import tick_figures
+    from uuvtransport.sim.live import SLACK_TENSION_N, _Metrics, _update_metrics
 
     rng = np.random.default_rng(3)
     limits = np.array([40.0, 15.0, 10.0])
-    a, b = (_Metrics(tolerance=0.1, limits=limits, n_ticks=200, compiled=c) for c in (True, False))
+    m = _Metrics(tolerance=0.1, limits=limits, n_ticks=200)
+    sq = effort = tmax = swing = 0.0
+    slack, prev = 0, None
     for i in range(200):
         hand = rng.normal(0.0, 2.0, (4, 3))
         payload = hand.mean(axis=0) + rng.normal(0.0, 2.0, 3)
@@ -392,13 +398,18 @@ def test_compiled_tick_figures_give_the_numpy_figures():
         )  # fmt: skip
         cmd = Command(tau_bar=rng.uniform(-50.0, 50.0, (4, 3)), tau_hand=np.zeros((4, 3)))
         tension = np.maximum(rng.normal(3.0, 4.0, 4), 0.0)
-        for m in (a, b):
-            _update_metrics(m, meas, ref, cmd, tension, 0.05, None)
-    np.testing.assert_allclose(a.max_err, b.max_err, rtol=1e-13)
-    np.testing.assert_array_equal(a.tauts, b.tauts)
-    for f in ("sq_err_sum", "sq_err_n", "max_tension", "slack_events", "max_swing", "effort"):
-        assert getattr(a, f) == pytest.approx(getattr(b, f), rel=1e-13), f
-    assert a.slack_events > 10  # the cables went slack and taut again many times
+        _update_metrics(m, meas, ref, cmd, tension, 0.05, None)
+        e, s, t, u, w, taut = tick_figures(
+            hand, payload, EDGES, ref.d, tension, SLACK_TENSION_N, cmd.tau_bar, limits
+        )
+        assert m.max_err[i] == pytest.approx(e, rel=1e-13)
+        np.testing.assert_array_equal(m.tauts[i], taut)
+        sq, effort, tmax, swing = sq + s, effort + 0.05 * u, max(tmax, t), max(swing, w)
+        slack += 0 if prev is None else int((prev & ~taut).sum())
+        prev = taut
+    assert (m.sq_err_sum, m.effort) == pytest.approx((sq, effort), rel=1e-12)
+    assert m.max_tension == pytest.approx(tmax, rel=1e-13) and m.max_swing == pytest.approx(swing, rel=1e-12)
+    assert m.sq_err_n == 200 * 9 and m.slack_events == slack > 10  # cables went slack and taut many times
 
 
 def test_sphere_gaps_kernel_gives_the_numpy_gaps():
@@ -414,79 +425,6 @@ def test_sphere_gaps_kernel_gives_the_numpy_gaps():
     ref = np.linalg.norm(xpos[g][:, None] - xpos[o][None], axis=-1) - rb[g][:, None] - rb[o][None]
     np.testing.assert_allclose(out, ref, rtol=1e-13, atol=1e-13)
     assert (out < 0).any() and (out > 0).any()
-
-
-def test_compiled_log_frame_logs_the_numpy_recorders_values(tmp_path, monkeypatch):
-    """`_metrics_jit.log_frame` against the numpy expressions of `_Recorder.tick`: the logged poses,
-    roll, edge lengths, cable lengths and states, true disturbance and cable colours of 20 s of a run in
-    which a cable breaks at 15 s (slack and broken cables included)."""
-    import dataclasses
-
-    import uuvtransport.sim.loop as sim
-    from uuvtransport.paths import scenario_path
-
-    sc = load_scenario(scenario_path("regression/cable_break_single"))
-    a = read_run(run(sc, tmp_path / "a", duration=20.0, progress=False).mcap_path)
-    init = sim.Recorder.__init__
-
-    def numpy_recorder(self, *args, **kw):
-        init(self, *args, **kw)
-        self.compiled = False
-
-    monkeypatch.setattr(sim.Recorder, "__init__", numpy_recorder)
-    b = read_run(run(sc, tmp_path / "b", duration=20.0, progress=False).mcap_path)
-    for f in dataclasses.fields(a):
-        x, y = getattr(a, f.name), getattr(b, f.name)
-        if isinstance(x, np.ndarray):
-            np.testing.assert_allclose(
-                x.astype(float), y.astype(float), rtol=1e-12, atol=1e-12, err_msg=f.name
-            )
-    assert a.broken[-1].any() and not a.taut[-1].all()
-
-
-def test_kernels_off_and_on_give_the_same_closed_loop(monkeypatch):
-    """The compiled kernels against the numpy reference end to end: 20 s of dynamic_obstacles
-    (moving obstacles, the planner near surfaces) agree to far below anything the summary reports."""
-    import uuvtransport.control.adaptive_nn as an
-    import uuvtransport.guidance.iff as planner
-    import uuvtransport.sim.loop as sim
-
-    sc = load_scenario("dynamic_obstacles")
-    on = run(sc, None, duration=20.0, progress=False).summary
-    monkeypatch.setattr(an, "warm_up", lambda: None)
-    init = an.AdaptiveNNLaw.__init__
-
-    def numpy_law(self, *a, **k):
-        init(self, *a, **{**k, "compiled": False})
-
-    monkeypatch.setattr(an.AdaptiveNNLaw, "__init__", numpy_law)
-    plan_init = planner.IFFPlanner.__init__
-
-    def numpy_planner(self, *a, **k):
-        plan_init(self, *a, **k)
-        self.compiled = False
-
-    monkeypatch.setattr(planner.IFFPlanner, "__init__", numpy_planner)
-    meas_init = sim.Measurer.__init__
-
-    def numpy_measurer(self, *a, **k):
-        meas_init(self, *a, **k)
-        self.compiled = False
-
-    monkeypatch.setattr(sim.Measurer, "__init__", numpy_measurer)
-    monkeypatch.setattr(sim, "_Metrics", functools.partial(sim._Metrics, compiled=False))
-    off = run(sc, None, duration=20.0, progress=False).summary
-    for key in (
-        "rms_edge_error_m",
-        "max_abs_edge_error_after_settling_m",
-        "max_payload_swing_deg",
-        "control_effort",
-        "max_cable_tension_n",
-        "min_obstacle_clearance_m",
-        "final_goal_distance_m",
-    ):
-        assert on[key] == pytest.approx(off[key], rel=1e-6, abs=1e-9), key
-    assert on["slack_events"] == off["slack_events"] and on["status"] == off["status"]
 
 
 def test_log_templates_write_the_bytes_of_built_messages(tmp_path):

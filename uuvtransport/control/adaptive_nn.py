@@ -112,7 +112,8 @@ class AdaptiveNNLaw:
     holds term by term).
 
     Choices the paper leaves open, made here:
-      - v̇_f: a filtered derivative (`reference.control.DirtyDerivative`) with time constant `vf_filter_tau_s` on the stacked
+      - v̇_f: a filtered derivative (`reference.control.DirtyDerivative`) with time constant
+        `vf_filter_tau_s` on the stacked
         v_f (a filtered backward difference, lag ≈ T); reset when the edge set changes.
       - NN inputs (method.md §4), a = 9, χ_i = (1, (p_i - p_leader)/ℓ_p, ṗ_i/ℓ_v, ṽ_i/ℓ_v)
         with ℓ_p = `nn_length_scale_m` (2 m, the formation's size) and
@@ -164,6 +165,7 @@ class AdaptiveNNLaw:
     same equations written plainly, and tests hold the two together); this class keeps the law's
     state and settings and does the bookkeeping around it (the edge set, the v̇_f filter's seeding).
     """
+
     def __init__(
         self,
         n_nodes: int,

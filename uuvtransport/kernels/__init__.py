@@ -49,8 +49,8 @@ def warm_up() -> None:
     gains = LawGains(
         L=0.5, cos_floor=0.5, k_a=1.0, k_v=1.0, k_m=0.5, k_o=1.0, k_c=1.0, lam=1.0, s=1.0, phi_leak=0.0,
         phi_deadzone=0.0, pitch_guard=1.0, pitch_kp=1.0, pitch_kd=1.0, inv_lp=0.5, inv_lv=1.0, rcond=1e-8,
-        use_nn=True, adapt=True, freeze_when_saturated=True, limits=np.ones(3), act=np.arange(k, dtype=np.int64),
-        leader=4,
+        use_nn=True, adapt=True, freeze_when_saturated=True, limits=np.ones(3),
+        act=np.arange(k, dtype=np.int64), leader=4,
     )  # fmt: skip
     inp = LawInput(
         p=p, v=np.zeros((n, 3)), theta=np.zeros(k), phi=np.zeros(k), eta=zk3.copy(),
@@ -81,7 +81,8 @@ def warm_up() -> None:
         FrameIds(one, four, four, four, four),
         FrameInput(m4, np.ones(3), e2, np.ones(4), m4, np.zeros(4, dtype=np.bool_), 0.1, 5.0),
         FrameBuffers(
-            np.empty((1, 3)), np.empty((1, 4)), np.empty(4), np.empty(2), np.empty(4), np.empty(4, dtype=np.bool_),
+            np.empty((1, 3)), np.empty((1, 4)), np.empty(4), np.empty(2), np.empty(4),
+            np.empty(4, dtype=np.bool_),
             np.empty((4, 3)), np.empty((4, 3)), np.empty((4, 3)), np.empty((4, 4)),
         ),
     )  # fmt: skip

@@ -147,7 +147,11 @@ def _eig_extremes(G: np.ndarray) -> tuple[float, float]:
                 if A[a, b] == 0.0:
                     continue
                 th = (A[b, b] - A[a, a]) / (2.0 * A[a, b])
-                t = 0.5 / th if abs(th) > 1e150 else math.copysign(1.0, th) / (abs(th) + math.sqrt(th * th + 1.0))
+                t = (
+                    0.5 / th
+                    if abs(th) > 1e150
+                    else math.copysign(1.0, th) / (abs(th) + math.sqrt(th * th + 1.0))
+                )
                 c = 1.0 / math.sqrt(t * t + 1.0)
                 s = t * c
                 for r in range(m):  # A ← A J

@@ -9,13 +9,21 @@ the two together.
 from __future__ import annotations
 
 import math
-
-import numpy as np
 from typing import NamedTuple
 
+import numpy as np
 from numba import njit
 
-__all__ = ["FrameArrays", "FrameIds", "FrameInput", "FrameBuffers", "tick_figures", "swing_deg", "sphere_gaps", "log_frame"]
+__all__ = [
+    "FrameArrays",
+    "FrameIds",
+    "FrameInput",
+    "FrameBuffers",
+    "tick_figures",
+    "swing_deg",
+    "sphere_gaps",
+    "log_frame",
+]
 
 
 class FrameArrays(NamedTuple):
@@ -102,7 +110,6 @@ def tick_figures(
     Returns:
         (max |e_ij| m, Σ e_ij² m², max tension N, Σ (τ̄/limit)², payload swing from the vertical deg).
     """
-    nv = hand.shape[0]
     emax, sq = 0.0, 0.0
     for k in range(edges.shape[0]):
         e = _node_distance(hand, payload, edges[k, 0], edges[k, 1]) - d[k]

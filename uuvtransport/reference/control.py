@@ -271,7 +271,12 @@ class DirtyDerivative:
 
 
 def nn_inputs(
-    p_i: np.ndarray, p_leader: np.ndarray, v_i: np.ndarray, v_tilde_i: np.ndarray, inv_lp: float, inv_lv: float
+    p_i: np.ndarray,
+    p_leader: np.ndarray,
+    v_i: np.ndarray,
+    v_tilde_i: np.ndarray,
+    inv_lp: float,
+    inv_lv: float,
 ) -> np.ndarray:
     """χ = (1, (p_i - p_leader)/ℓ_p, ṗ_i/ℓ_v, ṽ_i/ℓ_v) (10,), the NN inputs chosen for method.md §4."""
     return np.concatenate([[1.0], (p_i - p_leader) * inv_lp, v_i * inv_lv, v_tilde_i * inv_lv])
@@ -353,7 +358,9 @@ def law_tick(g: Any, inp: Any, mem: Any) -> dict[str, Any]:
         tb = A[i].T @ tau  # τ̄ = Aᵀτ (method.md §1)
         guard = abs(theta[i]) > g.pitch_guard
         if guard:  # the law may pitch the vehicle back harder than the restoring PD, never less
-            restore = -g.pitch_kp * (theta[i] - math.copysign(g.pitch_guard, theta[i])) - g.pitch_kd * eta[i, 1]
+            restore = (
+                -g.pitch_kp * (theta[i] - math.copysign(g.pitch_guard, theta[i])) - g.pitch_kd * eta[i, 1]
+            )
             tb[1] = min(tb[1], restore) if theta[i] > 0.0 else max(tb[1], restore)
         clipped = np.clip(tb, -g.limits, g.limits)
         saturated[i] = guard or bool((clipped != tb).any())
