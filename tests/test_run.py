@@ -413,7 +413,7 @@ def test_running_metrics_fold_the_reference_tick_figures():
 
 
 def test_sphere_gaps_kernel_gives_the_numpy_gaps():
-    """`_metrics_jit.sphere_gaps` (the clearance's coarse pass) against the numpy expression."""
+    """`kernels.metrics.sphere_gaps` (the clearance's coarse pass) against the numpy expression."""
     from uuvtransport.kernels.metrics import sphere_gaps
 
     rng = np.random.default_rng(9)
