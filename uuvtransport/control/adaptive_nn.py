@@ -29,8 +29,9 @@ __all__ = [
     "AdaptiveNNController",
 ]
 
-_NO_SHAPE = np.zeros((0, 3))  # `LawInput.shape` when the orientation term is off
-_NO_SHAPE.flags.writeable = False
+# `LawInput.shape` when the orientation term is off. Left writeable (the kernel never writes it): numba
+# types a read-only array differently, and a second type would compile the kernel a second time mid-run.
+_NO_SHAPE = np.zeros((0, 3))
 
 
 @dataclass(frozen=True)
@@ -46,7 +47,8 @@ class PaperGains:
         s: S = s·I, the NN weight metric (eq. 50).
         phi_hat0: initial value of every entry of ϕ̂.
         w_hat0: initial value of every entry of Ŵ.
-        k_o: orientation gain, 1/s: a trivial-motion addition to eq. 47, 0 in the paper (reference_velocity).
+        k_o: orientation gain, 1/s: a trivial-motion addition to eq. 47, 0 in the paper
+            (`reference.control.reference_velocity`).
     """
 
     k_a: float = 5.0
