@@ -21,7 +21,7 @@ ALLOWED = {
     "config": {"paths"},
     "control": {"kernels", "reference", "config"},
     "guidance": {"kernels", "reference", "config", "control", "model.names"},
-    "model": {"config", "paths"},
+    "model": {"config", "paths", "kernels", "reference"},
     "io": {"config", "model"},
 }
 

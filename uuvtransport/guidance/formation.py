@@ -27,8 +27,9 @@ from typing import Literal
 
 import numpy as np
 
-from uuvtransport.guidance.iff import _TINY, Obstacle, ObstacleField
-from uuvtransport.kernels.scale import free_width_kernel
+from uuvtransport.guidance.iff import Obstacle, ObstacleField
+from uuvtransport.kernels.flow import bind
+from uuvtransport.kernels.scale import WidthSearch, free_width_kernel
 from uuvtransport.kernels.scale import warm_up as _warm_scale
 
 __all__ = [
@@ -351,21 +352,28 @@ class FormationScaler:
         self._bound = np.linalg.norm(self.field.size, axis=1) if len(self.field) else np.zeros(0)
         n_ray = max(1, math.ceil(self._w_cap / self.ray_step_m))
         self._ray_t = self.ray_step_m * np.arange(1, n_ray + 1)  # (M,) distances along a ray
-        # Precomputed for free_half_width: the free distance for each index of the first blocked sample
-        # (M: none blocked, w_cap), the bounding boxes with a margin for rounding, the
-        # lookahead's sample indices and the rays for vertical travel.
-        self._free_of = np.concatenate([[0.0], self._ray_t[:-1], [self._w_cap]])
-        self._box = self.field.size * (1.0 + 1e-9) + 1e-9
-        self._reach = self._bound + self._w_cap
+        # The kernel's fixed data (kernels.scale.WidthSearch): the free distance for each index of the
+        # first blocked sample (M: none blocked, w_cap), the bounding boxes with a margin for rounding,
+        # the lookahead's sample indices and the rays for vertical travel.
+        f = self.field
+        self._search = WidthSearch(
+            reach=self._bound + self._w_cap,
+            box=f.size * (1.0 + 1e-9) + 1e-9,
+            ray_t=self._ray_t,
+            free_of=np.concatenate([[0.0], self._ray_t[:-1], [self._w_cap]]),
+            inv_size=f.arrays.inv_size,
+            w=f.arrays.w,
+        )
         self._look_i = np.arange(0, self.n_lookahead).astype(float)
         self._xy_lines = np.array([[1.0, 0, 0], [0, 1.0, 0]])
         self._xy_dirs = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0]])
         self._geo_s = math.nan  # the s that _geo_* hold the geometry's outputs for
-        # `free_half_width` through the compiled kernel (`_scale_jit`, the same widths); False: the
-        # numpy code below, the reference
-        self.compiled = True
+        self._width_kernel = None
         if len(self.field):
             _warm_scale()
+            q = np.zeros((max(1, self.n_lookahead), 3))
+            self._width_kernel = bind(free_width_kernel, q, q[:, 0].copy(), f.centers(0.0), self._xy_lines,
+                                      self._xy_dirs, self._search)  # fmt: skip
         # Time the filter needs from 1 to s_min: ramp up to ṡ_max, cruise, and the gain's tail.
         self._t_shrink = (1.0 - self.s_min) / self.max_rate + self.max_rate / self.max_accel + 1.0 / self.gain
         self.reset()
@@ -418,81 +426,9 @@ class FormationScaler:
             ell = np.full(n_l, -self.r1)
         q = np.asarray(p_v, dtype=float)[None, :] + ell[:, None] * hd[None, :]  # (L, 3)
         # Only obstacles whose bounding sphere (radius |(a, b, c)|: each |r_i| ≤ 1 inside) comes within
-        # the ray reach of the lookahead segment can matter.
-        f = self.field
-        c = f.centers(t)
-        if self.compiled:
-            return free_width_kernel(
-                q, ell, np.ascontiguousarray(c, dtype=float), self._reach, self._box,
-                np.ascontiguousarray(lines), np.ascontiguousarray(dirs), self._ray_t, f._inv_size, f._w,
-                self._free_of,
-            )  # fmt: skip
-        a0, seg = q[0], q[-1] - q[0]
-        ss = float(seg @ seg)
-        if ss > 0:
-            tau = np.minimum(np.maximum(((c - a0) @ seg) / ss, 0.0), 1.0)
-        else:
-            tau = np.zeros(len(c))
-        e = c - (a0[None, :] + tau[:, None] * seg[None, :])
-        gap = np.sqrt(np.add.reduce(e * e, axis=1))
-        idx = np.flatnonzero(gap <= self._reach)
-        if idx.size == 0:
-            return math.inf
-        # Which (lookahead point, obstacle) pairs can meet: the obstacle's bounding box |x_i - c_i| ≤ size_i
-        # (each |r_i| ≤ 1 inside; grown by a margin for rounding) against each horizontal line segment
-        # q_l + σ · line, |σ| ≤ ray_t[-1]: the box's height must span q_l's, and projected on each of the
-        # separating axes (the line's horizontal normal, the line, x and y) box and segment must overlap.
-        # Γ is evaluated only for those pairs, at exactly the points and with exactly the operations of
-        # `ObstacleField.gamma`; every other sample lies outside the obstacle's box, where Γ > 1.
-        box = self._box[idx]
-        dv = q[:, None, :] - c[idx][None, :, :]  # (L, K', 3)
-        zok = np.abs(dv[:, :, 2]) <= box[:, 2]
-        dxy, bxy = dv[:, :, :2], box[:, :2]
-        mask = None
-        for ux, uy, _ in lines.tolist():
-            axes = np.array([[-uy, ux], [ux, uy], [1.0, 0.0], [0.0, 1.0]])
-            # (4, K'): the box's half-widths along the axes plus the segment's
-            reach = np.abs(axes) @ bxy.T + (self._ray_t[-1] * np.abs(axes @ (ux, uy)))[:, None]
-            mk = np.logical_and.reduce(np.abs(dxy @ axes.T) <= reach.T, axis=2)
-            mask = mk if mask is None else mask | mk
-        mask &= zok
-        n_l, n_d, n_m = len(q), len(dirs), len(self._ray_t)
-        li, ki = np.nonzero(mask)
-        n = li.size
-        if n:
-            ko = idx[ki]
-            pts = np.empty((n, 1 + n_d * n_m, 3))
-            ql = q[li]
-            pts[:, 0] = ql
-            dt_ = dirs[:, None, :] * self._ray_t[None, :, None]  # (D, M, 3), as the original's products
-            pts[:, 1:] = (ql[:, None, None, :] + dt_[None]).reshape(n, n_d * n_m, 3)
-            r = (pts - c[ko][:, None, :]) * f._inv_size[ko][:, None, :]
-            with np.errstate(divide="ignore", over="ignore"):
-                eg = np.exp(f._w[ko][:, None, :] * np.log(np.maximum(np.abs(r), _TINY)))
-            bp = (eg[..., 0] + eg[..., 1] + eg[..., 2]) <= 1.0  # (N, 1 + D·M)
-            own = np.zeros((n_l, n), dtype=bool)
-            own[li, np.arange(n)] = True
-            blk = own @ bp  # (L, 1 + D·M): any pair of point l blocked there
-            hit_q = blk[:, 0].tolist()
-            # Free distance per ray: the last clear sample before the first blocked one (a sentinel
-            # column, blocked, stands for "none": w_cap).
-            bx = np.ones((n_l, n_d, n_m + 1), dtype=bool)
-            bx[:, :, :n_m] = blk[:, 1:].reshape(n_l, n_d, n_m)
-            width = self._free_of[bx.argmax(axis=2)].min(axis=1).tolist()  # (L,)
-        else:
-            hit_q = [False] * n_l
-            width = [self._w_cap] * n_l
-        # Points inside an obstacle are not on the path: drop them, and ahead of the waypoint stop at
-        # the first one (the path bends there). Points behind only drop out themselves.
-        best = math.inf
-        for hq, el, wd in zip(hit_q, ell.tolist(), width, strict=True):
-            if hq:
-                if el > 0.0:
-                    break
-                continue
-            if wd < best:
-                best = wd
-        return float(best)
+        # the ray reach of the lookahead segment can matter (kernels.scale).
+        assert self._width_kernel is not None
+        return self._width_kernel(q, ell, self.field.centers(t), lines, dirs, self._search)
 
     def update(
         self, p_v: np.ndarray, v_v: np.ndarray, t: float, dt: float, measure: bool = True

@@ -1,22 +1,104 @@
-"""Compiled (numba) kernels for the planner's hot path: `planner.IFFPlanner._flow_xyz` (eq. 12-24, 26-27)
-and the guarded waypoint step around it (eq. 25).
+"""Compiled (numba) kernels of the IFF planner's hot path (method.md §5): the modulated flow ū
+(eq. 14-24, moving obstacles eq. 26-27) and the guarded waypoint step around it (eq. 25).
 
-Plain numpy semantics, no MuJoCo: the same numbers as the vectorised `_flow_xyz` (which stays the
-reference, tested to 1e-9), as one loop over the obstacles instead of ~60 numpy calls. IEEE
-semantics as numpy's under `errstate(all="ignore")` (`error_model="numpy"`): overflow gives inf,
-0/0 gives NaN, and the floors below catch them exactly where the numpy code's do.
+The one production implementation of these equations; `guidance.iff.IFFPlanner` packs its obstacle
+field and parameters into the tuples below once and calls these. The readable oracle is
+`uuvtransport.reference.guidance`, and tests hold these kernels to it. Γ, ∇Γ and the centre-ray
+distance come from `geometry`. IEEE semantics as numpy's under `errstate(all="ignore")`
+(`error_model="numpy"`): overflow gives inf, 0/0 gives NaN, and the floors below catch them.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, typeof
 
-__all__ = ["flow_kernel", "step_kernel", "warm_up"]
+from uuvtransport.kernels.geometry import gamma, gamma_grad, ray_log_lambda
 
-_TINY = 1e-300
+__all__ = [
+    "ObstacleArrays",
+    "PlannerParams",
+    "FlowTerms",
+    "flow_kernel",
+    "step_kernel",
+    "project_out_kernel",
+    "bind",
+    "warm_up",
+]
+
+
+class ObstacleArrays(NamedTuple):
+    """K obstacles' fixed data, as the kernels read it (`guidance.iff.ObstacleField.arrays` makes it).
+
+    Attributes:
+        inv_size: (K, 3) 1 / semi-axes, 1/m.
+        w: (K, 3) 2e, twice the exponents of eq. 12.
+        eq: (K,) bool, all three exponents equal (the centre-ray Newton step is then exact).
+        inv_rs0: (K, 2) 1 / ρ0 and 1 / σ0 (eq. 22-23).
+        neg_inv_lam: (K,) -1 / λ of eq. 27.
+        thr: (K,) |r_i| beyond which Γ ≥ 1 + 1e-7 (guard 2's no-op test).
+        min_size: (K,) the smallest semi-axis, m.
+        speed_bound: (K,) a bound on each centre's speed, m/s (inf: unknown).
+        moving: any obstacle moves (eq. 26-27 apply).
+    """
+
+    inv_size: np.ndarray
+    w: np.ndarray
+    eq: np.ndarray
+    inv_rs0: np.ndarray
+    neg_inv_lam: np.ndarray
+    thr: np.ndarray
+    min_size: np.ndarray
+    speed_bound: np.ndarray
+    moving: bool
+
+
+class PlannerParams(NamedTuple):
+    """The planner's settings (`guidance.iff.IFFPlanner` documents them).
+
+    Attributes:
+        goal: (3,) p_g, m.
+        speed: C0 of eq. 14, m/s.
+        arrival_radius: the sink slows linearly inside it, m (0: off).
+        goal_tol: the waypoint stops this close to the goal, m.
+        floor: ρ, σ ≥ floor · ρ0, σ0 (eq. 22-23).
+        shell: the step guard's shell, m.
+        tiny: floor of |r_i| before its log.
+    """
+
+    goal: np.ndarray
+    speed: float
+    arrival_radius: float
+    goal_tol: float
+    floor: float
+    shell: float
+    tiny: float
+
+
+class FlowTerms(NamedTuple):
+    """`flow_kernel`'s outputs, written in place (K obstacles).
+
+    Attributes:
+        ubar: (3,) the modulated flow ū, m/s.
+        ds: (K,) centre-ray surface distances, m.
+        grad: (K, 3) ∇Γ, 1/m.
+        gnf: (K,) |∇Γ| floored at 1e-300, 1/m.
+        ar: (K, 3) |r_i| = |p - c|_i / size_i.
+    """
+
+    ubar: np.ndarray
+    ds: np.ndarray
+    grad: np.ndarray
+    gnf: np.ndarray
+    ar: np.ndarray
+
+
+def flow_terms(k: int) -> FlowTerms:
+    """Empty `FlowTerms` for k obstacles."""
+    return FlowTerms(np.empty(3), np.empty(k), np.empty((k, 3)), np.empty(k), np.empty((k, 3)))
 
 
 @njit(cache=True, error_model="numpy")
@@ -24,28 +106,24 @@ def flow_kernel(
     p: np.ndarray,
     c: np.ndarray,
     v_k: np.ndarray,
-    moving: bool,
-    inv_size: np.ndarray,
-    w: np.ndarray,
-    eq: np.ndarray,
-    inv_rs0_t: np.ndarray,
-    neg_inv_lam: np.ndarray,
-    goal: np.ndarray,
-    floor: float,
-    tiny: float,
+    f: ObstacleArrays,
+    pp: PlannerParams,
     dg: float,
     u_sink: np.ndarray,
-    ubar: np.ndarray,
-    ds: np.ndarray,
-    grad: np.ndarray,
-    gnf: np.ndarray,
-    ar: np.ndarray,
+    out: FlowTerms,
 ) -> None:
-    """ū into ubar (3,) for the sink u_sink (3,) at p (3,), with K ≥ 1 obstacles centred at c (K, 3)
-    (velocities v_k (K, 3) used when `moving`), and the step's per-obstacle terms into ds (K,),
-    grad (K, 3), gnf (K,), ar (K, 3). Field arrays as `ObstacleField` holds them: inv_size, w = 2e (K, 3),
-    eq (K,) equal exponents, inv_rs0_t (K, 2), neg_inv_lam (K,)."""
+    """ū into out.ubar (3,) for the sink u_sink (3,) m/s at p (3,) m, dg = |p - p_g| m, with K obstacles
+    centred at c (K, 3) m moving at v_k (K, 3) m/s (read when f.moving), and the step's per-obstacle
+    terms into `out`.
+
+    Eq. 19 with eq. 20-23 per obstacle, eq. 18 weights, eq. 24 sum, eq. 26-27 for moving obstacles.
+    Decisions (guidance/iff.py's docstring): ρ, σ floored at pp.floor · ρ0, σ0; the powers
+    |Γ|^(-1/ρ) as exp(min(-log Γ / ρ, 0)) (1 inside); a vertical ∇Γ (t = 0 in eq. 21) takes the
+    horizontal direction from the centre towards the goal (+x on the axis), made orthogonal to n.
+    eq. 21's tangent (∂Γ/∂y, -∂Γ/∂x, 0) is linear in ∇Γ, so Σ_k c_k t_k is summed as a rotation.
+    """
     K = c.shape[0]
+    ds, grad, gnf, ar, ubar = out.ds, out.grad, out.gnf, out.ar, out.ubar
     g1 = np.empty(K)
     nlg = np.empty(K)
     inv0 = np.empty(K)
@@ -55,48 +133,18 @@ def flow_kernel(
     deg = np.zeros(K, dtype=np.bool_)
     fb = np.zeros((K, 3))
     lar = np.empty(3)
-    b1 = np.empty(3)
+    goal = pp.goal
     for k in range(K):
-        gam = 0.0
-        s2 = 0.0
-        relsq = 0.0
-        gradsq = 0.0
-        tsq = 0.0
-        for i in range(3):
-            rel = p[i] - c[k, i]
-            r = rel * inv_size[k, i]
-            a = abs(r)
-            ar[k, i] = a
-            la = math.log(max(a, tiny))
-            lar[i] = la
-            b0 = math.exp((w[k, i] - 1.0) * la)  # |r_i|^(2e_i - 1)
-            b1[i] = math.exp(w[k, i] * la)  # |r_i|^(2e_i)
-            sg = 1.0 if r > 0.0 else (-1.0 if r < 0.0 else 0.0)
-            gi = w[k, i] * inv_size[k, i] * b0 * sg  # ∇Γ (eq. 20)
-            grad[k, i] = gi
-            gam += b1[i]
-            s2 += w[k, i] * b1[i]
-            relsq += rel * rel
-            gradsq += gi * gi
-            if i < 2:
-                tsq += gi * gi
-        fl0 = max(gam, 1e-300)
-        fl1 = max(s2, 1e-300)
-        nl = -math.log(fl0)
+        wk = f.w[k]
+        gam, s2, relsq = gamma_grad(p, c[k], f.inv_size[k], wk, pp.tiny, ar[k], lar, grad[k])
+        nl = -math.log(max(gam, 1e-300))
         nlg[k] = nl
-        # centre-ray distance: one Newton step from 0 (exact for equal exponents), one more otherwise
-        uu = nl * gam / fl1
-        if not eq[k]:
-            e0 = 0.0
-            e1 = 0.0
-            for i in range(3):
-                ez = math.exp(min(w[k, i] * (uu + lar[i]), 700.0))
-                e0 += ez
-                e1 += w[k, i] * ez
-            uu = uu - math.log(e0) * e0 / e1
-        d_s = math.sqrt(relsq) * (1.0 - math.exp(uu))
+        # centre-ray distance: one Newton step (exact for equal exponents), one more otherwise
+        d_s = math.sqrt(relsq) * (1.0 - math.exp(ray_log_lambda(gam, s2, lar, wk, 1 if f.eq[k] else 2)))
         ds[k] = d_s
-        sqg = math.sqrt(gradsq)
+        gx, gy, gz = grad[k, 0], grad[k, 1], grad[k, 2]
+        tsq = gx * gx + gy * gy
+        sqg = math.sqrt(tsq + gz * gz)
         sqt = math.sqrt(tsq)
         gn = max(sqg, 1e-300)
         gnf[k] = gn
@@ -108,16 +156,16 @@ def flow_kernel(
             fx, fy = goal[0] - c[k, 0], goal[1] - c[k, 1]
             if math.sqrt(fx * fx + fy * fy) < 1e-9:
                 fx, fy = 1.0, 0.0
-            nx, ny, nz = grad[k, 0] / gn, grad[k, 1] / gn, grad[k, 2] / gn
+            nx, ny, nz = gx / gn, gy / gn, gz / gn
             dot = fx * nx + fy * ny
             fb[k, 0], fb[k, 1], fb[k, 2] = fx - dot * nx, fy - dot * ny, -dot * nz
             nf = math.sqrt(fb[k, 0] ** 2 + fb[k, 1] ** 2 + fb[k, 2] ** 2)
             sc1[k] = 1.0 / max(nf, 1e-300)
         # eq. 22-23 with the floor, guarded powers |Γ|^(-1/ρ), |Γ|^(-1/σ)
         x = math.exp(1.0 - 1.0 / max(dg * d_s, 1e-300))
-        fac = max(x, floor)
-        inv0[k] = math.exp(min(nl / fac * inv_rs0_t[k, 0], 0.0))
-        inv1[k] = math.exp(min(nl / fac * inv_rs0_t[k, 1], 0.0))
+        fac = max(x, pp.floor)
+        inv0[k] = math.exp(min(nl / fac * f.inv_rs0[k, 0], 0.0))
+        inv1[k] = math.exp(min(nl / fac * f.inv_rs0[k, 1], 0.0))
         g1[k] = gam - 1.0
     # eq. 18 weights
     wt = np.empty(K)
@@ -137,10 +185,10 @@ def flow_kernel(
             wt[k] /= tot
     ux, uy, uz = u_sink[0], u_sink[1], u_sink[2]
     ox = oy = oz = 0.0
-    if moving:
+    if f.moving:
         # eq. 27: the obstacles' velocity, felt more as Γ → 1
         for k in range(K):
-            a = math.exp(max(g1[k], 0.0) * neg_inv_lam[k]) * wt[k]
+            a = math.exp(max(g1[k], 0.0) * f.neg_inv_lam[k]) * wt[k]
             ox += a * v_k[k, 0]
             oy += a * v_k[k, 1]
             oz += a * v_k[k, 2]
@@ -165,7 +213,7 @@ def flow_kernel(
     ubar[0] = ux + nx + ty + ex
     ubar[1] = uy + ny - tx + ey
     ubar[2] = uz + nz + ez
-    if moving:
+    if f.moving:
         ubar[0] += ox
         ubar[1] += oy
         ubar[2] += oz
@@ -176,56 +224,48 @@ def step_kernel(
     p: np.ndarray,
     c: np.ndarray,
     v_k: np.ndarray,
-    moving: bool,
-    inv_size: np.ndarray,
-    w: np.ndarray,
-    eq: np.ndarray,
-    inv_rs0_t: np.ndarray,
-    neg_inv_lam: np.ndarray,
-    goal: np.ndarray,
-    floor: float,
-    tiny: float,
-    goal_tol: float,
-    speed: float,
-    arrival_radius: float,
+    f: ObstacleArrays,
+    pp: PlannerParams,
     wf: float,
-    shell: float,
     dt: float,
-    thr: np.ndarray,
-    min_size: np.ndarray,
-    speed_bound: np.ndarray,
     p_next: np.ndarray,
 ) -> int:
-    """One guarded waypoint step (eq. 25) as `planner.IFFPlanner.step` takes it with K ≥ 1 obstacles:
-    the sink, `flow_kernel`, the wait factor wf, guard (1), landing on the goal and guard (2)'s test.
+    """One guarded waypoint step (eq. 25) from p (3,) m over dt s, obstacles at c, v_k (K, 3) as
+    `flow_kernel`: the sink (eq. 14, slowed inside pp.arrival_radius), `flow_kernel`, the wait factor wf,
+    guard (1), landing on the goal and guard (2)'s no-op test.
+
+    Guard (1): inside the shell pp.shell, the flow's inward normal component (relative to the obstacle's
+    own velocity) is scaled by ds / shell, so it vanishes at the surface. Guard (2) (`project_out_kernel`,
+    run by the caller at t + dt) is skipped where it provably is a no-op: obstacle k's Γ = 1 surface
+    lies within |x_i - c_i| < size_i, and Γ ≥ 1 + 1e-7 beyond f.thr in r units; if for every obstacle
+    some axis clears thr · size_i by the step's length, how far the centre can move in dt and 1e-6 m,
+    p_next is outside every obstacle at t + dt.
 
     Writes p_next (3,) and returns 0 (done), 1 (at the goal: stay) or 2 (p_next may end inside an
-    obstacle: the caller projects it out). The same operations in the same order as the Python step.
+    obstacle: the caller projects it out).
     """
     K = c.shape[0]
+    goal = pp.goal
     dx, dy, dz = p[0] - goal[0], p[1] - goal[1], p[2] - goal[2]
     dg = math.sqrt(dx * dx + dy * dy + dz * dz)
-    if dg <= goal_tol:
+    if dg <= pp.goal_tol:
         return 1
     u = np.zeros(3)
     if dg > 0.0:
-        sp = speed
-        if arrival_radius > 0.0:
-            sp *= min(1.0, dg / arrival_radius)
+        sp = pp.speed
+        if pp.arrival_radius > 0.0:
+            sp *= min(1.0, dg / pp.arrival_radius)
         u[0], u[1], u[2] = -sp * dx / dg, -sp * dy / dg, -sp * dz / dg
-    ubar = np.empty(3)
-    ds, gnf = np.empty(K), np.empty(K)
-    grad, ar = np.empty((K, 3)), np.empty((K, 3))
-    flow_kernel(p, c, v_k, moving, inv_size, w, eq, inv_rs0_t, neg_inv_lam, goal, floor, tiny, dg, u,
-                ubar, ds, grad, gnf, ar)  # fmt: skip
-    vx, vy, vz = ubar[0] * wf, ubar[1] * wf, ubar[2] * wf
-    # guard (1): inside the shell, the inward normal component (relative to the obstacle's own
-    # velocity) scaled by ds / shell, so that it vanishes at the surface
+    out = FlowTerms(np.empty(3), np.empty(K), np.empty((K, 3)), np.empty(K), np.empty((K, 3)))
+    flow_kernel(p, c, v_k, f, pp, dg, u, out)
+    ds, grad, gnf, ar = out.ds, out.grad, out.gnf, out.ar
+    vx, vy, vz = out.ubar[0] * wf, out.ubar[1] * wf, out.ubar[2] * wf
+    shell = pp.shell
     for k in range(K):
         if ds[k] < shell:
             gk = gnf[k]
             nx, ny, nz = grad[k, 0] / gk, grad[k, 1] / gk, grad[k, 2] / gk
-            if moving:
+            if f.moving:
                 vn = nx * (vx - v_k[k, 0]) + ny * (vy - v_k[k, 1]) + nz * (vz - v_k[k, 2])
             else:
                 vn = nx * vx + ny * vy + nz * vz
@@ -233,52 +273,84 @@ def step_kernel(
                 keep = max(0.0, ds[k]) / shell
                 sk = (1.0 - keep) * vn
                 vx, vy, vz = vx - sk * nx, vy - sk * ny, vz - sk * nz
+    # do not step past the goal: land on it
     sp = math.sqrt(vx * vx + vy * vy + vz * vz) * dt
     if sp > dg and sp > 0.0:
         r = dg / sp
         vx, vy, vz = vx * r, vy * r, vz * r
         sp = dg
     p_next[0], p_next[1], p_next[2] = p[0] + vx * dt, p[1] + vy * dt, p[2] + vz * dt
-    # guard (2)'s no-op test (see `IFFPlanner.step`)
     least = math.inf
     for k in range(K):
         a = max(ar[k, 0], ar[k, 1], ar[k, 2])
-        least = min(least, (a - thr[k]) * min_size[k] - speed_bound[k] * dt)
+        least = min(least, (a - f.thr[k]) * f.min_size[k] - f.speed_bound[k] * dt)
     return 0 if least > sp + 1e-6 else 2
+
+
+@njit(cache=True, error_model="numpy")
+def project_out_kernel(
+    p: np.ndarray, c: np.ndarray, f: ObstacleArrays, tiny: float, p_out: np.ndarray
+) -> bool:
+    """Guard (2): move p (3,) m out of any obstacle (centres c (K, 3) m) it lies in, along the centre ray
+    to just outside Γ = 1 (λ* (1 + 1e-6), plus 1e-9 m), the deepest first, at most 4 times.
+
+    Writes p_out (3,) and returns True, or False where it cannot (at a centre, or overlapping obstacles
+    that push it back in).
+    """
+    K = c.shape[0]
+    q = p.copy()
+    ar, lar, grad = np.empty(3), np.empty(3), np.empty(3)
+    for _ in range(4):
+        best = -1
+        least = math.inf
+        for k in range(K):
+            g = gamma(q[0], q[1], q[2], c[k], f.inv_size[k], f.w[k], tiny)
+            if g < 1.0 + 1e-9 and g < least:
+                best, least = k, g
+        if best < 0:
+            p_out[:] = q
+            return True
+        ck = c[best]
+        gam, s2, relsq = gamma_grad(q, ck, f.inv_size[best], f.w[best], tiny, ar, lar, grad)
+        nr = math.sqrt(relsq)
+        if nr <= 0.0:
+            return False
+        lam = math.exp(ray_log_lambda(gam, s2, lar, f.w[best], 12))
+        for i in range(3):
+            rel = q[i] - ck[i]
+            q[i] = ck[i] + rel * lam * (1.0 + 1e-6) + 1e-9 * rel / nr
+    return False
+
+
+def bind(kernel: Any, *args: object) -> Any:
+    """The compiled entry point of `kernel` for the types of `args` (compiled or loaded now).
+
+    Calling it skips numba's per-call typing of the arguments (~1 µs per NamedTuple argument), so the
+    caller must pass arguments of exactly these types (C-contiguous float64 arrays of the same ranks).
+    """
+    return kernel.compile(tuple(typeof(a) for a in args))
+
+
+def _example() -> tuple[np.ndarray, np.ndarray, ObstacleArrays, PlannerParams]:
+    """One obstacle at the origin, a waypoint at (3, 3, 3) and a goal at (9, 9, 9): to compile with."""
+    one = np.ones((1, 3))
+    f = ObstacleArrays(one, 2.0 * one, np.ones(1, dtype=np.bool_), np.ones((1, 2)), -np.ones(1), np.ones(1),
+                       np.ones(1), np.zeros(1), False)  # fmt: skip
+    pp = PlannerParams(np.full(3, 9.0), 0.5, 0.0, 0.05, 0.01, 0.05, 1e-150)
+    return np.full(3, 3.0), np.zeros((1, 3)), f, pp
 
 
 _WARM = False
 
 
 def warm_up() -> None:
-    """Load (or compile, the first time on a machine) the kernel now, on one dummy obstacle, so that a
-    run's first control tick does not pay for it."""
+    """Load (or compile, the first time on a machine) this module's kernels now, so that a run's first
+    control tick does not pay for it."""
     global _WARM
     if _WARM:
         return
-    one = np.ones((1, 3))
-    out = (np.empty(3), np.empty(1), np.empty((1, 3)), np.empty(1), np.empty((1, 3)))
-    flow_kernel(
-        np.full(3, 3.0),
-        np.zeros((1, 3)),
-        np.zeros((1, 3)),
-        False,
-        one,
-        2.0 * one,
-        np.ones(1, dtype=np.bool_),
-        np.ones((1, 2)),
-        -np.ones(1),
-        np.full(3, 9.0),
-        0.01,
-        1e-150,
-        10.0,
-        -one[0],
-        *out,
-    )
-    step_kernel(
-        np.full(3, 3.0), np.zeros((1, 3)), np.zeros((1, 3)), False, one, 2.0 * one,
-        np.ones(1, dtype=np.bool_), np.ones((1, 2)), -np.ones(1), np.full(3, 9.0), 0.01, 1e-150, 0.5, 0.5,
-        1.0, 1.0, 0.05, 0.05,
-        np.ones(1), np.ones(1), np.zeros(1), np.empty(3),
-    )  # fmt: skip
+    p, c, f, pp = _example()
+    flow_kernel(p, c, c, f, pp, 10.0, -np.ones(3), flow_terms(1))
+    step_kernel(p, c, c, f, pp, 1.0, 0.05, np.empty(3))
+    project_out_kernel(p, c, f, 1e-150, np.empty(3))
     _WARM = True

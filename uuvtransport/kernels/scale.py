@@ -1,55 +1,63 @@
-"""Compiled (numba) kernel for the formation scaler's free width ahead (`formation.FormationScaler`).
+"""Compiled (numba) kernel of the formation scaler's free width ahead (`guidance.formation.FormationScaler`,
+method.md §6): the one production implementation; the readable oracle is
+`uuvtransport.reference.guidance.free_half_width`, and tests hold the two to the same widths.
 
-Plain arrays in, one float out, no MuJoCo: the same samples and the same Γ test as the vectorised
-`FormationScaler.free_half_width` (which stays the reference, and tests hold the two to the same
-widths), as loops that stop at each ray's first blocked sample instead of evaluating them all.
+Plain arrays in, one float out, no MuJoCo: loops that stop at each ray's first blocked sample, with
+Γ (eq. 12-13) from `geometry`.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-__all__ = ["free_width_kernel", "warm_up"]
+from uuvtransport.kernels.geometry import gamma
+
+__all__ = ["WidthSearch", "free_width_kernel", "warm_up"]
+
+_TINY = 1e-300  # floor of |r_i| before its log
 
 
-@njit(cache=True, error_model="numpy")
-def _inside(x: float, y: float, z: float, c: np.ndarray, inv: np.ndarray, w: np.ndarray, k: int) -> bool:
-    """Γ_k(x, y, z) ≤ 1 (eq. 13), computed as `ObstacleField.gamma` does."""
-    tiny = 1e-300
-    g = math.exp(w[k, 0] * math.log(max(abs((x - c[k, 0]) * inv[k, 0]), tiny)))
-    g += math.exp(w[k, 1] * math.log(max(abs((y - c[k, 1]) * inv[k, 1]), tiny)))
-    g += math.exp(w[k, 2] * math.log(max(abs((z - c[k, 2]) * inv[k, 2]), tiny)))
-    return g <= 1.0
+class WidthSearch(NamedTuple):
+    """The scaler's fixed search data for K obstacles and M samples per ray.
+
+    Attributes:
+        reach: (K,) each obstacle's bounding radius |(a, b, c)| plus the width cap, m.
+        box: (K, 3) half-sizes with a rounding margin, m (Γ > 1 outside this box).
+        ray_t: (M,) sample distances along a ray, m.
+        free_of: (M + 1,) the free distance for each index of the first blocked sample (M: none, the cap), m.
+        inv_size: (K, 3) 1 / semi-axes, 1/m.
+        w: (K, 3) 2e, twice the exponents of eq. 12.
+    """
+
+    reach: np.ndarray
+    box: np.ndarray
+    ray_t: np.ndarray
+    free_of: np.ndarray
+    inv_size: np.ndarray
+    w: np.ndarray
 
 
 @njit(cache=True, error_model="numpy")
 def free_width_kernel(
-    q: np.ndarray,
-    ell: np.ndarray,
-    c: np.ndarray,
-    reach: np.ndarray,
-    box: np.ndarray,
-    lines: np.ndarray,
-    dirs: np.ndarray,
-    ray_t: np.ndarray,
-    inv_size: np.ndarray,
-    w: np.ndarray,
-    free_of: np.ndarray,
+    q: np.ndarray, ell: np.ndarray, c: np.ndarray, lines: np.ndarray, dirs: np.ndarray, ws: WidthSearch
 ) -> float:
     """The smallest free lateral distance over the lookahead points, m (inf: no obstacle in reach).
 
     Args:
         q: (L, 3) lookahead points, m, at signed distances ell (L,) m along the heading.
-        c: (K, 3) obstacle centres, m; reach: (K,) bounding radius plus the width cap, m;
-            box: (K, 3) half-sizes with the rounding margin, m.
+        c: (K, 3) obstacle centres, m.
         lines: (P, 3) horizontal lines the rays run along; dirs: (D, 3) the rays' directions.
-        ray_t: (M,) sample distances along a ray, m; free_of: (M + 1,) the free distance for each
-            index of the first blocked sample (M: none, the cap), m.
-        inv_size, w: (K, 3) 1/size and 2e of each obstacle (eq. 13).
+        ws: the fixed search data.
+
+    Only obstacles whose bounding sphere comes within ray reach of the lookahead segment, and whose
+    box can meet a point's horizontal ray segments (separating axes), are evaluated. A point inside an
+    obstacle is not on the path: ahead of the waypoint the lookahead stops there.
     """
+    reach, box, ray_t, free_of, inv_size, w = ws.reach, ws.box, ws.ray_t, ws.free_of, ws.inv_size, ws.w
     n_l, n_k, n_d, n_m = q.shape[0], c.shape[0], dirs.shape[0], ray_t.shape[0]
     # obstacles whose bounding sphere comes within ray reach of the lookahead segment
     seg = q[n_l - 1] - q[0]
@@ -104,14 +112,13 @@ def free_width_kernel(
                     break
             if not meets:
                 continue
-            if not hit and _inside(qx, qy, qz, c, inv_size, w, k):
+            if not hit and gamma(qx, qy, qz, c[k], inv_size[k], w[k], _TINY) <= 1.0:
                 hit = True
             for d in range(n_d):
                 for m in range(first[d]):  # only a sample before the first blocked one so far can matter
                     t = ray_t[m]
-                    if _inside(
-                        qx + dirs[d, 0] * t, qy + dirs[d, 1] * t, qz + dirs[d, 2] * t, c, inv_size, w, k
-                    ):
+                    x, y, z = qx + dirs[d, 0] * t, qy + dirs[d, 1] * t, qz + dirs[d, 2] * t
+                    if gamma(x, y, z, c[k], inv_size[k], w[k], _TINY) <= 1.0:
                         first[d] = m
                         break
         # points inside an obstacle are not on the path: ahead of the waypoint stop at the first one
@@ -131,15 +138,15 @@ _WARM = False
 
 
 def warm_up() -> None:
-    """Load (or compile, the first time) the kernel now, so that a run's first tick does not pay for it."""
+    """Load (or compile, the first time) this module's kernel now, so that a run's first tick does not pay."""
     global _WARM
     if not _WARM:
         one = np.ones((1, 3))
         q = np.zeros((2, 3))
         q[1, 0] = 1.0
         dirs = np.array([[0.0, 1.0, 0.0], [0.0, -1.0, 0.0]])
-        free_width_kernel(
-            q, np.array([-1.0, 1.0]), one, np.full(1, 5.0), one, dirs[:1], dirs, np.array([0.1, 0.2]), one,
-            2.0 * one, np.array([0.0, 0.1, 0.2]),
-        )  # fmt: skip
+        ws = WidthSearch(
+            np.full(1, 5.0), one, np.array([0.1, 0.2]), np.array([0.0, 0.1, 0.2]), one, 2.0 * one
+        )
+        free_width_kernel(q, np.array([-1.0, 1.0]), one, dirs[:1], dirs, ws)
         _WARM = True

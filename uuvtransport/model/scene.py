@@ -16,6 +16,7 @@ import numpy as np
 from uuvtransport.config.schema import Obstacle, Scenario
 from uuvtransport.model import names
 from uuvtransport.paths import resource_path
+from uuvtransport.reference.geometry import superquadric_mesh  # the one Γ = 1 mesh: scene, plots, replay
 
 __all__ = [
     "GRAVITY",
@@ -81,57 +82,6 @@ def yaw_pitch_quat(heading: float, pitch: float) -> np.ndarray:
     out = np.zeros(4)
     mujoco.mju_mulQuat(out, qz, qy)
     return out
-
-
-def superquadric_mesh(
-    size: np.ndarray, exponents: np.ndarray, n_lat: int = 24, n_lon: int = 48
-) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices and faces of the surface Γ = 1 of eq. 12, centred at the origin.
-
-    Each vertex lies on a ray from the centre at the distance where Γ = 1
-    (found by bisection), the same measure the planner uses for surface
-    distance. MuJoCo collides with the mesh's convex hull, which is exact
-    for the convex shapes (sphere, cylinder-like, box-like, and cone-like
-    with γ ≥ 0.5) and conservative otherwise.
-
-    Returns:
-        verts (k, 3) in m and faces (f, 3) int.
-    """
-    a, b, c = size
-    al, be, ga = exponents
-    lat = np.linspace(-np.pi / 2, np.pi / 2, n_lat + 1)[1:-1]
-    lon = np.linspace(0, 2 * np.pi, n_lon, endpoint=False)
-    la, lo = np.meshgrid(lat, lon, indexing="ij")
-    dirs = np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], -1).reshape(-1, 3)
-    dirs = np.vstack([dirs, [[0, 0, -1.0], [0, 0, 1.0]]])
-
-    def gamma(r: np.ndarray) -> np.ndarray:
-        p = dirs * r[:, None]
-        return (
-            np.abs(p[:, 0] / a) ** (2 * al)
-            + np.abs(p[:, 1] / b) ** (2 * be)
-            + np.abs(p[:, 2] / c) ** (2 * ga)
-        )
-
-    lo_r, hi_r = np.zeros(len(dirs)), np.full(len(dirs), 2.0 * max(a, b, c))
-    for _ in range(60):
-        mid = 0.5 * (lo_r + hi_r)
-        inside = gamma(mid) < 1.0
-        lo_r = np.where(inside, mid, lo_r)
-        hi_r = np.where(inside, hi_r, mid)
-    verts = dirs * (0.5 * (lo_r + hi_r))[:, None]
-    faces = []
-    for i in range(n_lat - 2):
-        for j in range(n_lon):
-            p0, p1 = i * n_lon + j, i * n_lon + (j + 1) % n_lon
-            q0, q1 = p0 + n_lon, p1 + n_lon
-            faces += [(p0, p1, q1), (p0, q1, q0)]
-    south, north = len(dirs) - 2, len(dirs) - 1
-    top = (n_lat - 2) * n_lon
-    for j in range(n_lon):
-        faces.append((south, (j + 1) % n_lon, j))
-        faces.append((north, top + j, top + (j + 1) % n_lon))
-    return verts, np.asarray(faces, dtype=int)
 
 
 def _add_obstacle(spec: mujoco.MjSpec, o: Obstacle) -> None:

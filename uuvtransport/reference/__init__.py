@@ -1,0 +1,1 @@
+"""The paper's equations, readable and slow: the kernels' test oracle."""

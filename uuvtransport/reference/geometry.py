@@ -1,0 +1,131 @@
+"""Superquadric geometry (method.md eq. 12-13, 20), readable and slow: the test oracle of
+`uuvtransport.kernels.geometry`, and the surface mesh the scene, the plots and the replay draw.
+
+Plain numpy, broadcast over leading axes; rel = p - c is the point relative to the obstacle's centre.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["gamma", "gradient", "ray_lambda", "surface_distance", "superquadric_grid", "superquadric_mesh"]
+
+
+def gamma(rel: np.ndarray, size: np.ndarray, expo: np.ndarray) -> np.ndarray:
+    """Γ = |x/a|^(2α) + |y/b|^(2β) + |z/c|^(2γ) (eq. 12) at rel (..., 3) m -> (...,): > 1 outside,
+    1 on the surface, < 1 inside (eq. 13). size (3,) semi-axes m, expo (3,) α, β, γ."""
+    rel = np.asarray(rel, dtype=float)
+    a, b, c = (float(v) for v in size)
+    al, be, ga = (float(v) for v in expo)
+    with np.errstate(divide="ignore", over="ignore"):
+        return (
+            np.abs(rel[..., 0] / a) ** (2 * al)
+            + np.abs(rel[..., 1] / b) ** (2 * be)
+            + np.abs(rel[..., 2] / c) ** (2 * ga)
+        )
+
+
+def gradient(rel: np.ndarray, size: np.ndarray, expo: np.ndarray) -> np.ndarray:
+    """∇Γ = n_k (eq. 20) at rel (..., 3) m -> (..., 3) 1/m:
+    ∂Γ/∂x_i = 2e_i |r_i|^(2e_i - 1) sign(r_i) / size_i (0 where r_i = 0)."""
+    r = np.asarray(rel, dtype=float) / size
+    e = np.asarray(expo, dtype=float)
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        g = 2.0 * e * np.abs(r) ** (2.0 * e - 1.0) * np.sign(r) / size
+    return np.where(r == 0.0, 0.0, g)
+
+
+def ray_lambda(rel: np.ndarray, size: np.ndarray, expo: np.ndarray) -> np.ndarray:
+    """λ* > 0 with Γ(c + λ* rel) = 1, (...,): where the ray from the centre through p crosses the surface.
+
+    Γ(c + λ rel) = Σ_i λ^(2e_i) |r_i|^(2e_i) grows strictly with λ: found by bisection on log λ.
+    """
+    rel = np.asarray(rel, dtype=float)
+    lo = np.full(rel.shape[:-1], -60.0)
+    hi = np.full(rel.shape[:-1], 60.0)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        inside = gamma(np.exp(mid)[..., None] * rel, size, expo) < 1.0
+        lo = np.where(inside, mid, lo)
+        hi = np.where(inside, hi, mid)
+    return np.exp(0.5 * (lo + hi))
+
+
+def surface_distance(rel: np.ndarray, size: np.ndarray, expo: np.ndarray) -> np.ndarray:
+    """Signed distance along the ray from the centre to the Γ = 1 surface, |rel| (1 - λ*), m (...,).
+
+    The planner's measure of d(p, obstacle surface) in eq. 22-23 (the paper leaves it open): exact for
+    spheres (|rel| - R); for other shapes the distance to where the centre ray crosses the surface,
+    zero on it, positive outside, negative inside, monotone along each ray.
+    """
+    rel = np.asarray(rel, dtype=float)
+    return np.linalg.norm(rel, axis=-1) * (1.0 - ray_lambda(rel, size, expo))
+
+
+def _ray_radius(dirs: np.ndarray, size: np.ndarray, expo: np.ndarray) -> np.ndarray:
+    """For unit directions dirs (n, 3): the distance r (n,) m with Γ(r · dir) = 1, by 60 bisections."""
+    lo_r, hi_r = np.zeros(len(dirs)), np.full(len(dirs), 2.0 * max(size))
+    for _ in range(60):
+        mid = 0.5 * (lo_r + hi_r)
+        inside = gamma(dirs * mid[:, None], size, expo) < 1.0
+        lo_r = np.where(inside, mid, lo_r)
+        hi_r = np.where(inside, hi_r, mid)
+    return 0.5 * (lo_r + hi_r)
+
+
+def superquadric_grid(
+    size: np.ndarray, exponents: np.ndarray, n_lat: int = 24, n_lon: int = 48
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The Γ = 1 surface centred at the origin as grids x, y, z (n_lat + 1, n_lon + 1) m, for
+    plot_surface: latitude rows pole to pole, the first longitude repeated at the end to close it.
+    Each point lies on a ray from the centre at the distance where Γ = 1 (as `superquadric_mesh`)."""
+    lat = np.linspace(-np.pi / 2, np.pi / 2, n_lat + 1)
+    lon = np.linspace(0, 2 * np.pi, n_lon + 1)
+    la, lo = np.meshgrid(lat, lon, indexing="ij")
+    dirs = np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], -1)
+    dirs[0], dirs[-1] = (0.0, 0.0, -1.0), (0.0, 0.0, 1.0)
+    pts = (
+        dirs.reshape(-1, 3)
+        * _ray_radius(dirs.reshape(-1, 3), np.asarray(size), np.asarray(exponents))[:, None]
+    )
+    x, y, z = pts.reshape(n_lat + 1, n_lon + 1, 3).transpose(2, 0, 1)
+    return x, y, z
+
+
+def superquadric_mesh(
+    size: np.ndarray, exponents: np.ndarray, n_lat: int = 24, n_lon: int = 48
+) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and faces of the surface Γ = 1 of eq. 12, centred at the origin.
+
+    Each vertex lies on a ray from the centre at the distance where Γ = 1 (found by bisection), the
+    same measure the planner uses for surface distance. MuJoCo collides with the mesh's convex hull,
+    which is exact for the convex shapes (sphere, cylinder-like, box-like, and cone-like with γ ≥ 0.5)
+    and conservative otherwise.
+
+    Args:
+        size: (3,) semi-axes a, b, c, m.
+        exponents: (3,) α, β, γ.
+        n_lat, n_lon: latitude bands and longitudes.
+
+    Returns:
+        verts (k, 3) in m and faces (f, 3) int.
+    """
+    size, exponents = np.asarray(size, dtype=float), np.asarray(exponents, dtype=float)
+    lat = np.linspace(-np.pi / 2, np.pi / 2, n_lat + 1)[1:-1]
+    lon = np.linspace(0, 2 * np.pi, n_lon, endpoint=False)
+    la, lo = np.meshgrid(lat, lon, indexing="ij")
+    dirs = np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], -1).reshape(-1, 3)
+    dirs = np.vstack([dirs, [[0, 0, -1.0], [0, 0, 1.0]]])
+    verts = dirs * _ray_radius(dirs, size, exponents)[:, None]
+    faces = []
+    for i in range(n_lat - 2):
+        for j in range(n_lon):
+            p0, p1 = i * n_lon + j, i * n_lon + (j + 1) % n_lon
+            q0, q1 = p0 + n_lon, p1 + n_lon
+            faces += [(p0, p1, q1), (p0, q1, q0)]
+    south, north = len(dirs) - 2, len(dirs) - 1
+    top = (n_lat - 2) * n_lon
+    for j in range(n_lon):
+        faces.append((south, (j + 1) % n_lon, j))
+        faces.append((north, top + j, top + (j + 1) % n_lon))
+    return verts, np.asarray(faces, dtype=int)
