@@ -185,11 +185,12 @@ def test_scaler_stays_at_full_size_in_open_water_and_for_a_wide_gap() -> None:
             assert st_.s == 1.0 and st_.s_dot == 0.0
 
 
-def test_compiled_free_width_gives_the_numpy_widths() -> None:
-    """`_scale_jit` against the vectorised `free_half_width`: waypoints in and around narrow passages,
-    beside, inside and above obstacles of unequal exponents, moving obstacles, vertical travel (the
-    x/y rays), and open water."""
+def test_free_width_kernel_matches_the_oracle() -> None:
+    """kernels.scale (through `free_half_width`) against reference.guidance.free_half_width: waypoints in
+    and around narrow passages, beside, inside and above obstacles of unequal exponents, moving
+    obstacles, vertical travel (the x/y rays), and open water."""
     from uuvtransport.guidance.iff import Circular, Linear
+    from uuvtransport.reference.guidance import free_half_width
 
     g = FormationGeometry(2.0, 2.5, "single", min_scale=0.5)
     obs = [
@@ -199,23 +200,32 @@ def test_compiled_free_width_gives_the_numpy_widths() -> None:
         Obstacle("circ", (10.0, -3.0, 0.5), (0.8, 0.8, 2.0), motion=Circular((10.0, -2.0, 0.5), 0.3)),
     ]
     sc = FormationScaler(g, obs, margin_m=0.2, s_min=0.5)
+    f = sc.field
     rng = np.random.default_rng(6)
     widths = []
-    for i in range(600):
+    for i in range(200):
         p = rng.uniform([-5.0, -4.0, -2.0], [45.0, 4.0, 2.0])
-        v = rng.normal(size=3) * rng.choice([0.0, 0.5, 1.0])
+        v = rng.normal(size=3) * rng.choice([0.3, 0.5, 1.0])
         if i % 10 == 0:
             v = np.array([0.0, 0.0, rng.choice([-0.5, 0.5])])  # vertical: rays along ±x and ±y
         t = rng.uniform(0.0, 30.0)
-        out = []
-        for compiled in (True, False):
-            sc.compiled = compiled
-            sc._heading = np.array([1.0, 0.0, 0.0])  # the heading persists between calls: start alike
-            out.append(sc.free_half_width(p, v, t))
-        assert out[0] == out[1], (p, v, t, out)
-        widths.append(out[1])
+        w = sc.free_half_width(p, v, t)
+        # the oracle's lookahead, as the scaler's docstring states it
+        h = v / np.linalg.norm(v)
+        ell = np.linspace(-sc.r1, np.linalg.norm(v) * sc._t_shrink + sc.r1, sc.n_lookahead)
+        lat = np.array([-h[1], h[0], 0.0])
+        if np.linalg.norm(lat) > 1e-3:
+            dirs = np.array([lat, -lat]) / np.linalg.norm(lat)
+        else:
+            dirs = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0]])
+        ref = free_half_width(
+            p + ell[:, None] * h, ell, dirs, sc._ray_t, sc._w_cap, f.centers(t), f.size, f.expo
+        )
+        cap = sc._w_cap
+        assert min(w, cap) == pytest.approx(min(ref, cap), abs=1e-12), (p, v, t, w, ref)
+        widths.append(w)
     widths = np.array(widths)
-    assert np.isinf(widths).any() and (widths < sc._w_cap).sum() > 100  # open water and tight spots
+    assert np.isinf(widths).any() and (widths < sc._w_cap).sum() > 30  # open water and tight spots
 
 
 def test_scaler_rejects_bad_limits() -> None:

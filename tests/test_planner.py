@@ -20,6 +20,9 @@ from uuvtransport.guidance.iff import (
     Static,
     wait_factor,
 )
+from uuvtransport.kernels import geometry as kgeo
+from uuvtransport.reference import geometry as rgeo
+from uuvtransport.reference import guidance as rguid
 
 GOAL = np.array([50.0, 50.0, 30.0])
 
@@ -112,15 +115,52 @@ def test_surface_distance_is_the_centre_ray_measure_for_a_box() -> None:
     np.testing.assert_allclose(ob.gamma(p[2] - d[2] * u), 1.0, atol=1e-9)
 
 
-def test_hot_path_distance_matches_the_obstacle_method() -> None:
-    obs = [Obstacle(n, (3.0 * i, 1.0, 0.5), (1.0, 1.5, 2.0), e) for i, (n, e) in enumerate(SHAPES.items())]
-    f = ObstacleField(obs)
-    p = np.array([4.0, -3.0, 2.0])
-    _, _, gam, grad, ds = f.evaluate(p, 0.0)
-    ref = np.array([float(o.surface_distance(p)) for o in obs])
-    np.testing.assert_allclose(ds, ref, rtol=1e-3, atol=1e-3)
-    np.testing.assert_allclose(gam, [float(o.gamma(p)) for o in obs])
-    np.testing.assert_allclose(grad, [o.gradient(p) for o in obs])
+def random_obstacles(rng: np.random.Generator, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """k random centres (k, 3) m, semi-axes (k, 3) m and exponents (k, 3): equal and unequal, < and > 1."""
+    c = rng.uniform(-5.0, 5.0, (k, 3))
+    size = rng.uniform(0.5, 4.0, (k, 3))
+    expo = rng.choice([0.4, 0.75, 1.0, 1.5, 2.0, 3.0], (k, 3))
+    expo[::3] = expo[::3, :1]  # every third obstacle with equal exponents (a sphere or ellipsoid, a box)
+    return c, size, expo
+
+
+def test_geometry_kernels_match_the_oracle() -> None:
+    """kernels.geometry (Γ, ∇Γ, centre-ray distance) against reference.geometry on random obstacles and
+    points (near the centres, the surfaces and far out)."""
+    rng = np.random.default_rng(11)
+    c, size, expo = random_obstacles(rng, 24)
+    inv, w = 1.0 / size, 2.0 * expo
+    pts = np.concatenate(
+        [rng.uniform(-12.0, 12.0, (300, 3)), c[rng.integers(24, size=60)] + rng.normal(0, 0.3, (60, 3))]
+    )
+    gam = kgeo.field_gamma(pts, c, inv, w, 1e-150)
+    dist = kgeo.field_surface_distance(pts, c, inv, w, 1e-150, 12)
+    ar, lar, grad = np.empty(3), np.empty(3), np.empty(3)
+    n_hot = 0
+    for k in range(len(c)):
+        rel = pts - c[k]
+        np.testing.assert_allclose(gam[:, k], rgeo.gamma(rel, size[k], expo[k]), rtol=1e-12)
+        lam = rgeo.ray_lambda(rel, size[k], expo[k])
+        np.testing.assert_allclose(
+            dist[:, k], np.linalg.norm(rel, axis=1) * (1.0 - lam), rtol=1e-9, atol=1e-9
+        )
+        equal = bool(np.all(expo[k] == expo[k, 0]))
+        out = np.empty((len(pts), 6))  # Γ, |rel|², ∇Γ, the hot path's λ*
+        for m, p in enumerate(pts):
+            g, s2, relsq = kgeo.gamma_grad(p, c[k], inv[k], w[k], 1e-150, ar, lar, grad)
+            # the hot path's ray distance: one Newton step (exact for equal exponents), two otherwise
+            out[m, :5] = g, relsq, *grad
+            out[m, 5] = math.exp(kgeo.ray_log_lambda(g, s2, lar, w[k], 1 if equal else 2))
+        np.testing.assert_array_equal(out[:, 0], gam[:, k])  # field_gamma and gamma_grad agree exactly
+        np.testing.assert_allclose(out[:, 1], (rel * rel).sum(axis=1), rtol=1e-15)
+        np.testing.assert_allclose(out[:, 2:5], rgeo.gradient(rel, size[k], expo[k]), rtol=1e-12, atol=1e-300)
+        if equal:
+            np.testing.assert_allclose(out[:, 5], lam, rtol=1e-12)
+        else:
+            near = (lam > 0.8) & (lam < 1.25)  # near the surface, where eq. 22-23 feel it (measured < 1.6e-3)
+            n_hot += int(near.sum())
+            np.testing.assert_allclose(out[near, 5], lam[near], rtol=5e-3)
+    assert n_hot > 20
 
 
 def test_gradient_matches_finite_differences() -> None:
@@ -140,8 +180,26 @@ def test_surface_mesh_lies_on_the_surface() -> None:
     for expo in SHAPES.values():
         ob = Obstacle("o", (1.0, 2.0, 3.0), (1.0, 2.0, 3.0), expo)
         x, y, z = ob.surface_mesh(0.0, n=12)
+        assert x.shape == (12, 24)
         g = ob.gamma(np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1))
         np.testing.assert_allclose(g, 1.0, atol=1e-9)
+
+
+def test_scene_mesh_is_the_oracle_mesh_on_the_kernels_surface() -> None:
+    """The scene's (and the plots' and replay's) obstacle mesh is reference.geometry's: its vertices lie
+    on Γ = 1 as the kernels compute it, and its faces close the surface (each edge in two faces)."""
+    from uuvtransport.model.scene import superquadric_mesh
+
+    assert superquadric_mesh is rgeo.superquadric_mesh
+    rng = np.random.default_rng(4)
+    c, size, expo = random_obstacles(rng, 6)
+    for k in range(len(c)):
+        verts, faces = superquadric_mesh(size[k], expo[k], 10, 20)
+        g = kgeo.field_gamma(verts + c[k], c[k : k + 1], 1.0 / size[k : k + 1], 2.0 * expo[k : k + 1], 1e-150)
+        np.testing.assert_allclose(g[:, 0], 1.0, atol=1e-9)
+        edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+        _, count = np.unique(edges, axis=0, return_counts=True)
+        assert np.all(count == 2) and faces.max() == len(verts) - 1
 
 
 # --------------------------------------------------------------------------- motions
@@ -253,82 +311,102 @@ def test_flow_never_nan_inside_or_at_centres() -> None:
     assert np.all(np.isfinite(pl.flow(GOAL)))
 
 
-def _flow_both(pl: IFFPlanner, p: np.ndarray, t: float) -> tuple:
-    d = p - pl.goal
-    dg = float(np.sqrt(d @ d))
-    u = pl._sink_xyz(d, dg)
-    out = []
-    with np.errstate(all="ignore"):
-        for compiled in (True, False):
-            pl.compiled = compiled
-            out.append(pl._flow_xyz(p, t, dg, *u))
-    pl.compiled = True
-    return out
+def oracle_flow(pl: IFFPlanner, p: np.ndarray, t: float) -> np.ndarray:
+    """reference.guidance's ū (eq. 24, 26-27) for the planner's (inflated) obstacles at time t."""
+    f = pl.field
+    return rguid.modulated_flow(
+        p, f.centers(t), f.size, f.expo, f.rho0, f.sigma0, f.lam, f.velocities(t), pl.goal, pl.speed,
+        pl.arrival_radius_m, pl.reactivity_floor,
+    )  # fmt: skip
 
 
-def test_compiled_flow_gives_the_numpy_flows_numbers() -> None:
-    """`_flow_jit` against the vectorised reference: random points (moving obstacles, unequal exponents),
-    points straight above each centre (the vertical-normal fallback tangent), at centres and surfaces."""
+def mixed_planner(equal_exponents: bool) -> IFFPlanner:
+    """Paper obstacles (or only those with equal exponents), a linear and a circling one."""
     moving = [
-        Obstacle("lin", (30.0, 5.0, 3.0), (2.0, 2.0, 2.0), motion=Linear((0.0, 0.3, 0.2))),
+        Obstacle("lin", (30.0, 5.0, 3.0), (2.0, 2.0, 2.0), motion=Linear((0.0, 0.3, 0.2)), lam=2.0),
         Obstacle("circ", (35.0, 36.0, 35.0), (2.0, 2.0, 2.0), motion=Circular((30.0, 36.0, 35.0), 0.1)),
     ]
-    pl = IFFPlanner(
-        GOAL, [*paper_obstacles(0.5, 0.2), *moving, Obstacle("ell", (5, 30, 8), (2, 3, 1), (1, 2, 3))]
-    )
+    obs = [*paper_obstacles(0.5, 0.2), *moving, Obstacle("ell", (5, 30, 8), (2, 3, 1), (1, 2, 3))]
+    if equal_exponents:
+        obs = [o for o in obs if len(set(o.exponents)) == 1]
+    return IFFPlanner(GOAL, obs, arrival_radius_m=2.0, margin_m=0.3)
+
+
+@pytest.mark.parametrize("equal", [True, False], ids=["equal-exponents", "mixed"])
+def test_flow_kernel_matches_the_oracle(equal: bool) -> None:
+    """kernels.flow.flow_kernel (through `IFFPlanner.flow`) against reference.guidance: random points and
+    times (moving obstacles), points straight above each centre (the vertical-normal fallback tangent),
+    at centres and on surfaces. With equal exponents the hot path's ray distance is exact; otherwise
+    it is two Newton steps, which moves ū by < 1e-5 m/s."""
+    pl = mixed_planner(equal)
     rng = np.random.default_rng(3)
-    points = [(rng.uniform([-5, -5, -5], [55, 55, 35]), rng.uniform(0, 200)) for _ in range(500)]
+    points = [(rng.uniform([-5, -5, -5], [55, 55, 35]), rng.uniform(0, 200)) for _ in range(150)]
     for ob in pl.obstacles:
         c, h = np.asarray(ob.center), ob.size[2]
         points += [(c + np.array([0.0, 0.0, z * h]), 0.0) for z in (0.0, 0.5, 1.0, 1.5, 3.0)]
-    n_fallback = 0
+        d = rng.normal(size=(10, 3))
+        points += [
+            (c + r * float(rgeo.ray_lambda(r, np.array(ob.size), np.array(ob.exponents))), 0.0) for r in d
+        ]
     for p, t in points:
-        (a, qa), (b, qb) = _flow_both(pl, p, t)
-        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9 * (1.0 + np.abs(b).max()))
-        assert qa.keys() == qb.keys()
-        for key in qb:
-            np.testing.assert_allclose(qa[key], qb[key], rtol=1e-9, atol=1e-12, err_msg=key)
-        g = qb["grad"]
-        n_fallback += int((np.hypot(g[:, 0], g[:, 1]) < 1e-9 * qb["gnf"]).sum())
-    assert n_fallback >= 10  # the vertical-normal branch was taken
+        np.testing.assert_allclose(
+            pl.flow(p, t), oracle_flow(pl, p, t), rtol=0, atol=1e-12 if equal else 1e-5
+        )
 
 
-def test_compiled_step_gives_the_numpy_steps_numbers() -> None:
-    """`_flow_jit.step_kernel` against the Python step on the numpy flow: random points, points just
-    outside and inside each surface (guard 1 scales the inward normal, guard 2 projects a step back
-    out), points about to pass the goal (the step lands on it), slow and fast lags, moving obstacles."""
-    from uuvtransport.guidance.iff import _ray_lambda
-
-    moving = [
-        Obstacle("lin", (30.0, 5.0, 3.0), (2.0, 2.0, 2.0), motion=Linear((0.0, 0.3, 0.2))),
-        Obstacle("circ", (35.0, 36.0, 35.0), (2.0, 2.0, 2.0), motion=Circular((30.0, 36.0, 35.0), 0.1)),
-    ]
-    pl = IFFPlanner(GOAL, [*paper_obstacles(0.5, 0.2), *moving], speed_m_s=0.6, arrival_radius_m=2.0)
-    rng = np.random.default_rng(8)
-    cases = [(rng.uniform([-5, -5, -5], [55, 55, 35]), rng.uniform(0, 100)) for _ in range(300)]
+def test_modulation_matrix_and_weights_reproduce_the_kernels_flow_with_moving_obstacles() -> None:
+    pl = mixed_planner(True)
     f = pl.field
-    for _ in range(300):
-        t = rng.uniform(0, 100)
-        k = rng.integers(len(pl.obstacles))
-        c = f.centers(t)[k]
-        rel = rng.normal(size=3)
-        lam = float(_ray_lambda(rel, f.size[k], f.expo[k]))
-        cases.append((c + rel * lam * rng.uniform(0.995, 1.01), t))
-    cases += [(GOAL + rng.normal(scale=0.02, size=3) * s, 0.0) for s in (1.0, 5.0, 20.0)]
-    n_moved = n_guarded = 0
-    for p, t in cases:
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        p, t = rng.uniform([-5, -5, -5], [55, 55, 35]), rng.uniform(0, 100)
+        v_obs = rguid.obstacle_velocity(p, f.centers(t), f.size, f.expo, f.lam, f.velocities(t))
+        ub = pl.modulation_matrix(p, t) @ (pl.sink(p) - v_obs) + v_obs  # eq. 26
+        np.testing.assert_allclose(ub, pl.flow(p, t), atol=1e-12)
+        assert math.isclose(float(pl.weights(p, t).sum()), 1.0)
+
+
+def test_step_kernel_is_the_waiting_flow_step_away_from_surfaces() -> None:
+    """Where no obstacle is within the guard's shell the step is p + w(lag) ū dt, ū from the oracle,
+    and it lands on the goal instead of passing it."""
+    pl = mixed_planner(True)
+    rng = np.random.default_rng(8)
+    dt, n = 0.05, 0
+    for _ in range(400):
+        p, t = rng.uniform([-5, -5, -5], [55, 55, 35]), rng.uniform(0, 100)
+        if float(pl.field.surface_distance(p[None], t).min()) < 2.0 * pl.guard_shell_m:
+            continue
         lag = float(rng.choice([0.0, 0.5, 3.0]))
-        out = []
-        for compiled in (True, False):
-            pl.compiled = compiled
-            out.append(pl.step(p, t, 0.05, lag_m=lag))
-        pl.compiled = True
-        (pa, va), (pb, vb) = out
-        np.testing.assert_allclose(pa, pb, rtol=1e-12, atol=1e-9)
-        np.testing.assert_allclose(va, vb, rtol=1e-9, atol=1e-9)
-        n_moved += bool(np.any(vb))
-        n_guarded += bool(f.gamma(p[None], t).min() < 1.0 + 1e-3)
-    assert n_moved > 500 and n_guarded > 50
+        q, v = pl.step(p, t, dt, lag_m=lag)
+        np.testing.assert_allclose(v, wait_factor(lag, pl.lag_ref_m) * oracle_flow(pl, p, t), atol=1e-9)
+        np.testing.assert_allclose(q, p + v * dt, atol=1e-12)
+        n += 1
+    assert n > 300
+    open_water = IFFPlanner(GOAL, [])
+    q, _ = open_water.step(GOAL + np.array([0.0, 0.0, 0.06]), 0.0, 1.0)  # 1 m at 1 m/s would pass it
+    np.testing.assert_allclose(q, GOAL, atol=1e-12)
+
+
+def test_guarded_steps_near_surfaces_never_end_inside() -> None:
+    """Points just outside and on each surface, with steps long enough to cut in: guard (1) and (2)
+    keep every step outside (Γ ≥ 1 at t + dt), with moving obstacles too."""
+    pl = mixed_planner(False)
+    f = pl.field
+    rng = np.random.default_rng(9)
+    n_moved = n_projected = 0
+    for _ in range(600):
+        t = rng.uniform(0, 100)
+        k = int(rng.integers(len(pl.obstacles)))
+        rel = rng.normal(size=3)
+        lam = float(rgeo.ray_lambda(rel, f.size[k], f.expo[k]))
+        p = f.centers(t)[k] + rel * lam * rng.uniform(1.0, 1.01)
+        dt = float(rng.choice([0.05, 0.5, 2.0]))
+        q, v = pl.step(p, t, dt)
+        assert np.all(np.isfinite(q)) and np.all(np.isfinite(v))
+        assert float(f.gamma(q[None], t + dt).min()) >= 1.0
+        n_moved += bool(np.any(v))
+        n_projected += bool(float(f.gamma((p + pl.flow(p, t) * dt)[None], t + dt).min()) < 1.0)
+    assert n_moved > 500 and n_projected > 20
 
 
 # --------------------------------------------------------------------------- whole paths

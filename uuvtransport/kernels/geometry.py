@@ -80,8 +80,9 @@ def ray_log_lambda(gam: float, s2: float, lar: np.ndarray, w: np.ndarray, iterat
     u = log λ, so Newton's method from u = 0 lands right of the root and then converges monotonically
     from the right, quadratically. The first step -log Γ · Γ / Σ 2e_i |r_i|^(2e_i) uses the terms at
     hand and is exact when all exponents are equal (λ* = Γ^(-1/2e)); each further step costs three
-    exps (the hot path takes one more for unequal exponents: |Γ(ray point) - 1| ~ 1e-3, enough for
-    eq. 22-23's exp(1 - 1/x)).
+    exps. The hot path takes one more for unequal exponents: within 25 % of the surface λ* is then
+    within ~2e-3 (tested), enough for eq. 22-23's exp(1 - 1/x); further out the error grows, where
+    eq. 22-23 hardly depend on it.
     """
     u = -math.log(max(gam, 1e-300)) * gam / max(s2, 1e-300)
     for _ in range(iterations - 1):

@@ -38,12 +38,13 @@ def gradient(rel: np.ndarray, size: np.ndarray, expo: np.ndarray) -> np.ndarray:
 def ray_lambda(rel: np.ndarray, size: np.ndarray, expo: np.ndarray) -> np.ndarray:
     """λ* > 0 with Γ(c + λ* rel) = 1, (...,): where the ray from the centre through p crosses the surface.
 
-    Γ(c + λ rel) = Σ_i λ^(2e_i) |r_i|^(2e_i) grows strictly with λ: found by bisection on log λ.
+    Γ(c + λ rel) = Σ_i λ^(2e_i) |r_i|^(2e_i) grows strictly with λ: found by bisection on log λ in
+    [-60, 60] (64 halvings: to 7e-18 in log λ, below double precision in λ).
     """
     rel = np.asarray(rel, dtype=float)
     lo = np.full(rel.shape[:-1], -60.0)
     hi = np.full(rel.shape[:-1], 60.0)
-    for _ in range(200):
+    for _ in range(64):
         mid = 0.5 * (lo + hi)
         inside = gamma(np.exp(mid)[..., None] * rel, size, expo) < 1.0
         lo = np.where(inside, mid, lo)
