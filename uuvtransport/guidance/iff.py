@@ -1,6 +1,9 @@
 """The interfered fluid flow (IFF) path planner among static and moving superquadric obstacles (method.md §5).
 
-Plain numpy: nothing here knows MuJoCo or MCAP.
+Plain numpy and the numba kernels: nothing here knows MuJoCo or MCAP. The flow and the guarded
+step run as `kernels.flow` (the one production implementation; Γ, ∇Γ and the centre-ray distance
+from `kernels.geometry`); `reference.guidance` and `reference.geometry` state the same equations
+readably, and the tests hold the kernels to them.
 
 The planner plans the payload node's waypoint p_v (the formation's reference
 point). Obstacles are superquadrics (eq. 12); the sink flow towards the goal
@@ -304,7 +307,7 @@ class Obstacle:
 
 
 class ObstacleField:
-    """Obstacles stacked into arrays, so that Γ, ∇Γ and distances are evaluated for all at once.
+    """Obstacles stacked into arrays (`arrays`: the kernels' view), their centres and velocities in time.
 
     Args:
         obstacles: the obstacles (already inflated if wanted).
@@ -325,36 +328,31 @@ class ObstacleField:
         # are computed once, exactly as `Circular._polar` does, so the centres are the same numbers.
         self._circ: list[tuple[int, float, float, float, float, float]] = []
         self._other: list[int] = []
-        for i, o in enumerate(self.obstacles):
-            m = o.motion
-            if isinstance(m, Linear):
-                self._lin_v[i] = m.velocity_m_s
-            elif isinstance(m, Circular):
-                r, ph = m._polar(np.asarray(o.center, dtype=float))
-                ox, oy = float(m.orbit_center[0]), float(m.orbit_center[1])
-                self._circ.append((i, ox, oy, r, ph, float(m.angular_rate_rad_s)))
-            elif not isinstance(m, Static):
-                self._other.append(i)
-        self.any_moving = bool(np.any(self._lin_v != 0.0) or self._circ or self._other)
-        self._has_lin = bool(np.any(self._lin_v != 0.0))
-        w = 2.0 * self.expo
-        # The kernels' view (kernels.flow.ObstacleArrays). Guard (2)'s no-op test: Γ ≥ 1 + 1e-7 wherever
-        # some |r_i| ≥ thr (as |r_i|^(2e_i) ≥ thr^(min 2e) = 1 + 1e-7), the smallest semi-axis, and a bound
-        # on each centre's speed (inf for a motion it does not know).
+        # A bound on each centre's speed, m/s (guard (2)'s no-op test; inf for a motion it does not know).
         speed = np.zeros(k)
         for i, o in enumerate(self.obstacles):
             m = o.motion
             if isinstance(m, Linear):
+                self._lin_v[i] = m.velocity_m_s
                 speed[i] = float(np.linalg.norm(self._lin_v[i]))
             elif isinstance(m, Circular):
-                r, _ = m._polar(np.asarray(o.center, dtype=float))
+                r, ph = m._polar(np.asarray(o.center, dtype=float))
+                ox, oy = float(m.orbit_center[0]), float(m.orbit_center[1])
+                self._circ.append((i, ox, oy, r, ph, float(m.angular_rate_rad_s)))
                 speed[i] = abs(r * float(m.angular_rate_rad_s))
-            elif isinstance(m, PiecewiseLinear):
-                ts, pts = np.asarray(m.times_s, dtype=float), np.asarray(m.points, dtype=float)
-                if ts.size > 1:
-                    speed[i] = float((np.linalg.norm(np.diff(pts, axis=0), axis=1) / np.diff(ts)).max())
             elif not isinstance(m, Static):
+                self._other.append(i)
                 speed[i] = math.inf
+                if isinstance(m, PiecewiseLinear):
+                    ts, pts = np.asarray(m.times_s, dtype=float), np.asarray(m.points, dtype=float)
+                    speed[i] = 0.0
+                    if ts.size > 1:
+                        speed[i] = float((np.linalg.norm(np.diff(pts, axis=0), axis=1) / np.diff(ts)).max())
+        self.any_moving = bool(np.any(self._lin_v != 0.0) or self._circ or self._other)
+        self._has_lin = bool(np.any(self._lin_v != 0.0))
+        w = 2.0 * self.expo
+        # The kernels' view. Guard (2)'s no-op test: Γ ≥ 1 + 1e-7 wherever some |r_i| ≥ thr (as
+        # |r_i|^(2e_i) ≥ thr^(min 2e) = 1 + 1e-7), the smallest semi-axis and the speed bound.
         self.arrays = ObstacleArrays(
             inv_size=1.0 / self.size if k else self.size.copy(),
             w=w,
