@@ -16,7 +16,13 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit, typeof
 
-from uuvtransport.kernels.geometry import gamma, gamma_grad, ray_log_lambda
+from uuvtransport.kernels.geometry import (
+    field_gamma,
+    field_surface_distance,
+    gamma,
+    gamma_grad,
+    ray_log_lambda,
+)
 
 __all__ = [
     "ObstacleArrays",
@@ -344,8 +350,9 @@ _WARM = False
 
 
 def warm_up() -> None:
-    """Load (or compile, the first time on a machine) this module's kernels now, so that a run's first
-    control tick does not pay for it."""
+    """Load (or compile, the first time on a machine) this module's kernels now, and the planner's
+    whole-field Γ and distance (`geometry.field_gamma`, `field_surface_distance`), so that a run's first
+    control tick does not pay for them."""
     global _WARM
     if _WARM:
         return
@@ -353,4 +360,6 @@ def warm_up() -> None:
     flow_kernel(p, c, c, f, pp, 10.0, -np.ones(3), flow_terms(1))
     step_kernel(p, c, c, f, pp, 1.0, 0.05, np.empty(3))
     project_out_kernel(p, c, f, 1e-150, np.empty(3))
+    field_gamma(c, c, f.inv_size, f.w, 1e-150)
+    field_surface_distance(c, c, f.inv_size, f.w, 1e-150, 12)
     _WARM = True
