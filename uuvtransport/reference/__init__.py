@@ -1,1 +1,1 @@
-"""Plain-numpy, readable equations: the oracle the compiled kernels are tested against."""
+"""The paper's equations, readable and slow (plain numpy): the oracle the compiled kernels are tested against."""
