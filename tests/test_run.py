@@ -16,6 +16,7 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 from uuvtransport.config.schema import Sim, load_scenario, parse_scenario
+from uuvtransport.io.log import read_run
 from uuvtransport.sim.loop import STATUSES, run
 
 CONTRACT_TOPICS = {

@@ -33,7 +33,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise ScenarioError("--duration", "", f"expected a positive number of seconds, got {args.duration}")
     if args.seed is not None and args.seed < 0:
         raise ScenarioError("--seed", "", f"expected a seed ≥ 0, got {args.seed}")
+    from uuvtransport.kernels import warm_up
     from uuvtransport.sim.loop import run
+
+    warm_up(notify=lambda line: print(f"uuvtransport: {line}", file=sys.stderr, flush=True))
 
     observers = [_VideoObserver(Path(args.out) / "run.mp4")] if args.video else []
     result = run(

@@ -13,20 +13,49 @@ loop both ways), so a debugger (pdb, an IDE's breakpoints) steps through it line
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
-__all__ = ["warm_up"]
+__all__ = ["warm_up", "is_cached"]
 
 _WARM = False
+_MODULES = ("law", "measure", "metrics", "flow", "scale")  # geometry.py compiles into its callers
 
 
-def warm_up() -> None:
+def is_cached() -> bool:
+    """Whether numba's disk cache holds this package's kernels (else the first run compiles them).
+
+    Looks for numba's index files (`<module>.<function>-<line>.py<version>.nbi`) in the kernels'
+    `__pycache__` or NUMBA_CACHE_DIR; a best guess that never compiles anything.
+    """
+    import os
+    import sys
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parent
+    roots = [here / "__pycache__"]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        roots.append(Path(os.environ["NUMBA_CACHE_DIR"]))
+    tag = f"py{sys.version_info.major}{sys.version_info.minor}"
+    found = {p.name.split(".")[0] for r in roots if r.is_dir() for p in r.rglob(f"*.{tag}.nbi")}
+    return all(m in found for m in _MODULES)
+
+
+def warm_up(notify: Callable[[str], None] | None = None) -> None:
     """Load (or compile, the first time on a machine) every kernel now, on small dummy inputs of the
     types the sim loop passes, so that a run's first tick does not pay for it (~1 s from the disk
-    cache, a minute or so to compile). Idempotent."""
+    cache, a minute or so to compile). Idempotent.
+
+    Args:
+        notify: called with one line before compiling when the disk cache is empty (the command
+            line prints it, so that a first run that is silent for a while is not taken for hung).
+    """
     global _WARM
     if _WARM:
         return
+    if notify is not None and not is_cached():
+        notify("compiling kernels (first run only, ~10-25 s)")
     from uuvtransport.kernels import flow, scale
     from uuvtransport.kernels.law import LawBuffers, LawGains, LawInput, LawMemory, tick_kernel
     from uuvtransport.kernels.measure import Kinematics, vehicle_kinematics

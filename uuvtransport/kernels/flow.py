@@ -334,6 +334,8 @@ def bind(kernel: Any, *args: object) -> Any:
     Calling it skips numba's per-call typing of the arguments (~1 µs per NamedTuple argument), so the
     caller must pass arguments of exactly these types (C-contiguous float64 arrays of the same ranks).
     """
+    if not hasattr(kernel, "compile"):  # NUMBA_DISABLE_JIT=1: the kernel is the plain function
+        return kernel
     return kernel.compile(tuple(typeof(a) for a in args))
 
 

@@ -1,1 +1,1 @@
-"""The paper's equations, readable and slow (plain numpy): the oracle the compiled kernels are tested against."""
+"""The paper's equations, readable and slow (plain numpy): the kernels' test oracle."""

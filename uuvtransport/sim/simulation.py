@@ -30,6 +30,7 @@ import numpy as np
 from uuvtransport.config.schema import Scenario
 from uuvtransport.control.interface import N_VEHICLES, Command, Controller, Measurement, Reference
 from uuvtransport.guidance.formation import EDGES
+from uuvtransport.kernels import warm_up
 from uuvtransport.model import names
 from uuvtransport.model.scene import CHILD_MASS, GRAVITY, Scene, build_scene
 from uuvtransport.sim.build import initial_state, make_controller, make_planner, obstacle_field
@@ -216,6 +217,7 @@ class Simulation:
         observers: Sequence[Observer] = (),
     ) -> None:
         self.scenario = sc = scenario
+        warm_up()  # every kernel loaded before the first tick (a run's wall time excludes compiling)
         self.controller: Controller = controller if controller is not None else make_controller(sc)
         self.controller_name = sc.controller.kind if controller is None else type(controller).__name__
         self._own_planner = planner is None
