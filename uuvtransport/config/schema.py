@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from uuvtransport.fleet import DOUBLE_HOOK_HALF_SPACING_M
+
 __all__ = [
     "ScenarioError",
     "Sim",
@@ -530,7 +532,7 @@ def _validate(sc: Scenario, file: str) -> Scenario:
             f"expected at least 2 timesteps ({2 * sc.sim.timestep_s} s), got {sc.sim.cable_timeconst_s}",
         )
     half = sc.formation.side_m * 2**-0.5
-    hook = 0.25 if sc.payload.variant == "double" else 0.0
+    hook = DOUBLE_HOOK_HALF_SPACING_M if sc.payload.variant == "double" else 0.0
     if sc.cable.length_m <= half + hook + 0.05:
         raise ScenarioError(
             file,

@@ -18,6 +18,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from uuvtransport.fleet import N_VEHICLES, PAYLOAD_NODE
+
 __all__ = [
     "N_VEHICLES",
     "ALL_VEHICLES",
@@ -31,9 +33,6 @@ __all__ = [
     "tau_bar_from_hand_force",
     "BaselinePD",
 ]
-
-N_VEHICLES = 4
-PAYLOAD_NODE = 4
 
 
 # The default of Reference.active and .tethered: shared (a tick's Reference allocates nothing for

@@ -22,6 +22,7 @@ import numpy as np
 from uuvtransport.config.schema import Obstacle as ObstacleConfig
 from uuvtransport.config.schema import Scenario
 from uuvtransport.control.interface import Reference
+from uuvtransport.fleet import DOUBLE_HOOK_HALF_SPACING_M, HULL_RADIUS_M
 from uuvtransport.guidance.formation import EDGES, FormationGeometry, FormationScaler
 from uuvtransport.guidance.iff import (
     Circular,
@@ -33,10 +34,8 @@ from uuvtransport.guidance.iff import (
     PlannedPath,
     Static,
 )
-from uuvtransport.model.names import DOUBLE_HOOK_HALF_SPACING_M
 
 _WIDTH_PERIOD_S = 0.25  # s, how often the scaler re-measures the free width ahead
-_HULL_RADIUS_M = 0.08  # uuv.xml: the hull's radius
 
 __all__ = [
     "planner_obstacle",
@@ -135,7 +134,7 @@ class Guidance:
         self.geometry = formation_geometry(sc)
         obstacles = tuple(planner_obstacle(o) for o in sc.obstacles)
         # the vehicles ride above the node: at most the square's height at the smallest scale, plus a hull
-        depth = self.geometry.height(sc.formation.scale_min) + _HULL_RADIUS_M
+        depth = self.geometry.height(sc.formation.scale_min) + HULL_RADIUS_M
         planning = tuple(reach_down(o, depth) for o in obstacles)
         p = sc.planner
         self.planner = IFFPlanner(

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from uuvtransport.fleet import DOUBLE_HOOK_HALF_SPACING_M, HULL_HALF_LENGTH_M, N_VEHICLES
+
 __all__ = [
     "N_VEHICLES",
     "VEHICLE_FILE",
@@ -30,13 +32,9 @@ __all__ = [
     "HULL_HALF_LENGTH_M",
 ]
 
-N_VEHICLES = 4
 VEHICLE_FILE = "uuv.xml"
 PAYLOAD_FILES = {"single": "payload_single.xml", "double": "payload_double.xml"}
 ACTUATORS = ("surge", "pitch", "yaw")
-# Geometry the MJCF files fix (a test checks the compiled model against these):
-DOUBLE_HOOK_HALF_SPACING_M = 0.25  # payload_double.xml: hooks at ±0.25 m along the payload's x
-HULL_HALF_LENGTH_M = 0.40  # uuv.xml: the hull ellipsoid's semi-axis along x
 # Which hook each vehicle's cable holds, per lifting-point variant (vehicles 0-based).
 HOOKS = {"single": ("hook",) * 4, "double": ("hook_a", "hook_a", "hook_b", "hook_b")}
 

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from uuvtransport.config.schema import Event, Scenario
+from uuvtransport.fleet import N_VEHICLES
 
 __all__ = ["Schedule", "ScheduleState", "describe"]
 
-N_VEHICLES = 4
 _EPS = 1e-9  # s; event times are met despite the float drift of summed timesteps
 
 
