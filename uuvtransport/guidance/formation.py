@@ -31,6 +31,7 @@ from uuvtransport.guidance.iff import Obstacle, ObstacleField
 from uuvtransport.kernels.flow import bind
 from uuvtransport.kernels.scale import WidthSearch, free_width_kernel
 from uuvtransport.kernels.scale import warm_up as _warm_scale
+from uuvtransport.reference.geometry import rigidity_matrix
 
 __all__ = [
     "EDGES",
@@ -65,28 +66,6 @@ def _clip(x: float, lo: float, hi: float) -> float:
 
 class DegenerateFrameworkError(ValueError):
     """R Rᵀ has lost rank: the framework is not infinitesimally rigid (e.g. all nodes coplanar)."""
-
-
-def rigidity_matrix(p: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    """The rigidity matrix R(p) of eq. 11.
-
-    Args:
-        p: (n, 3) node positions, m.
-        edges: (m, 2) int node pairs (i, j).
-
-    Returns:
-        (m, 3n) matrix whose row k holds (p_i - p_j)ᵀ in node i's columns and
-        -(p_i - p_j)ᵀ in node j's.
-    """
-    p = np.asarray(p, dtype=float)
-    edges = np.asarray(edges, dtype=int)
-    n, m = p.shape[0], edges.shape[0]
-    diff = p[edges[:, 0]] - p[edges[:, 1]]
-    R = np.zeros((m, n, 3))
-    rows = np.arange(m)
-    R[rows, edges[:, 0]] = diff
-    R[rows, edges[:, 1]] = -diff
-    return R.reshape(m, 3 * n)
 
 
 def _singular_values(p: np.ndarray, edges: np.ndarray) -> np.ndarray:

@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from uuvtransport.reference.geometry import rigidity_matrix
+
 __all__ = [
     "design_phi",
     "frame",
@@ -21,7 +23,6 @@ __all__ = [
     "hand_jacobians",
     "hand_dynamics",
     "regressor",
-    "rigidity_matrix",
     "solve_pseudo_inverse",
     "reference_velocity",
     "orientation_velocity",
@@ -142,16 +143,6 @@ def regressor(
             for c in range(3):
                 Y[i, :, 3 + 3 * r + c] = b[c] * J[i, r]
     return Y
-
-
-def rigidity_matrix(p: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    """R(p) of eq. 11: (m, 3n), row k = (i, j) holds (p_i - p_j)ᵀ at node i and -(p_i - p_j)ᵀ at node j."""
-    n, m = p.shape[0], edges.shape[0]
-    R = np.zeros((m, 3 * n))
-    for k, (i, j) in enumerate(edges):
-        R[k, 3 * i : 3 * i + 3] = p[i] - p[j]
-        R[k, 3 * j : 3 * j + 3] = p[j] - p[i]
-    return R
 
 
 def solve_pseudo_inverse(R: np.ndarray, x: np.ndarray, rcond: float = 1e-8) -> tuple[np.ndarray, bool]:

@@ -8,7 +8,15 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["gamma", "gradient", "ray_lambda", "surface_distance", "superquadric_grid", "superquadric_mesh"]
+__all__ = [
+    "rigidity_matrix",
+    "gamma",
+    "gradient",
+    "ray_lambda",
+    "surface_distance",
+    "superquadric_grid",
+    "superquadric_mesh",
+]
 
 
 def gamma(rel: np.ndarray, size: np.ndarray, expo: np.ndarray) -> np.ndarray:
@@ -130,3 +138,13 @@ def superquadric_mesh(
         faces.append((south, (j + 1) % n_lon, j))
         faces.append((north, top + j, top + (j + 1) % n_lon))
     return verts, np.asarray(faces, dtype=int)
+
+
+def rigidity_matrix(p: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """R(p) of eq. 11: (m, 3n), row k = (i, j) holds (p_i - p_j)ᵀ at node i and -(p_i - p_j)ᵀ at node j."""
+    n, m = p.shape[0], edges.shape[0]
+    R = np.zeros((m, 3 * n))
+    for k, (i, j) in enumerate(edges):
+        R[k, 3 * i : 3 * i + 3] = p[i] - p[j]
+        R[k, 3 * j : 3 * j + 3] = p[j] - p[i]
+    return R
