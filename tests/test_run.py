@@ -483,16 +483,16 @@ def test_measurement_gives_the_reference_kinematics_along_a_run():
 
 
 def test_running_metrics_fold_the_reference_tick_figures():
-    """`_update_metrics` folds each tick's figures (reference.control.tick_figures) into the running
+    """`update_metrics` folds each tick's figures (reference.control.tick_figures) into the running
     ones: the per-tick maximum error and taut flags, the sums, the maxima and the slack events."""
     from uuvtransport.control.interface import Command, Measurement, Reference
     from uuvtransport.guidance.formation import EDGES
     from uuvtransport.reference.control import tick_figures
-    from uuvtransport.sim.live import SLACK_TENSION_N, _Metrics, _update_metrics
+    from uuvtransport.sim.live import SLACK_TENSION_N, LiveMetrics, update_metrics
 
     rng = np.random.default_rng(3)
     limits = np.array([40.0, 15.0, 10.0])
-    m = _Metrics(tolerance=0.1, limits=limits, n_ticks=200)
+    m = LiveMetrics(tolerance=0.1, limits=limits, n_ticks=200)
     sq = effort = tmax = swing = 0.0
     slack, prev = 0, None
     for i in range(200):
@@ -508,7 +508,7 @@ def test_running_metrics_fold_the_reference_tick_figures():
         )  # fmt: skip
         cmd = Command(tau_bar=rng.uniform(-50.0, 50.0, (4, 3)), tau_hand=np.zeros((4, 3)))
         tension = np.maximum(rng.normal(3.0, 4.0, 4), 0.0)
-        _update_metrics(m, meas, ref, cmd, tension, 0.05, None)
+        update_metrics(m, meas, ref, cmd, tension, 0.05, None)
         e, s, t, u, w, taut = tick_figures(
             hand, payload, EDGES, ref.d, tension, SLACK_TENSION_N, cmd.tau_bar, limits
         )

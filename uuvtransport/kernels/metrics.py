@@ -1,7 +1,7 @@
 """The sim loop's per-tick figures and log frame as numba kernels: arrays in, floats and buffers out.
 
 They know nothing of MuJoCo or MCAP (they take its data arrays as numpy arrays). The one implementation
-of `sim.live._update_metrics`'s figures and `sim.recorder.Recorder.tick`'s derived values;
+of `sim.live.update_metrics`'s figures and `sim.recorder.Recorder.tick`'s derived values;
 `reference.control.tick_figures`, `cable_figures` and `swing_deg` write them plainly, and tests hold
 the two together.
 """
@@ -146,7 +146,7 @@ def swing_deg(hand: np.ndarray, payload: np.ndarray) -> float:
 @njit(cache=True)
 def sphere_gaps(xpos: np.ndarray, g: np.ndarray, o: np.ndarray, rbound: np.ndarray, gaps: np.ndarray) -> None:
     """gaps (G, O), m: the distance between the bounding spheres of geoms g (G,) and o (O,), centres
-    xpos (ngeom, 3) m and radii rbound (ngeom,) m; negative where they overlap (`sim._clearance`)."""
+    xpos (ngeom, 3) m and radii rbound (ngeom,) m; negative where they overlap (`sim.clearance`)."""
     for a in range(g.shape[0]):
         i = g[a]
         for b in range(o.shape[0]):

@@ -427,7 +427,7 @@ def tick_figures(
     tau_bar: np.ndarray,
     limits: np.ndarray,
 ) -> tuple[float, float, float, float, float, np.ndarray]:
-    """One tick's figures for the run's summary (`sim.live._update_metrics`).
+    """One tick's figures for the run's summary (`sim.live.update_metrics`).
 
     Args:
         hand: (4, 3) hand points, m; payload: (3,) the payload node (node 4 of `edges`), m.

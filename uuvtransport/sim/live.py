@@ -25,7 +25,7 @@ SLACK_TENSION_N = 1e-6  # below this a cable carries no load: it is slack
 
 
 @dataclass
-class _Metrics:
+class LiveMetrics:
     """Running figures for summary.json, updated every control tick from the tick's measurement."""
 
     tolerance: float
@@ -43,8 +43,9 @@ class _Metrics:
     in_contact: bool = False
     overloads: int = 0
     breaks: list[dict[str, Any]] = field(default_factory=list)
-    # Per-tick history, preallocated once (an hour at 20 Hz is ~5 MB): appending to lists grew memory
-    # by ~30 MB per simulated hour in the soak run.
+    # Per-tick history in arrays that double when full (an hour at 20 Hz is ~5 MB): appending to
+    # lists grew memory by ~30 MB per simulated hour in the soak run, and sizing them for the whole
+    # duration ahead made a long --duration fail before its first tick.
     k: int = 0  # ticks recorded
     n_peaks: int = 0
     times: np.ndarray = field(init=False)
@@ -52,19 +53,31 @@ class _Metrics:
     peaks: np.ndarray = field(init=False)  # (n, 4) the largest tension within each tick, N
     tauts: np.ndarray = field(init=False)
     scales: np.ndarray = field(init=False)
-    _taut_buf: np.ndarray = field(init=False)  # the tick's taut flags, written by `tick_figures`
+    taut_buf: np.ndarray = field(init=False)  # the tick's taut flags, written by `tick_figures`
 
     def __post_init__(self) -> None:
-        self._taut_buf = np.zeros(N_VEHICLES, dtype=bool)
-        n = self.n_ticks
+        self.taut_buf = np.zeros(N_VEHICLES, dtype=bool)
+        n = max(1, min(self.n_ticks, 4096))
         self.times, self.max_err, self.scales = np.zeros(n), np.zeros(n), np.ones(n)
         self.peaks = np.zeros((n, N_VEHICLES))
         self.tauts = np.zeros((n, N_VEHICLES), dtype=bool)
 
+    def grow(self) -> None:
+        """Double the per-tick arrays (their first rows kept)."""
+        for name in ("times", "max_err", "scales", "peaks", "tauts"):
+            a = getattr(self, name)
+            b = (
+                np.ones((2 * len(a), *a.shape[1:]), dtype=a.dtype)
+                if name == "scales"
+                else np.zeros((2 * len(a), *a.shape[1:]), dtype=a.dtype)
+            )
+            b[: len(a)] = a
+            setattr(self, name, b)
+
     events: list[dict[str, Any]] = field(default_factory=list)
 
 
-def _clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene, below: float = math.inf) -> float:
+def clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene, below: float = math.inf) -> float:
     """Smallest distance from a vehicle or the payload to an obstacle, m (negative: penetration).
 
     Pairs whose bounding spheres are 2 m or more apart count by that gap (a lower bound of the
@@ -84,8 +97,8 @@ def _clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene, below: 
     return best
 
 
-def _update_metrics(
-    m: _Metrics,
+def update_metrics(
+    m: LiveMetrics,
     meas: Measurement,
     ref: Reference,
     cmd: Command,
@@ -96,7 +109,9 @@ def _update_metrics(
     """Fold one control tick's figures (`kernels.metrics.tick_figures`) into the running ones, and log
     the cables that went slack or taut again."""
     t = meas.t
-    taut = m._taut_buf
+    if m.k == len(m.times):
+        m.grow()
+    taut = m.taut_buf
     emax, sq, tmax, effort, swing = tick_figures(
         meas.hand_pos, meas.payload_pos, ref.edges, ref.d, tension, SLACK_TENSION_N, cmd.tau_bar,
         m.limits, taut,
@@ -129,8 +144,8 @@ def _update_metrics(
     m.effort += effort * dt
 
 
-def _check_breaks(
-    m: _Metrics, sc: Scenario, t: float, peak: np.ndarray, broken: np.ndarray, log: RunLog | None
+def check_breaks(
+    m: LiveMetrics, sc: Scenario, t: float, peak: np.ndarray, broken: np.ndarray, log: RunLog | None
 ) -> bool:
     """Tension peaks of the last tick: the maximum, overloads, breaks on overload; True if a cable broke."""
     pmax = float(peak.max())
@@ -155,8 +170,8 @@ def _check_breaks(
     return snapped
 
 
-def _update_contacts(
-    m: _Metrics,
+def update_contacts(
+    m: LiveMetrics,
     model: mujoco.MjModel,
     data: mujoco.MjData,
     scene: Scene,
@@ -174,11 +189,11 @@ def _update_contacts(
             log.event(float(data.time), "contact with an obstacle", "error")
     m.in_contact = contact
     if check_clearance:
-        m.min_clearance = min(m.min_clearance, _clearance(model, data, scene, below=m.min_clearance))
+        m.min_clearance = min(m.min_clearance, clearance(model, data, scene, below=m.min_clearance))
 
 
-def _summary(
-    m: _Metrics,
+def summary_dict(
+    m: LiveMetrics,
     sc: Scenario,
     data: mujoco.MjData,
     status: str,

@@ -37,11 +37,11 @@ from uuvtransport.sim.build import initial_state, make_controller, make_planner,
 from uuvtransport.sim.faults import Schedule, describe
 from uuvtransport.sim.live import (
     SLACK_TENSION_N,
-    _check_breaks,
-    _Metrics,
-    _summary,
-    _update_contacts,
-    _update_metrics,
+    LiveMetrics,
+    check_breaks,
+    summary_dict,
+    update_contacts,
+    update_metrics,
 )
 from uuvtransport.sim.measure import Measurer
 from uuvtransport.sim.summary import SimResult, Summary, TraceBuffer
@@ -261,7 +261,7 @@ class Simulation:
         self._limits = limits = np.array(
             [sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm]
         )
-        self.metrics = _Metrics(tolerance=sc.formation.tolerance_m, limits=limits, n_ticks=self.n_ticks)
+        self.metrics = LiveMetrics(tolerance=sc.formation.tolerance_m, limits=limits, n_ticks=self.n_ticks)
         self._events = _Events()
         self._act = scene.actuators.ravel()
         self._moving = scene.obstacle_mocap >= 0
@@ -462,14 +462,14 @@ class Simulation:
                 peak_tension=self._peak.copy(), status="diverged",
                 reason=f"non-finite {bad} at t = {t:.3f} s", done=True, events=ev.take(t), log=False,
             )  # fmt: skip
-        if k and _check_breaks(m, sc, t, self._peak, broken, ev):
+        if k and check_breaks(m, sc, t, self._peak, broken, ev):
             self._any_broken = True
-        _update_metrics(m, meas, ref, cmd, tension, self.dt, ev)
+        update_metrics(m, meas, ref, cmd, tension, self.dt, ev)
         self._record_trace(meas, ref, cmd, tension)
         status, reason = RUNNING, ""
         log = k % sc.log_every == 0
         if self._has_obstacles:
-            _update_contacts(m, model, data, scene, ev, check_clearance=log)
+            update_contacts(m, model, data, scene, ev, check_clearance=log)
             if m.collisions:
                 status, reason, log = "collision", f"contact with an obstacle at t = {t:.2f} s", False
         if (
@@ -573,7 +573,7 @@ class Simulation:
             raise RuntimeError("call reset() first")
         assert self.data is not None and self.scene is not None
         status = tick.status if tick.done else RUNNING
-        d = _summary(
+        d = summary_dict(
             self.metrics,
             self.scenario,
             self.data,
