@@ -133,13 +133,14 @@ class Planner(Protocol):
 
 
 def _first_nonfinite(meas: Measurement, ref: Reference, cmd: Command) -> str:
-    """The name of the first non-finite quantity of a tick ("" when all are finite).
+    """The name of the first non-finite quantity of a tick ("" when its command is finite).
 
-    The fast test sums what every other quantity flows into (NaN and ±inf survive a sum); every
-    array is scanned by name only when it fails.
+    The fast test sums the command, which every state and reference quantity flows into through the
+    controller (NaN and ±inf survive a sum); a state that goes non-finite with a finite command is
+    caught after the physics step (its velocities). Every array is scanned by name only when the
+    test fails.
     """
-    quick = float(cmd.tau_bar.sum()) + float(ref.waypoint.sum()) + float(meas.hand_pos.sum())
-    if math.isfinite(quick + float(meas.payload_pos.sum()) + float(ref.d.sum())):
+    if math.isfinite(float(cmd.tau_bar.sum())):
         return ""
     groups = (
         ("state", (("hand_pos", meas.hand_pos), ("hand_vel", meas.hand_vel), ("eta", meas.eta),
@@ -188,6 +189,8 @@ class _Events:
 
     def take(self, t: float | None = None) -> tuple[LogEvent, ...]:
         """The events so far (those without a time, such as MuJoCo's warnings, get `t`)."""
+        if not self.items:
+            return ()
         out = tuple(e if e.t >= 0 or t is None else dataclasses.replace(e, t=t) for e in self.items)
         self.items.clear()
         return out
@@ -282,10 +285,12 @@ class Simulation:
         self._peak = np.zeros(N_VEHICLES)
         self._badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
         # the warnings after which MuJoCo has reset the state (or it holds NaN): the run has diverged
-        self._fatal_warnings = [
-            int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
-                             mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADCTRL)
-        ]  # fmt: skip
+        self._fatal_warnings = np.array(
+            [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+                              mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADCTRL)]
+        )  # fmt: skip
+        self._warn_n = data.warning.number
+        self._warn_seen = self._warn_n.copy()
         self._goal = np.asarray(sc.planner.goal_m, dtype=float)
         self._goal_xyz = self._goal.tolist()
         self._trace = TraceBuffer(EDGES)
@@ -362,7 +367,6 @@ class Simulation:
         if self._any_moving:
             centers = self.obstacles.centers(tick.t + self.dt)
             data.mocap_pos[self.scene.obstacle_mocap[self._moving]] = centers[self._moving]
-        warn0 = sum(data.warning[w].number for w in self._fatal_warnings)
         peak = self._peak
         if self._sens_view is not None:
             # step by step so that tension peaks (snatch loads) between control ticks are seen
@@ -376,11 +380,15 @@ class Simulation:
         m = self.metrics
         m.peaks[m.n_peaks] = peak
         m.n_peaks += 1
-        self._trace.col("peak_tension")[self._trace.n - 1] = peak
+        self._trace.peak_tension[self._trace.n - 1] = peak
         # A bad acceleration, position, velocity or control makes MuJoCo reset the state silently;
         # NaN or runaway speeds mean the same.
         vmax = float(np.abs(data.qvel).max())
-        nwarn = sum(data.warning[w].number for w in self._fatal_warnings) - warn0
+        warn_n = self._warn_n  # a view of MuJoCo's warning counters: any change is looked at closely
+        nwarn = 0
+        if (warn_n != self._warn_seen).any():
+            nwarn = int((warn_n - self._warn_seen)[self._fatal_warnings].sum())
+            self._warn_seen[:] = warn_n
         if nwarn or not math.isfinite(vmax) or vmax > _RUNAWAY_SPEED:
             return self._end(
                 tick,
@@ -494,18 +502,19 @@ class Simulation:
 
     def _record_trace(self, meas: Measurement, ref: Reference, cmd: Command, tension: np.ndarray) -> None:
         tr = self._trace
-        i = tr.row()
-        tr.col("t")[i] = meas.t
-        p = np.vstack([meas.hand_pos, meas.payload_pos])
-        e = ref.edges
-        diff = p[e[:, 0]] - p[e[:, 1]]
-        tr.col("edge_error")[i] = np.sqrt((diff * diff).sum(axis=1)) - ref.d
-        tr.col("tension")[i] = tension
-        tr.col("tau_bar")[i] = cmd.tau_bar
-        tr.col("payload_pos")[i] = meas.payload_pos
-        tr.col("payload_vel")[i] = meas.payload_vel
-        tr.col("waypoint")[i] = ref.waypoint
-        tr.col("scale")[i] = ref.scale
+        i = tr.n
+        if i == tr.capacity:
+            tr.grow()
+        tr.n = i + 1
+        tr.t[i] = meas.t
+        tr.hand_pos[i] = meas.hand_pos
+        tr.payload_pos[i] = meas.payload_pos
+        tr.payload_vel[i] = meas.payload_vel
+        tr.d[i] = ref.d
+        tr.tension[i] = tension
+        tr.tau_bar[i] = cmd.tau_bar
+        tr.waypoint[i] = ref.waypoint
+        tr.scale[i] = ref.scale
 
     # ------------------------------------------------------------------------------------ run
 

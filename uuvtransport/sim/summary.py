@@ -122,15 +122,20 @@ class Trace:
 
 
 class TraceBuffer:
-    """Growing per-tick buffers (memory grows with the run, never sized ahead for its duration)."""
+    """Per-tick rows in arrays that double when full (memory grows with the run, never sized ahead).
+
+    The loop writes a tick's raw values (`t`, `hand_pos`, ... as attributes, row `n`); the edge
+    errors are derived once, in `freeze`.
+    """
 
     _SHAPES: dict[str, tuple[int, ...]] = {
         "t": (),
+        "hand_pos": (4, 3),
+        "payload_pos": (3,),
+        "payload_vel": (3,),
         "tension": (4,),
         "peak_tension": (4,),
         "tau_bar": (4, 3),
-        "payload_pos": (3,),
-        "payload_vel": (3,),
         "waypoint": (3,),
         "scale": (),
     }
@@ -138,30 +143,30 @@ class TraceBuffer:
     def __init__(self, edges: np.ndarray, capacity: int = 1024) -> None:
         self.edges = np.array(edges, dtype=np.int64)
         self.n = 0
-        self._cols = {k: np.zeros((capacity, *s)) for k, s in self._SHAPES.items()}
-        self._cols["edge_error"] = np.zeros((capacity, len(self.edges)))
+        self.capacity = capacity
+        self._shapes = {**self._SHAPES, "d": (len(self.edges),)}
+        for k, s in self._shapes.items():
+            setattr(self, k, np.zeros((capacity, *s)))
 
-    def _grow(self) -> None:
-        for k, a in self._cols.items():
+    def grow(self) -> None:
+        """Double the capacity, keeping the rows."""
+        for k in self._shapes:
+            a = getattr(self, k)
             b = np.zeros((2 * len(a), *a.shape[1:]))
             b[: len(a)] = a
-            self._cols[k] = b
-
-    def row(self) -> int:
-        """Index of a new row (zero-filled)."""
-        if self.n == len(self._cols["t"]):
-            self._grow()
-        self.n += 1
-        return self.n - 1
-
-    def col(self, name: str) -> np.ndarray:
-        """The live column (write rows through it)."""
-        return self._cols[name]
+            setattr(self, k, b)
+        self.capacity *= 2
 
     def freeze(self) -> Trace:
-        """The rows so far as a `Trace` (copies)."""
+        """The rows so far as a `Trace` (copies), with the edge errors |p_i - p_j| - d_ij."""
         n = self.n
-        return Trace(edges=self.edges.copy(), **{k: a[:n].copy() for k, a in self._cols.items()})
+        p = np.concatenate([self.hand_pos[:n], self.payload_pos[:n, None, :]], axis=1)  # (n, 5, 3)
+        diff = p[:, self.edges[:, 0]] - p[:, self.edges[:, 1]]
+        err = np.sqrt((diff * diff).sum(axis=2)) - self.d[:n]
+        keep = ("t", "tension", "peak_tension", "tau_bar", "payload_pos", "payload_vel", "waypoint", "scale")
+        return Trace(
+            edges=self.edges.copy(), edge_error=err, **{k: getattr(self, k)[:n].copy() for k in keep}
+        )
 
 
 @dataclass(frozen=True)
