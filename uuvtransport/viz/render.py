@@ -11,6 +11,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+from collections.abc import Sequence  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
@@ -21,14 +22,42 @@ import numpy as np  # noqa: E402
 from uuvtransport.io.log import RunRecord, read_run  # noqa: E402
 from uuvtransport.model import names  # noqa: E402
 from uuvtransport.model.scene import Scene  # noqa: E402
-from uuvtransport.viz.replay import record_scene, tension_colors  # noqa: E402
+from uuvtransport.viz.camera import (  # noqa: E402
+    FOLLOW_AZIMUTH_DEG,
+    FOLLOW_ELEVATION_DEG,
+    MIN_DISTANCE_M,
+    SIDE_ELEVATION_DEG,
+    SIDE_FILL,
+    VIEWS,
+    View,
+    fit_distance,
+    fit_overview,
+    side_azimuth,
+)
+from uuvtransport.viz.overlay import Overlay, latest_event  # noqa: E402
+from uuvtransport.viz.replay import record_scene  # noqa: E402
+from uuvtransport.viz.style import PAYLOAD_RGBA, tension_colors, tension_scale  # noqa: E402
 
-__all__ = ["EGL_PACKAGES", "RenderError", "RenderStats", "VideoWriter", "make_renderer", "render"]
+__all__ = [
+    "EGL_PACKAGES",
+    "LogFrames",
+    "RenderError",
+    "RenderStats",
+    "VideoWriter",
+    "make_renderer",
+    "overview_points",
+    "render",
+]
 
 EGL_PACKAGES = "apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1"
-_FOLLOW_AZIMUTH_DEG = -135.0  # looking along the +x+y diagonal the shipped scenarios travel
-_FOLLOW_ELEVATION_DEG = -25.0
-_MIN_DISTANCE_M = 3.0
+_tension_scale = tension_scale  # the name `tension_scale` is also VideoWriter's keyword argument
+_DEFAULT_TENSION_SCALE_N = 1000.0  # the ramp's top when VideoWriter is given neither scale nor scenario
+_SLACK_N = 1e-6  # below this a cable carries no load (the sim's SLACK_TENSION_N, sim/live.py)
+_MAX_GEOM = 10000  # mujoco.Renderer's default scene size; the trail and path use a few hundred
+_TRAIL_POINTS = 300  # the trail and the planned path are thinned to about this many points
+_TRAIL_RGBA = PAYLOAD_RGBA / 255.0
+_PLANNED_RGBA = np.array([0.55, 0.6, 1.0, 0.7])
+_HALO_RGBA = np.array([1.0, 1.0, 0.6, 0.25])
 
 
 class RenderError(RuntimeError):
@@ -141,30 +170,23 @@ class _Encoder:
                 self.tmp.unlink(missing_ok=True)
 
 
-def _follow(cam: mujoco.MjvCamera, points: np.ndarray, distance: float) -> None:
-    """Aim a free camera at the centroid of `points` (n, 3), m, from `distance` m."""
-    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.lookat[:] = points.mean(axis=0)
-    cam.distance = distance
-    cam.azimuth = _FOLLOW_AZIMUTH_DEG
-    cam.elevation = _FOLLOW_ELEVATION_DEG
-
-
-def _fit_distance(model: mujoco.MjModel, radius: float) -> float:
-    """Camera distance, m, at which a sphere of `radius` m (plus a hull length) fills ~85 % of the view."""
-    half = math.radians(float(model.vis.global_.fovy)) / 2
-    return max(_MIN_DISTANCE_M, (radius + 0.5) / math.tan(half) / 0.85)
-
-
 def _camera(model: mujoco.MjModel, camera: str) -> int | None:
-    """The named camera's id, or None for the follow camera."""
-    if camera == "follow":
+    """None for the fitted views of `camera.VIEWS` (follow, overview, side), else a model camera's id."""
+    if camera in VIEWS:
         return None
     cid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
     if cid < 0:
         known = [model.camera(i).name for i in range(model.ncam)]
-        raise ValueError(f"unknown camera {camera!r}; expected 'follow' or one of {known}")
+        raise ValueError(
+            f"unknown camera {camera!r}; expected one of {list(VIEWS)} or a model camera {known}"
+        )
     return cid
+
+
+def _follow_distance(model: mujoco.MjModel, radius: float) -> float:
+    """Camera distance, m, at which a sphere of `radius` m (plus a hull length) fills ~85 % of the view."""
+    half = math.radians(float(model.vis.global_.fovy)) / 2
+    return max(MIN_DISTANCE_M, (radius + 0.5) / math.tan(half) / 0.85)
 
 
 def _interp(t: np.ndarray, y: np.ndarray, tq: float) -> tuple[int, int, float]:
@@ -186,6 +208,84 @@ def _nlerp(q0: np.ndarray, q1: np.ndarray, w: float) -> np.ndarray:
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
+def _thin(points: np.ndarray, n_max: int = _TRAIL_POINTS) -> np.ndarray:
+    """At most ~n_max points of a polyline (k, 3), evenly strided, the last point kept exactly."""
+    k = len(points)
+    if k <= n_max:
+        return points
+    stride = int(math.ceil(k / n_max))
+    return np.vstack([points[:-1:stride], points[-1:]])
+
+
+def _add_polyline(scn: mujoco.MjvScene, points: np.ndarray, width: float, rgba: np.ndarray) -> None:
+    """Append a polyline (k, 3), m, as capsules of radius `width` m to the scene (as many as fit)."""
+    mat = np.eye(3).ravel()
+    zero = np.zeros(3)
+    for a, b in zip(points[:-1], points[1:], strict=True):
+        if scn.ngeom >= scn.maxgeom:
+            return
+        if float(np.sum((b - a) ** 2)) < 1e-12:
+            continue
+        g = scn.geoms[scn.ngeom]
+        mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CAPSULE, zero, zero, mat, rgba.astype(np.float32))
+        mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, width, a, b)
+        g.category = mujoco.mjtCatBit.mjCAT_DECOR
+        scn.ngeom += 1
+
+
+def _add_sphere(scn: mujoco.MjvScene, centre: np.ndarray, radius: float, rgba: np.ndarray) -> None:
+    """Append a (translucent) sphere to the scene: the overview's marker around the formation."""
+    if scn.ngeom >= scn.maxgeom:
+        return
+    g = scn.geoms[scn.ngeom]
+    mujoco.mjv_initGeom(
+        g,
+        mujoco.mjtGeom.mjGEOM_SPHERE,
+        np.full(3, radius),
+        centre,
+        np.eye(3).ravel(),
+        rgba.astype(np.float32),
+    )
+    g.category = mujoco.mjtCatBit.mjCAT_DECOR
+    scn.ngeom += 1
+
+
+def _decorate(
+    scn: mujoco.MjvScene,
+    view: View | None,
+    trail: np.ndarray,
+    planned: np.ndarray | None,
+    formation: np.ndarray | None,
+) -> None:
+    """Draw the payload's trail (k, 3), m, and for the overview the planned path and a formation marker.
+
+    Line widths scale with the camera distance so the lines stay a few pixels wide at any zoom.
+    """
+    d = view.distance if view is not None else 10.0
+    if planned is not None and len(planned) > 1:
+        _add_polyline(scn, _thin(planned), 0.0015 * d, _PLANNED_RGBA)
+    if len(trail) > 1:
+        _add_polyline(scn, _thin(trail), max(0.02, 0.0025 * d), _TRAIL_RGBA)
+    if formation is not None and view is not None:
+        c = formation.mean(axis=0)
+        r = float(np.max(np.linalg.norm(formation - c, axis=1)))
+        _add_sphere(scn, c, max(1.3 * r, 0.02 * d), _HALO_RGBA)
+
+
+def _color_cables(
+    model: mujoco.MjModel,
+    cables: np.ndarray,
+    tension: np.ndarray,
+    taut: np.ndarray,
+    broken: np.ndarray,
+    scale: float,
+) -> None:
+    """Colour the cable tendons by tension with `style.tension_colors`; broken ones are hidden."""
+    rgba = tension_colors(tension, taut, broken, scale) / 255.0
+    rgba[np.asarray(broken, bool), 3] = 0.0
+    model.tendon_rgba[cables] = rgba
+
+
 class _Poser:
     """Sets the model's state from a log at any time: free-joint qpos and moving obstacles' mocap."""
 
@@ -200,10 +300,14 @@ class _Poser:
             if n in index and scene.obstacle_mocap[index[n]] >= 0
         ]
         self.n_cab = len(record.tension)
-        self.t_max = max(float(record.tension.max()), 1.0) if self.n_cab else 1.0
+        self.scale = tension_scale(sc)
 
-    def __call__(self, model: mujoco.MjModel, data: mujoco.MjData, tq: float) -> np.ndarray:
-        """Pose everything at time tq, s, run `mj_forward`; returns the (5, 3) vehicle and payload centres."""
+    def __call__(self, model: mujoco.MjModel, data: mujoco.MjData, tq: float) -> tuple[np.ndarray, int]:
+        """Pose everything at time tq, s, run `mj_forward`.
+
+        Returns:
+            (the (5, 3) vehicle and payload centres, m; the index of the logged tick nearest tq).
+        """
         r, s = self.r, self.s
         i, j, w = _interp(r.t, r.body, tq)
         body = (1 - w) * r.body[i] + w * r.body[j]
@@ -221,14 +325,175 @@ class _Poser:
                 c = r.obstacle_center
                 ii, jj = min(i, len(c) - 1), min(j, len(c) - 1)
                 data.mocap_pos[mid] = (1 - w) * c[ii, k] + w * c[jj, k]
+        near = j if w >= 0.5 else i
         if self.n_cab:
-            # cables coloured as in the replay: tension ramp when taut, grey when slack, hidden broken
-            n = min(i, self.n_cab - 1)
-            rgba = tension_colors(r.tension[n], r.taut[n], r.broken[n], self.t_max) / 255.0
-            rgba[r.broken[n], 3] = 0.0
-            model.tendon_rgba[s.cables] = rgba
+            n = min(near, self.n_cab - 1)
+            _color_cables(model, s.cables, r.tension[n], r.taut[n], r.broken[n], self.scale)
         mujoco.mj_forward(model, data)
-        return np.vstack([body, pay[None]])
+        return np.vstack([body, pay[None]]), near
+
+
+def _travel(record: RunRecord, sc: Any) -> np.ndarray:
+    """The overall direction of travel (3,): the payload's displacement, else start to goal."""
+    d = record.payload[-1] - record.payload[0]
+    if float(np.hypot(d[0], d[1])) < 1.0:
+        d = np.asarray(sc.planner.goal_m, float) - np.asarray(sc.planner.start_m, float)
+    return d
+
+
+def overview_points(record: RunRecord) -> np.ndarray:
+    """(n, 3) m: what the overview frames.
+
+    The payload, waypoint and vehicle paths, and the obstacles' bounding boxes at their logged
+    centres (every 50th of a moving one's).
+    """
+    parts = [record.payload, record.waypoint, record.body.reshape(-1, 3), record.hand.reshape(-1, 3)]
+    if len(record.obstacle_center):
+        stride = max(1, len(record.obstacle_center) // 50)
+        c = record.obstacle_center[::stride]  # (T', k, 3)
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+        corners = c[:, :, None, :] + signs[None, None] * record.obstacle_size[None, :, None, :]
+        parts.append(corners.reshape(-1, 3))
+    return np.vstack(parts)
+
+
+class _LogViews:
+    """The fitted view for each frame time of a log (None for a model camera)."""
+
+    def __init__(self, model: mujoco.MjModel, record: RunRecord, sc: Any, camera: str, aspect: float) -> None:
+        self.camera = camera
+        fovy = float(model.vis.global_.fovy)
+        pts = np.concatenate([record.body, record.payload_body[:, None], record.hand], axis=1)  # (T, 9, 3)
+        cen = pts[:, :5].mean(axis=1)
+        self.overview: View | None = None
+        if camera == "follow":
+            radius = float(np.max(np.linalg.norm(pts[:, :5] - cen[:, None], axis=-1)))
+            self.distance = _follow_distance(model, radius)
+            self.azimuth, self.elevation = FOLLOW_AZIMUTH_DEG, FOLLOW_ELEVATION_DEG
+        elif camera == "side":
+            self.azimuth, self.elevation = side_azimuth(_travel(record, sc)), SIDE_ELEVATION_DEG
+            # one distance for the whole run (the view does not breathe): the largest any tick needs
+            stride = max(1, len(pts) // 400)
+            self.distance = max(
+                fit_distance(p, c, self.azimuth, self.elevation, fovy, aspect, SIDE_FILL)
+                for p, c in zip(pts[::stride], cen[::stride], strict=True)
+            )
+        elif camera == "overview":
+            self.overview = fit_overview(overview_points(record), fovy, aspect)
+
+    def at(self, centres: np.ndarray) -> View | None:
+        """The view for a frame whose (5, 3) body centres are given."""
+        if self.camera == "overview":
+            return self.overview
+        if self.camera in ("follow", "side"):
+            return View(centres.mean(axis=0), self.distance, self.azimuth, self.elevation)
+        return None
+
+
+def _status_text(summary: dict[str, Any]) -> str | None:
+    if not summary.get("status"):
+        return None
+    reason = summary.get("reason") or ""
+    return f"{summary['status']}" + (f": {reason}" if reason else "")
+
+
+class LogFrames:
+    """Draws a run's log at any simulated time, as the renderer does: for stills and tests.
+
+    Args:
+        mcap_path: a run.mcap. width, height: pixels (even). camera: a view of `camera.VIEWS` or a
+            model camera's name. overlays: draw the time, colour bar, event and status.
+
+    Use `frame(t)` for the (height, width, 3) uint8 image at time t, s; `view_scene(t)` for the
+    `MjvScene` the frame is drawn from (its camera gives the projection; no rendering needed);
+    `close()` frees the GL context.
+    """
+
+    def __init__(
+        self,
+        mcap_path: str | Path,
+        width: int = 640,
+        height: int = 480,
+        camera: str = "follow",
+        overlays: bool = True,
+    ) -> None:
+        self.record = read_run(mcap_path)
+        self.sc, self.scene = record_scene(self.record, mcap_path)
+        self.model = self.scene.model
+        self.width, self.height = width, height
+        self.cam_id = _camera(self.model, camera)
+        self.data = mujoco.MjData(self.model)
+        self.pose = _Poser(self.record, self.sc, self.scene)
+        self.views = _LogViews(self.model, self.record, self.sc, camera, width / height)
+        self.cam = mujoco.MjvCamera()
+        self.overlay = Overlay(width, height, tension_scale(self.sc), self.sc.name) if overlays else None
+        self.status = _status_text(self.record.summary)
+        self._renderer: mujoco.Renderer | None = None
+        self._scn: mujoco.MjvScene | None = None
+        self.view: View | None = None
+
+    @property
+    def t0(self) -> float:
+        return float(self.record.t[0])
+
+    @property
+    def t1(self) -> float:
+        return float(self.record.t[-1])
+
+    def _fill(self, scn: mujoco.MjvScene, opt: mujoco.MjvOption | None, tq: float) -> None:
+        centres, near = self.pose(self.model, self.data, tq)
+        self.view = self.views.at(centres)
+        if self.view is not None:
+            self.view.apply(self.cam)
+            cam = self.cam
+        else:
+            self.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+            self.cam.fixedcamid = self.cam_id
+            cam = self.cam
+        mujoco.mjv_updateScene(
+            self.model, self.data, opt or mujoco.MjvOption(), None, cam, mujoco.mjtCatBit.mjCAT_ALL, scn
+        )
+        r = self.record
+        trail = np.vstack([r.payload[: near + 1], r.payload[near : near + 1]])
+        overview = self.views.camera == "overview"
+        _decorate(scn, self.view, trail, r.waypoint if overview else None, centres if overview else None)
+
+    def view_scene(self, tq: float) -> mujoco.MjvScene:
+        """The abstract scene (geoms and camera) of the frame at time tq, s; needs no GL context."""
+        if self._scn is None:
+            self._scn = mujoco.MjvScene(self.model, maxgeom=_MAX_GEOM)
+        self._fill(self._scn, None, tq)
+        return self._scn
+
+    def frame(self, tq: float, status: bool = False, hidden: np.ndarray | None = None) -> np.ndarray:
+        """The (height, width, 3) uint8 image at time tq, s.
+
+        Args:
+            status: draw the run's status banner (the renderer does on its final frames).
+            hidden: geom ids not to draw (tests hide the bodies to check they are drawn), or None.
+        """
+        if self._renderer is None:
+            self._renderer = make_renderer(self.model, self.width, self.height)
+        rd = self._renderer
+        alpha = None
+        if hidden is not None:
+            alpha = self.model.geom_rgba[hidden, 3].copy()
+            self.model.geom_rgba[hidden, 3] = 0.0
+        try:
+            self._fill(rd.scene, rd.scene_option if hasattr(rd, "scene_option") else None, tq)
+            rgb = rd.render()
+        finally:
+            if alpha is not None:
+                self.model.geom_rgba[hidden, 3] = alpha
+        if self.overlay is None:
+            return rgb
+        ev = latest_event(self.record.events, tq)
+        return self.overlay.apply(rgb, tq, ev, self.status if status else None)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
 
 def render(
@@ -239,21 +504,30 @@ def render(
     fps: float = 30,
     camera: str = "follow",
     progress: bool = True,
+    overlays: bool = True,
+    hold_s: float = 1.0,
 ) -> RenderStats:
     """Render a run's log off-screen with MuJoCo (EGL) to an H.264 MP4; never re-runs physics.
 
     The scene is rebuilt from the log's scenario; each frame poses the five free bodies from the
     logged poses (interpolated to the frame time: positions linearly, quaternions by nlerp), moves
-    moving obstacles to their logged centres and calls `mj_forward`. Cables are coloured by tension.
+    moving obstacles to their logged centres and calls `mj_forward`. Cables are coloured by tension
+    (`style.tension_colors`, 0 N to `style.tension_scale`); the payload's trail is drawn behind it.
 
     Args:
         mcap_path: a run.mcap written by the sim loop.
         out_mp4: the video to write (parent folders are created; replaced atomically).
         width, height: image size, pixels (even numbers).
         fps: output frame rate, frames per simulated second (the video plays in real time).
-        camera: "follow" (a free camera aimed at the formation's centroid, its distance fitted to the
-            largest extent of the formation over the run) or the name of a model camera ("overview").
+        camera: "follow" (aimed at the formation's centroid, its distance fitted to the formation's
+            largest extent over the run), "overview" (fixed, fitted to the whole path, the planned
+            path and the obstacles; the trail, the planned path and a marker around the formation
+            are drawn), "side" (the formation alone, level, from the side of its travel) or the name
+            of a camera in the model.
         progress: show a tqdm progress bar on stderr.
+        overlays: draw the simulated time, the tension colour bar, the latest event (for
+            `overlay.EVENT_SHOW_S`) and, on `hold_s` of extra final frames, the run's status.
+        hold_s: seconds of the last frame repeated with the status banner at the end (0: none).
 
     Returns:
         Frames written, wall time and the fps achieved (pipeline and renderer alone).
@@ -267,37 +541,27 @@ def render(
     from tqdm import tqdm
 
     wall0 = time.perf_counter()
-    record = read_run(mcap_path)
-    sc, scene = record_scene(record, mcap_path)
-    model = scene.model
-    cam_id = _camera(model, camera)
-    data = mujoco.MjData(model)
-    t0, t1 = float(record.t[0]), float(record.t[-1])
+    lf = LogFrames(mcap_path, width, height, camera, overlays)
+    t0, t1 = lf.t0, lf.t1
     n_frames = int(math.floor((t1 - t0) * fps + 1e-9)) + 1
-    pts = np.concatenate([record.body, record.payload_body[:, None]], axis=1)
-    radius = float(np.max(np.linalg.norm(pts - pts.mean(axis=1, keepdims=True), axis=-1)))
-    distance = _fit_distance(model, radius)
-    pose = _Poser(record, sc, scene)
-    cam = mujoco.MjvCamera()
-    renderer = make_renderer(model, width, height)
+    n_hold = int(round(hold_s * fps)) if overlays and lf.status else 0
     enc = _Encoder(Path(out_mp4), width, height, fps)
     render_s = 0.0
     ok = False
     try:
+        rgb = None
         for f in tqdm(range(n_frames), unit="frame", disable=not progress, file=sys.stderr, leave=False):
-            centres = pose(model, data, t0 + f / fps)
-            if cam_id is None:
-                _follow(cam, centres, distance)
-                renderer.update_scene(data, camera=cam)
-            else:
-                renderer.update_scene(data, camera=cam_id)
             r0 = time.perf_counter()
-            rgb = renderer.render()
+            rgb = lf.frame(t0 + f / fps)
             render_s += time.perf_counter() - r0
             enc.write(rgb)
+        if n_hold:
+            last = lf.frame(t1, status=True)
+            for _ in range(n_hold):
+                enc.write(last)
         ok = True
     finally:
-        renderer.close()
+        lf.close()
         enc.close(keep=ok)
     seconds = time.perf_counter() - wall0
     return RenderStats(
@@ -313,11 +577,12 @@ def render(
 class VideoWriter:
     """Renders a live simulation to MP4 as it runs (for `uuvtransport run --video`).
 
-    Frames come from the `MjData` the loop steps, so nothing is re-simulated. Use it as the run's
-    `on_tick` callback, which writes every frame that falls due by the tick's time (repeating the
-    last image when the control rate is below `fps`, so the video plays in real time):
+    Frames come from the `MjData` the loop steps, so nothing is re-simulated; the scene is drawn by
+    the same code as `render` (cables coloured by tension, the payload's trail, the overlays). Use it
+    as the run's `on_tick` callback, which writes every frame that falls due by the tick's time
+    (repeating the last image when the control rate is below `fps`, so the video plays in real time):
 
-        with VideoWriter(scene.model, out / "run.mp4", 640, 480, fps=30) as video:
+        with VideoWriter(scene.model, out / "run.mp4", 640, 480, fps=30, scenario=sc) as video:
             run(sc, out, on_tick=video.on_tick)
 
     or call `add_frame(data)` yourself to write exactly one frame of the current state.
@@ -328,7 +593,14 @@ class VideoWriter:
         width, height: image size, pixels (even numbers).
         fps: frames per simulated second.
         camera: "follow" (aimed at the formation's centroid; its distance only ever grows, so the
-            view does not breathe) or a model camera's name.
+            view does not breathe), "overview" (fitted to the start, goal and obstacles when
+            `scenario` is given, and to everything the formation has passed; refitted only when
+            something would leave the frame), "side", or a model camera's name.
+        scenario: the Scenario being run, optional: gives the tension scale (`style.tension_scale`),
+            the title, the side view's direction (start to goal) and the overview's extent.
+        tension_scale: the top of the tension ramp, N (default: from `scenario`, else 1000 N).
+        events: (time s, level, message) known in advance, optional; `add_event` adds one as it happens.
+        overlays: draw the time, colour bar, latest event and (at close) the status.
 
     Raises:
         RenderError: where EGL is unavailable.
@@ -342,21 +614,57 @@ class VideoWriter:
         height: int = 480,
         fps: float = 30,
         camera: str = "follow",
+        *,
+        scenario: Any = None,
+        tension_scale: float | None = None,
+        events: Sequence[tuple[float, str, str]] = (),
+        overlays: bool = True,
     ) -> None:
         if not fps > 0:
             raise ValueError(f"expected fps > 0, got {fps}")
         self.model = model
         self.fps = float(fps)
+        self.camera = camera
         self._cam_id = _camera(model, camera)
         self._cam = mujoco.MjvCamera()
         self._bodies = np.array(
             [model.body(names.vehicle_body(i)).id for i in range(names.N_VEHICLES)]
             + [model.body(names.PAYLOAD_BODY).id]
         )
-        self._radius = 0.0
+        self._hands = np.array(
+            [model.site(names.vehicle_site(i, "hand")).id for i in range(names.N_VEHICLES)]
+        )
+        self._node = model.site(names.PAYLOAD_NODE_SITE).id
+        self._cables = np.array([model.tendon(names.cable_tendon(i)).id for i in range(names.N_VEHICLES)])
+        self._sensors = np.array(
+            [model.sensor(names.cable_sensor(i)).adr[0] for i in range(names.N_VEHICLES)]
+        )
+        if tension_scale is None:
+            tension_scale = _tension_scale(scenario) if scenario is not None else _DEFAULT_TENSION_SCALE_N
+        self.tension_scale = float(tension_scale)
+        self.events: list[tuple[float, str, str]] = sorted(events, key=lambda e: e[0])
+        self._fovy = float(model.vis.global_.fovy)
+        self._aspect = width / height
+        self._distance = 0.0
+        self._trail: list[np.ndarray] = []
+        self._fixed: list[np.ndarray] = []  # what the overview must frame besides the trail
+        self._side_az = 90.0
+        self._view: View | None = None
+        if scenario is not None:
+            start = np.asarray(scenario.planner.start_m, float)
+            goal = np.asarray(scenario.planner.goal_m, float)
+            self._side_az = side_azimuth(goal - start)
+            self._fixed = [start, goal]
+            for o in scenario.obstacles:
+                c, s = np.asarray(o.center_m, float), np.asarray(o.size_m, float)
+                self._fixed += [c - s, c + s]
+        title = scenario.name if scenario is not None else ""
+        self._overlay = Overlay(width, height, self.tension_scale, title) if overlays else None
         self._renderer = make_renderer(model, width, height)
         self._enc = _Encoder(Path(out), width, height, self.fps)
         self._last: np.ndarray | None = None
+        self._last_raw: np.ndarray | None = None
+        self._t = 0.0
         self._closed = False
 
     @property
@@ -364,34 +672,102 @@ class VideoWriter:
         """Frames written so far."""
         return self._enc.frames
 
-    def add_frame(self, data: mujoco.MjData) -> None:
-        """Render the current state of `data` (kinematics computed, e.g. after mj_step) as one frame."""
-        if self._cam_id is None:
-            pts = data.xpos[self._bodies]
-            r = float(np.max(np.linalg.norm(pts - pts.mean(axis=0), axis=1)))
-            self._radius = max(self._radius, r)
-            _follow(self._cam, pts, _fit_distance(self.model, self._radius))
-            self._renderer.update_scene(data, camera=self._cam)
+    def add_event(self, t: float, message: str, level: str = "info") -> None:
+        """Show an event's text from time t, s (for `overlay.EVENT_SHOW_S`)."""
+        self.events.append((float(t), level, message))
+
+    def _view_for(self, data: mujoco.MjData) -> View | None:
+        pts = np.vstack([data.xpos[self._bodies], data.site_xpos[self._hands]])
+        centre = data.xpos[self._bodies].mean(axis=0)
+        if self.camera == "follow":
+            r = float(np.max(np.linalg.norm(data.xpos[self._bodies] - centre, axis=1)))
+            self._distance = max(self._distance, _follow_distance(self.model, r))
+            return View(centre, self._distance, FOLLOW_AZIMUTH_DEG, FOLLOW_ELEVATION_DEG)
+        if self.camera == "side":
+            d = fit_distance(
+                pts, centre, self._side_az, SIDE_ELEVATION_DEG, self._fovy, self._aspect, SIDE_FILL
+            )
+            self._distance = max(self._distance, d)
+            return View(centre, self._distance, self._side_az, SIDE_ELEVATION_DEG)
+        if self.camera == "overview":
+            v = self._view
+            if v is not None:
+                # refit only when something would leave the frame (not every frame: no breathing)
+                need = fit_distance(pts, v.lookat, v.azimuth, v.elevation, self._fovy, self._aspect, 0.95)
+                if need <= v.distance:
+                    return v
+            everything = np.vstack([*self._fixed, *self._trail[:: max(1, len(self._trail) // 200)], *pts])
+            self._view = fit_overview(everything, self._fovy, self._aspect)
+            return self._view
+        return None
+
+    def add_frame(
+        self, data: mujoco.MjData, tension: np.ndarray | None = None, broken: np.ndarray | None = None
+    ) -> None:
+        """Render the current state of `data` (kinematics computed, e.g. after mj_step) as one frame.
+
+        Args:
+            data: the simulation's state.
+            tension: (4,) cable tensions, N; default: read from the cable sensors of `data`.
+            broken: (4,) bool, cables that broke (hidden); default: none.
+        """
+        tension = data.sensordata[self._sensors] if tension is None else np.asarray(tension, float)
+        broken = np.zeros(len(self._cables), bool) if broken is None else np.asarray(broken, bool)
+        _color_cables(self.model, self._cables, tension, tension > _SLACK_N, broken, self.tension_scale)
+        node = data.site_xpos[self._node].copy()
+        if not self._trail or float(np.sum((node - self._trail[-1]) ** 2)) > 1e-4:
+            self._trail.append(node)
+        view = self._view_for(data)
+        rd = self._renderer
+        if view is not None:
+            view.apply(self._cam)
+            rd.update_scene(data, camera=self._cam)
         else:
-            self._renderer.update_scene(data, camera=self._cam_id)
-        self._last = self._renderer.render()
+            rd.update_scene(data, camera=self._cam_id)
+        overview = self.camera == "overview"
+        trail = np.vstack([*self._trail, node])
+        _decorate(rd.scene, view, trail, None, data.xpos[self._bodies] if overview else None)
+        self._last_raw = rd.render()
+        self._t = float(data.time)
+        self._last = self._compose(self._last_raw, self._t)
         self._enc.write(self._last)
 
-    def on_tick(self, t: float, model: mujoco.MjModel, data: mujoco.MjData) -> None:  # noqa: ARG002
-        """`run(..., on_tick=...)` hook: write the frames due by time t, s (frame k is due at k / fps)."""
+    def _compose(self, rgb: np.ndarray, t: float, status: str | None = None) -> np.ndarray:
+        if self._overlay is None:
+            return rgb
+        return self._overlay.apply(rgb, t, latest_event(self.events, t), status)
+
+    def on_tick(
+        self,
+        t: float,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,  # noqa: ARG002
+        tension: np.ndarray | None = None,
+        broken: np.ndarray | None = None,
+    ) -> None:
+        """`run(..., on_tick=...)` hook: write the frames due by time t, s (frame k is due at k / fps).
+
+        `tension` (4,) N and `broken` (4,) bool are optional: by default the tension is read from the
+        cable sensors in `data` and no cable is broken.
+        """
         due = int(math.floor(t * self.fps + 1e-9)) + 1
         if self._enc.frames >= due:
             return
-        self.add_frame(data)
+        self.add_frame(data, tension, broken)
         while self._enc.frames < due and self._last is not None:
             self._enc.write(self._last)
 
-    def close(self) -> None:
-        """Finish the MP4 (idempotent)."""
+    def close(self, status: str | None = None, hold_s: float = 1.0) -> None:
+        """Finish the MP4 (idempotent); with a `status` (the run's outcome), first hold the last frame
+        for `hold_s` with the status drawn on it."""
         if self._closed:
             return
         self._closed = True
         try:
+            if status and self._last_raw is not None and self._overlay is not None:
+                held = self._compose(self._last_raw, self._t, status)
+                for _ in range(int(round(hold_s * self.fps))):
+                    self._enc.write(held)
             self._renderer.close()
         finally:
             self._enc.close()

@@ -13,19 +13,15 @@ from uuvtransport.config.schema import Scenario, parse_scenario
 from uuvtransport.io.log import RunRecord, read_run
 from uuvtransport.model import names
 from uuvtransport.model.scene import Scene, build_scene, superquadric_mesh
+from uuvtransport.viz.style import PAYLOAD_RGBA, VEHICLE_RGBA, tension_colors, tension_scale
 
 __all__ = ["TIMELINE", "replay", "record_scene", "site_world", "tension_colors"]
 
 TIMELINE = "sim_time"  # seconds of simulated time (a duration timeline)
 AXES = ("surge", "pitch", "yaw")  # τ̄ components, N, N·m, N·m
 _UNITS = {"surge": "N", "pitch": "N·m", "yaw": "N·m"}
-# One colour per vehicle (RGBA 0-255), reused in every panel so a vehicle reads the same everywhere.
-VEHICLE_COLORS = np.array(
-    [[31, 119, 180, 255], [255, 127, 14, 255], [44, 160, 44, 255], [148, 103, 189, 255]], dtype=np.uint8
-)
-_PAYLOAD_COLOR = [217, 64, 51, 255]
-_SLACK_COLOR = [150, 150, 150, 255]
-_BROKEN_COLOR = [230, 0, 0, 255]
+VEHICLE_COLORS = VEHICLE_RGBA
+_PAYLOAD_COLOR = PAYLOAD_RGBA.tolist()
 
 
 def record_scene(record: RunRecord, source: str | Path = "<log>") -> tuple[Scenario, Scene]:
@@ -67,19 +63,6 @@ def _hull_local(scene: Scene, geom: int) -> tuple[np.ndarray, np.ndarray, np.nda
     m = scene.model
     q = m.geom_quat[geom]
     return m.geom_size[geom].copy(), m.geom_pos[geom].copy(), np.array([q[1], q[2], q[3], q[0]])
-
-
-def tension_colors(tension: np.ndarray, taut: np.ndarray, broken: np.ndarray, t_max: float) -> np.ndarray:
-    """RGBA (..., 4) uint8 per cable: blue (0 N) to red (`t_max` N) when taut; grey slack; red broken."""
-    x = np.clip(np.asarray(tension, float) / max(t_max, 1e-9), 0.0, 1.0)
-    # a small perceptual ramp (blue, teal, yellow, red) without pulling in matplotlib
-    stops = np.array([0.0, 0.35, 0.7, 1.0])
-    ramp = np.array([[40, 70, 200], [20, 170, 160], [240, 200, 30], [220, 40, 30]], dtype=float)
-    rgb = np.stack([np.interp(x, stops, ramp[:, c]) for c in range(3)], axis=-1)
-    out = np.concatenate([rgb, np.full((*x.shape, 1), 255.0)], axis=-1).astype(np.uint8)
-    out[~np.asarray(taut, bool)] = _SLACK_COLOR
-    out[np.asarray(broken, bool)] = _BROKEN_COLOR
-    return out
 
 
 def _vertex_normals(verts: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -230,8 +213,7 @@ def _log_scene(rec: Any, record: RunRecord, sc: Scenario, scene: Scene) -> None:
     nc = min(T, len(record.tension))
     if nc:
         strips = np.stack([tow[:nc], hook[:nc]], axis=2).reshape(nc * names.N_VEHICLES, 2, 3)
-        t_max = max(float(record.tension.max()), 1.0)
-        colors = tension_colors(record.tension[:nc], record.taut[:nc], record.broken[:nc], t_max)
+        colors = tension_colors(record.tension[:nc], record.taut[:nc], record.broken[:nc], tension_scale(sc))
         radii = np.where(record.taut[:nc] & ~record.broken[:nc], 0.025, 0.012).ravel()
         rec.send_columns(
             "world/cables",
