@@ -140,6 +140,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
         fps=args.fps,
         camera=args.camera,
         progress=sys.stderr.isatty(),
+        overlays=args.overlays,
     )
     print(f"wrote {st.path}: {st.frames} frames in {st.seconds:.1f} s ({st.fps:.0f} frames/s)")
     return 0
@@ -209,7 +210,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--fps", type=float, default=30.0)
-    p.add_argument("--camera", default="follow", help="'follow' (default) or a camera named in the model")
+    p.add_argument(
+        "--camera",
+        default="follow",
+        help="'follow' (default), 'overview' (the whole path and obstacles), 'side' (the formation), "
+        "or a camera named in the model",
+    )
+    p.add_argument("--no-overlays", dest="overlays", action="store_false", help="no time, colour bar, events")
     p.set_defaults(func=_cmd_render)
 
     p = sub.add_parser("plot", help="paper-style figures (PNG) from a run's log")

@@ -113,8 +113,7 @@ class Overlay:
             colour = {"warning": _WARN, "error": _ERROR}.get(level, _TEXT)
             self._text(d, (m, self.h - m - self.fs - 2), f"{when:.1f} s  {msg}", colour)
         if status:
-            x0, y0, x1, y1 = d.textbbox((0, 0), status, font=self.font)
-            tw, th = x1 - x0, y1 - y0
+            tw = int(d.textlength(status, font=self.font))
             # bottom centre, above the event line: the scene's middle stays visible
             xy = ((self.w - tw) // 2, self.h - m - 2 * (self.fs + 8))
             self._text(d, xy, status, _TEXT)
