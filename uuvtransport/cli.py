@@ -104,14 +104,17 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from uuvtransport.viz.plan_figure import draw_plan
 
     path, scales, shapes = plan_offline(sc)
+    out = Path(args.output)
+    if args.format is not None:
+        out = out.with_suffix(f".{args.format}")
     out = draw_plan(
         path,
         _planner_obstacles(sc),
-        args.output,
+        out,
         scales=scales,
         shapes=shapes,
-        title=f"{sc.name}: IFF path ({path.status}, {path.times[-1]:.0f} s, "
-        f"scale {scales.min():.2f}-{scales.max():.2f})",
+        title=f"{sc.name}: IFF path",
+        fmt=args.format or (out.suffix.lstrip(".") or "png"),
     )
     print(
         f"{sc.name}: {path.status} ({path.reason}); {len(path.times)} waypoints, "
@@ -149,7 +152,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_plot(args: argparse.Namespace) -> int:
     from uuvtransport.viz.plot import plot
 
-    for path in plot(args.mcap, args.output):
+    for path in plot(args.mcap, args.output, fmt=args.format):
         print(f"wrote {path}")
     return 0
 
@@ -219,16 +222,23 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-overlays", dest="overlays", action="store_false", help="no time, colour bar, events")
     p.set_defaults(func=_cmd_render)
 
-    p = sub.add_parser("plot", help="paper-style figures (PNG) from a run's log")
+    p = sub.add_parser("plot", help="paper-style figures (PNG, SVG or PDF) from a run's log")
     p.add_argument("mcap")
     p.add_argument("-o", "--output", required=True)
+    p.add_argument("--format", choices=("png", "svg", "pdf"), default="png", help="file format (default png)")
     p.set_defaults(func=_cmd_plot)
 
     sub.add_parser("regression", help="the cable-tension regression suite (see uuvtransport regression -h)")
 
-    p = sub.add_parser("plan", help="draw the planned path among the obstacles (PNG)")
+    p = sub.add_parser("plan", help="draw the planned path among the obstacles (PNG, SVG or PDF)")
     p.add_argument("scenario")
     p.add_argument("-o", "--output", required=True)
+    p.add_argument(
+        "--format",
+        choices=("png", "svg", "pdf"),
+        default=None,
+        help="file format (default: the output's suffix)",
+    )
     p.set_defaults(func=_cmd_plan)
 
     args = parser.parse_args(argv)

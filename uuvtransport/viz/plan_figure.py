@@ -1,8 +1,13 @@
-"""A paper-style figure of a planned path among obstacles: a 3-D view and a top (xy) view side by side."""
+"""A paper-style figure of a planned path among obstacles: a 3-D view and a top (xy) view side by side.
+
+Moving obstacles are drawn at a few instants (fading in with time) and their centres' paths are
+drawn and labelled, so which surface is where when reads from the figure.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -34,22 +39,24 @@ def draw_plan(
     title: str = "IFF planned path",
     formation_every_s: float = 5.0,
     moving_instants: int = 3,
+    fmt: str | None = None,
 ) -> Path:
     """Draw the path (coloured by time), the obstacles' Γ = 1 surfaces and the formation.
 
     Args:
         path: the planned path (times (k,) s, points (k, 3) m).
         obstacles: the real obstacles; moving ones are drawn at `moving_instants` times, fading.
-        out_png: where to write the PNG.
+        out_png: where to write the figure (PNG unless `fmt` or the suffix says otherwise).
         scales: (k,) formation scale per path point (shown in the title range), or None.
         shapes: (k, 5, 3) desired nodes relative to the payload node, m, per path point; the square
             and the cables to the payload are drawn every `formation_every_s` seconds. None: no formation.
-        title: the figure title.
+        title: the figure's title; the path's status, duration and scale range follow it on the same line.
         formation_every_s: spacing of the formation snapshots, s.
-        moving_instants: how many instants a moving obstacle is drawn at.
+        moving_instants: how many instants a moving obstacle is drawn at (each labelled with its time).
+        fmt: "png", "svg" or "pdf"; None: from the suffix of `out_png` (PNG if it has none).
 
     Returns:
-        The path of the PNG written.
+        The path of the file written.
     """
     out = Path(out_png)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -70,7 +77,10 @@ def draw_plan(
             # Top view: the footprint of the surface seen from above (the convex hull of its xy points).
             ax2.fill(*_footprint(x, y), color="tab:gray" if ob.is_static else "tab:red", alpha=alpha, lw=0)
         c = ob.position(0.0)
-        ax2.annotate(ob.name, (c[0], c[1]), fontsize=7, ha="center", va="center")
+        if ob.is_static:
+            ax2.annotate(ob.name, (c[0], c[1]), fontsize=7, ha="center", va="center")
+        else:
+            _mover_path(ax2, ax3, ob, path, times)
 
     seg = np.stack([pts[:-1], pts[1:]], axis=1)
     lc3 = Line3DCollection(seg, cmap="viridis", norm=norm, linewidths=2)
@@ -101,8 +111,10 @@ def draw_plan(
     lo = pts.min(axis=0) - 3.0
     hi = pts.max(axis=0) + 3.0
     for ob in obstacles:
-        c, s = ob.position(0.0), np.asarray(ob.size)
-        lo, hi = np.minimum(lo, c - s), np.maximum(hi, c + s)
+        # every instant a surface is drawn at is inside the axes (moving ones included)
+        for ti in [0.0] if ob.is_static else list(_instants(path, moving_instants)):
+            c, s = ob.position(float(ti)), np.asarray(ob.size)
+            lo, hi = np.minimum(lo, c - s), np.maximum(hi, c + s)
     ax3.set_xlim(lo[0], hi[0])
     ax3.set_ylim(lo[1], hi[1])
     ax3.set_zlim(lo[2], hi[2])
@@ -117,14 +129,49 @@ def draw_plan(
     ax2.set_ylabel("y (m)")
     ax2.legend(loc="upper left", fontsize=8)
     fig.colorbar(lc2, ax=ax2, label="time (s)")
-    sub = f"{path.status}: {path.reason}"
+    line = f"{title}: {path.status} ({path.reason}), {float(t[-1] - t[0]):.0f} s"
     if scales is not None and len(scales):
-        sub += f"; scale {float(np.min(scales)):.2f}-{float(np.max(scales)):.2f}"
-    fig.suptitle(f"{title}\n{sub}", fontsize=10)
+        line += f", formation scale {float(np.min(scales)):.2f}-{float(np.max(scales)):.2f}"
+    fig.suptitle(line, fontsize=10)
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=110, format=fmt, bbox_inches="tight")
     plt.close(fig)
     return out
+
+
+def _mover_path(ax2: Any, ax3: Any, ob: Obstacle, path: PlannedPath, instants: list[float]) -> None:
+    """A moving obstacle's centre path over the plan (dotted, arrowed) and its name and times."""
+    ts = np.linspace(float(path.times[0]), float(path.times[-1]), 120)
+    c = np.array([ob.position(float(ti)) for ti in ts])
+    ax2.plot(c[:, 0], c[:, 1], color="tab:red", lw=1, ls=":", gid=f"mover:{ob.name}")
+    ax3.plot(c[:, 0], c[:, 1], c[:, 2], color="tab:red", lw=1, ls=":")
+    if np.ptp(c[:, :2], axis=0).max() > 1e-6:
+        k = max(1, len(c) - 6)
+        ax2.annotate(
+            "", c[-1, :2], c[k - 1, :2], arrowprops={"arrowstyle": "->", "color": "tab:red", "lw": 1}
+        )
+    c0 = ob.position(float(instants[0]))
+    ax2.annotate(
+        f"{ob.name} (moving)",
+        (c0[0], c0[1]),
+        fontsize=7,
+        ha="center",
+        va="bottom",
+        xytext=(0, 6),
+        textcoords="offset points",
+        color="darkred",
+    )
+    for ti in instants:
+        p = ob.position(float(ti))
+        ax2.plot(p[0], p[1], "o", color="darkred", ms=2.5)
+        ax2.annotate(
+            f"{ti:.0f} s",
+            (p[0], p[1]),
+            fontsize=6,
+            xytext=(3, -8),
+            textcoords="offset points",
+            color="darkred",
+        )
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> float:

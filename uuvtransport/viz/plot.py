@@ -1,10 +1,16 @@
-"""Paper-style figures (PNG) of a run's log: trajectories, edge errors, inputs, adaptation, tensions."""
+"""Paper-style figures (PNG, SVG, PDF) of a run's log: paths, edge errors, inputs, adaptation, tensions.
+
+Every time plot shades the formation's reconfiguration windows (where the desired scale changes,
+`io.metrics.reconfiguring`, the same ticks the summary leaves out of its settling figures) and
+marks the scenario's events (and errors: breaks, contacts) from the log's events topic.
+"""
 
 from __future__ import annotations
 
 import sys
 import tomllib
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -12,10 +18,12 @@ import numpy as np
 
 from uuvtransport.config.schema import Scenario, parse_scenario
 from uuvtransport.io.log import RunRecord, read_run
+from uuvtransport.io.metrics import reconfiguring
 from uuvtransport.model import names
 from uuvtransport.model.scene import superquadric_mesh
+from uuvtransport.viz.style import EVENT_HEX, PAYLOAD_HEX, RECONFIG_HEX, VEHICLE_HEX
 
-__all__ = ["FIGURES", "available_figures", "plot"]
+__all__ = ["FIGURES", "FORMATS", "TimeMarks", "available_figures", "make_figure", "plot", "time_marks"]
 
 # figure file stem -> what it shows (the paper's figure it mirrors)
 FIGURES: dict[str, str] = {
@@ -28,11 +36,87 @@ FIGURES: dict[str, str] = {
     "disturbance": "disturbance estimate vs true value at the hand points (Fig. 14-15)",
     "tensions": "cable tensions with slack intervals shaded (not in the paper)",
 }
+FORMATS = ("png", "svg", "pdf")
 _DPI = 150
 _SNAPSHOT_EVERY_S = 5.0  # formation snapshots on the trajectory figures
-_VEHICLE_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd"]
-_PAYLOAD_COLOR = "#d62728"
+_VEHICLE_COLORS = VEHICLE_HEX
+_PAYLOAD_COLOR = PAYLOAD_HEX
 _AXES = (("surge", "N"), ("pitch", "N·m"), ("yaw", "N·m"))
+
+
+@dataclass(frozen=True)
+class TimeMarks:
+    """What every time plot marks.
+
+    Attributes:
+        reconfig: (start s, end s) windows where the formation reshapes (its scale changes, plus
+            `io.metrics.RECONFIG_GRACE_S` after).
+        events: (time s, short label) of the scenario's events and of error events (breaks, contacts).
+    """
+
+    reconfig: list[tuple[float, float]]
+    events: list[tuple[float, str]]
+
+
+def _event_label(msg: str) -> str:
+    """A short label of a logged event line: 'event cable_break on cable/vehicle 2: …' -> 'cable_break 2'."""
+    if msg.startswith("event "):
+        head = msg[len("event ") :].split(":", 1)[0]
+        return head.replace(" on cable/vehicle ", " ")
+    return msg if len(msg) <= 28 else msg[:27] + "…"
+
+
+def time_marks(record: RunRecord) -> TimeMarks:
+    """The reconfiguration windows (from the logged formation scale) and the events to mark on time plots.
+
+    Events marked: the scenario's events (logged as 'event ...') and error-level lines (a cable
+    breaking, a contact); the routine slack/taut lines are left to the tension figure's shading.
+    """
+    windows: list[tuple[float, float]] = []
+    n = len(record.scale)
+    if n:
+        t = record.t[:n]
+        dt = float(np.median(np.diff(t))) if n > 1 else 0.0
+        for a, b in _intervals(reconfiguring(t, record.scale)):
+            windows.append((float(t[a]), float(t[b]) + dt))
+    events = [
+        (float(when), _event_label(msg))
+        for when, level, msg in record.events
+        if msg.startswith("event ") or level == "error"
+    ]
+    return TimeMarks(windows, events)
+
+
+def _mark_time(axs: Any, marks: TimeMarks) -> None:
+    """Shade the reconfiguration windows and draw the event lines on each time axes; label on the top one."""
+    axs = list(np.atleast_1d(axs))
+    for k, ax in enumerate(axs):
+        for j, (a, b) in enumerate(marks.reconfig):
+            label = "reconfiguring" if (k == 0 and j == 0) else None
+            ax.axvspan(a, b, color=RECONFIG_HEX, alpha=0.22, lw=0, label=label, gid="reconfig")
+        for j, (te, _) in enumerate(marks.events):
+            ax.axvline(
+                te,
+                color=EVENT_HEX,
+                lw=0.9,
+                ls="--",
+                label="event" if (k == 0 and j == 0) else None,
+                gid="event",
+            )
+    top = axs[0]
+    for te, text in marks.events:
+        top.annotate(
+            text,
+            (te, 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(2, -2),
+            textcoords="offset points",
+            rotation=90,
+            va="top",
+            ha="left",
+            fontsize=6,
+            color=EVENT_HEX,
+        )
 
 
 def available_figures(record: RunRecord) -> dict[str, str | None]:
@@ -85,7 +169,7 @@ def _nodes(record: RunRecord) -> np.ndarray:
     return np.concatenate([record.hand, record.payload[:, None]], axis=1)
 
 
-def _fig_trajectory_3d(record: RunRecord, sc: Scenario, out: Path) -> None:
+def _fig_trajectory_3d(record: RunRecord, sc: Scenario, marks: TimeMarks) -> Any:
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     fig = _figure(figsize=(8, 7), layout="constrained")
@@ -118,10 +202,10 @@ def _fig_trajectory_3d(record: RunRecord, sc: Scenario, out: Path) -> None:
     ax.set_ylim(lo[1], hi[1])
     ax.set_zlim(lo[2], hi[2])
     ax.legend(loc="upper left", fontsize=8)
-    fig.savefig(out, dpi=_DPI)
+    return fig
 
 
-def _fig_trajectory_xy(record: RunRecord, sc: Scenario, out: Path) -> None:
+def _fig_trajectory_xy(record: RunRecord, sc: Scenario, marks: TimeMarks) -> Any:
     fig = _figure(figsize=(7, 7), layout="constrained")
     ax = fig.add_subplot()
     for k, name in enumerate(record.obstacle_names):
@@ -147,27 +231,63 @@ def _fig_trajectory_xy(record: RunRecord, sc: Scenario, out: Path) -> None:
     ax.set_title(f"{sc.name}: seen from above (obstacles cut through their centres)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.savefig(out, dpi=_DPI)
+    return fig
 
 
-def _fig_edge_errors(record: RunRecord, sc: Scenario, out: Path) -> None:
-    fig = _figure(figsize=(8, 4.5), layout="constrained")
-    ax = fig.add_subplot()
-    t = record.t[: len(record.error)]
+def _settled_window(record: RunRecord) -> float | None:
+    """When the formation settled, s: the summary's settling time, else None."""
+    ts = record.summary.get("settling_time_s")
+    return float(ts) if ts is not None else None
+
+
+def _fig_edge_errors(record: RunRecord, sc: Scenario, marks: TimeMarks) -> Any:
+    """Two panels sharing t: every e_ij(t) at full range, then the same zoomed to the settled errors.
+
+    The lower panel's range is ±max(2.5 tolerance, 1.15 × the largest |e| after settling outside
+    the reconfiguration windows), so the ±tolerance band is readable however large the transient.
+    """
+    fig = _figure(figsize=(8, 6.5), layout="constrained")
+    axs = fig.subplots(2, 1, sharex=True, height_ratios=[1, 1.3])
+    n = len(record.error)
+    t = record.t[:n]
     lab = [str(i + 1) for i in range(names.N_VEHICLES)] + ["P"]
-    for j, (a, b) in enumerate(record.edges.tolist()):
-        ax.plot(t, record.error[:, j], lw=1, label=f"$e_{{{lab[a]}{lab[b]}}}$")
     tol = sc.formation.tolerance_m
-    ax.axhspan(-tol, tol, color="g", alpha=0.1, label=f"±{tol:g} m tolerance")
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("edge error (m)")
-    ax.set_title("formation edge errors $e_{ij} = \\|p_i - p_j\\| - d_{ij}$")
-    ax.grid(alpha=0.3)
-    ax.legend(ncol=5, fontsize=7)
-    fig.savefig(out, dpi=_DPI)
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab10"]
+    for ax in axs:
+        for j, (a, b) in enumerate(record.edges.tolist()):
+            ax.plot(t, record.error[:, j], lw=1, color=cmap(j % 10), label=f"$e_{{{lab[a]}{lab[b]}}}$")
+        ax.axhspan(-tol, tol, color="g", alpha=0.12, label=f"±{tol:g} m tolerance", gid="tolerance")
+        ax.grid(alpha=0.3)
+        ax.set_ylabel("edge error (m)")
+    _mark_time(axs, marks)
+    ts = _settled_window(record)
+    counted = np.ones(n, bool)
+    for a, b in marks.reconfig:
+        counted &= ~((t >= a) & (t < b))
+    if ts is not None:
+        counted &= t >= ts
+        axs[1].axvline(ts, color="k", lw=0.8, ls=":", gid="settled")
+        axs[1].annotate(
+            f"settled {ts:.1f} s",
+            (ts, 0.02),
+            xycoords=("data", "axes fraction"),
+            xytext=(3, 0),
+            textcoords="offset points",
+            fontsize=7,
+        )
+    settled = np.abs(record.error[counted]).max() if counted.any() and record.error.size else 0.0
+    lim = max(2.5 * tol, 1.15 * float(settled))
+    axs[1].set_ylim(-lim, lim)
+    axs[0].set_title("formation edge errors $e_{ij} = \\|p_i - p_j\\| - d_{ij}$")
+    axs[1].set_title("zoomed to the settled errors (dotted: settling time)", fontsize=9)
+    axs[0].legend(ncol=6, fontsize=7)
+    axs[-1].set_xlabel("t (s)")
+    return fig
 
 
-def _fig_control_inputs(record: RunRecord, sc: Scenario, out: Path) -> None:
+def _fig_control_inputs(record: RunRecord, sc: Scenario, marks: TimeMarks) -> Any:
     fig = _figure(figsize=(8, 7), layout="constrained")
     axs = fig.subplots(3, 1, sharex=True)
     t = record.t[: len(record.tau_bar)]
@@ -179,13 +299,14 @@ def _fig_control_inputs(record: RunRecord, sc: Scenario, out: Path) -> None:
             ax.axhline(s * limits[c], color="0.5", lw=0.8, ls=":")
         ax.set_ylabel(f"τ̄ {axis} ({unit})")
         ax.grid(alpha=0.3)
-    axs[0].legend(ncol=4, fontsize=7)
+    _mark_time(axs, marks)
+    axs[0].legend(ncol=6, fontsize=7)
     axs[0].set_title("control inputs τ̄ (dotted: actuator limits)")
     axs[-1].set_xlabel("t (s)")
-    fig.savefig(out, dpi=_DPI)
+    return fig
 
 
-def _fig_nn_weights(record: RunRecord, sc: Scenario, out: Path) -> None:  # noqa: ARG001
+def _fig_nn_weights(record: RunRecord, sc: Scenario, marks: TimeMarks) -> Any:  # noqa: ARG001
     assert record.w_hat_norm is not None
     fig = _figure(figsize=(8, 4), layout="constrained")
     ax = fig.add_subplot()
@@ -196,11 +317,12 @@ def _fig_nn_weights(record: RunRecord, sc: Scenario, out: Path) -> None:  # noqa
     ax.set_ylabel("‖Ŵ‖ (Frobenius)")
     ax.set_title("NN weight norms")
     ax.grid(alpha=0.3)
+    _mark_time(ax, marks)
     ax.legend(fontsize=8)
-    fig.savefig(out, dpi=_DPI)
+    return fig
 
 
-def _fig_phi_hat(record: RunRecord, sc: Scenario, out: Path) -> None:  # noqa: ARG001
+def _fig_phi_hat(record: RunRecord, sc: Scenario, marks: TimeMarks) -> Any:  # noqa: ARG001
     assert record.phi_hat is not None
     fig = _figure(figsize=(8, 4.5), layout="constrained")
     ax = fig.add_subplot()
@@ -214,11 +336,12 @@ def _fig_phi_hat(record: RunRecord, sc: Scenario, out: Path) -> None:  # noqa: A
     ax.set_ylabel("ϕ̂ (UUV 1)")
     ax.set_title("adapted parameters of UUV 1")
     ax.grid(alpha=0.3)
+    _mark_time(ax, marks)
     ax.legend(ncol=6, fontsize=7)
-    fig.savefig(out, dpi=_DPI)
+    return fig
 
 
-def _fig_disturbance(record: RunRecord, sc: Scenario, out: Path) -> None:  # noqa: ARG001
+def _fig_disturbance(record: RunRecord, sc: Scenario, marks: TimeMarks) -> Any:  # noqa: ARG001
     est = record.disturbance_estimate
     assert est is not None
     true = record.disturbance_true
@@ -240,12 +363,13 @@ def _fig_disturbance(record: RunRecord, sc: Scenario, out: Path) -> None:  # noq
                 )
         ax.set_ylabel(f"{'xyz'[c]} (N)")
         ax.grid(alpha=0.3)
+    _mark_time(axs, marks)
     axs[0].set_title(
         "disturbance at the hand points: estimate (solid)" + (" vs true (dashed)" if true is not None else "")
     )
     axs[0].legend(ncol=4, fontsize=6)
     axs[-1].set_xlabel("t (s)")
-    fig.savefig(out, dpi=_DPI)
+    return fig
 
 
 def _intervals(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -254,16 +378,25 @@ def _intervals(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1, strict=True))
 
 
-def _fig_tensions(record: RunRecord, sc: Scenario, out: Path) -> None:
+def _peak_tension(record: RunRecord) -> tuple[np.ndarray, str]:
+    """(T, 4) N: the per-tick peak tension when the log carries it (`peak_tension`), else the sampled one."""
+    peak = getattr(record, "peak_tension", None)
+    if peak is not None and len(peak) == len(record.tension):
+        return np.asarray(peak, float), "peak per tick (every physics step)"
+    return record.tension, "sampled at the log rate"
+
+
+def _fig_tensions(record: RunRecord, sc: Scenario, marks: TimeMarks) -> Any:
     fig = _figure(figsize=(8, 7), layout="constrained")
     axs = fig.subplots(names.N_VEHICLES, 1, sharex=True, sharey=True)
-    t = record.t[: len(record.tension)]
+    tension, what = _peak_tension(record)
+    t = record.t[: len(tension)]
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     for i, ax in enumerate(axs):
-        ax.plot(t, record.tension[:, i], color=_VEHICLE_COLORS[i], lw=1)
+        ax.plot(t, tension[:, i], color=_VEHICLE_COLORS[i], lw=1)
         # a slack interval covers the ticks logged slack, and half a log period either side
         for a, b in _intervals(~record.taut[:, i] & ~record.broken[:, i]):
-            ax.axvspan(t[a] - dt / 2, t[b] + dt / 2, color="0.6", alpha=0.35, lw=0)
+            ax.axvspan(t[a] - dt / 2, t[b] + dt / 2, color="0.6", alpha=0.35, lw=0, gid="slack")
         broke = np.flatnonzero(record.broken[:, i])
         if len(broke):
             ax.axvline(t[broke[0]], color="r", lw=1.2)
@@ -272,12 +405,18 @@ def _fig_tensions(record: RunRecord, sc: Scenario, out: Path) -> None:
             )
         ax.set_ylabel(f"cable {i + 1} (N)")
         ax.grid(alpha=0.3)
-    axs[0].set_title(f"cable tensions (grey: slack; breaking strength {sc.cable.breaking_strength_n:g} N)")
+    _mark_time(axs, marks)
+    if marks.reconfig or marks.events:
+        axs[0].legend(fontsize=7, loc="upper right")
+    axs[0].set_title(
+        f"cable tensions, {what} (grey: slack; breaking strength {sc.cable.breaking_strength_n:g} N)",
+        fontsize=9,
+    )
     axs[-1].set_xlabel("t (s)")
-    fig.savefig(out, dpi=_DPI)
+    return fig
 
 
-_MAKERS: dict[str, Callable[[RunRecord, Scenario, Path], None]] = {
+_MAKERS: dict[str, Callable[[RunRecord, Scenario, TimeMarks], Any]] = {
     "trajectory_3d": _fig_trajectory_3d,
     "trajectory_xy": _fig_trajectory_xy,
     "edge_errors": _fig_edge_errors,
@@ -289,38 +428,61 @@ _MAKERS: dict[str, Callable[[RunRecord, Scenario, Path], None]] = {
 }
 
 
-def plot(mcap_path: str | Path, out_dir: str | Path, verbose: bool = True) -> list[Path]:
-    """Write the paper-style figures of a run's log as PNG files in `out_dir`.
+def _scenario(record: RunRecord, source: str | Path) -> Scenario:
+    toml = record.metadata.get("scenario", {}).get("toml")
+    if not toml:
+        raise ValueError(f"{source}: the log has no 'scenario' metadata record")
+    return parse_scenario(tomllib.loads(toml), f"{source}#scenario")
 
-    The figures are those of FIGURES, named `<stem>.png`. A figure whose data the log lacks
+
+def make_figure(record: RunRecord, stem: str, sc: Scenario | None = None) -> Any:
+    """The matplotlib Figure of FIGURES[stem] for a read log (not saved: for tests and notebooks).
+
+    Raises:
+        KeyError: for a stem not in FIGURES. ValueError: if the log lacks the figure's data or its
+            scenario record.
+    """
+    why = available_figures(record)[stem]
+    if why is not None:
+        raise ValueError(f"{stem}: {why}")
+    sc = sc if sc is not None else _scenario(record, "<log>")
+    return _MAKERS[stem](record, sc, time_marks(record))
+
+
+def plot(mcap_path: str | Path, out_dir: str | Path, verbose: bool = True, fmt: str = "png") -> list[Path]:
+    """Write the paper-style figures of a run's log in `out_dir`, as PNG, SVG or PDF.
+
+    The figures are those of FIGURES, named `<stem>.<fmt>`. A figure whose data the log lacks
     (‖Ŵ‖, ϕ̂ or the disturbance estimate of a law without them) is skipped, never faked; with
     `verbose` each skip is reported as one line on stderr (`available_figures` gives the reasons).
+    Time plots shade the reconfiguration windows and mark the events (`time_marks`).
 
     Args:
         mcap_path: a run.mcap written by the sim loop.
-        out_dir: folder for the PNG files (created).
+        out_dir: folder for the files (created).
         verbose: report skipped figures on stderr.
+        fmt: "png" (150 dpi), "svg" or "pdf" (vector).
 
     Returns:
-        The PNG files written, in FIGURES order.
+        The files written, in FIGURES order.
 
     Raises:
-        ValueError: if the log is unreadable or lacks its scenario record.
+        ValueError: if the log is unreadable or lacks its scenario record, or for an unknown format.
     """
+    if fmt not in FORMATS:
+        raise ValueError(f"expected a format in {list(FORMATS)}, got {fmt!r}")
     record = read_run(mcap_path)
-    toml = record.metadata.get("scenario", {}).get("toml")
-    if not toml:
-        raise ValueError(f"{mcap_path}: the log has no 'scenario' metadata record")
-    sc = parse_scenario(tomllib.loads(toml), f"{mcap_path}#scenario")
+    sc = _scenario(record, mcap_path)
+    marks = time_marks(record)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     for stem, why in available_figures(record).items():
         if why is not None:
             if verbose:
-                print(f"plot: skipped {stem}.png: {why}", file=sys.stderr)
+                print(f"plot: skipped {stem}.{fmt}: {why}", file=sys.stderr)
             continue
-        path = out / f"{stem}.png"
-        _MAKERS[stem](record, sc, path)
+        path = out / f"{stem}.{fmt}"
+        _MAKERS[stem](record, sc, marks).savefig(path, dpi=_DPI)
         written.append(path)
     return written
