@@ -20,7 +20,7 @@ from mpl_toolkits.mplot3d.art3d import Line3DCollection  # noqa: E402
 
 from uuvtransport.guidance.iff import Obstacle, PlannedPath  # noqa: E402
 
-__all__ = ["draw_plan"]
+__all__ = ["draw_plan", "make_plan_figure"]
 
 _SQUARE = [0, 1, 2, 3, 0]  # the vehicle square's outline, node indices
 
@@ -58,8 +58,24 @@ def draw_plan(
     Returns:
         The path of the file written.
     """
+    fig = make_plan_figure(path, obstacles, scales, shapes, title, formation_every_s, moving_instants)
     out = Path(out_png)
     out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110, format=fmt, bbox_inches="tight")
+    plt.close(fig)
+    return out
+
+
+def make_plan_figure(
+    path: PlannedPath,
+    obstacles: list[Obstacle] | tuple[Obstacle, ...],
+    scales: np.ndarray | None = None,
+    shapes: np.ndarray | None = None,
+    title: str = "IFF planned path",
+    formation_every_s: float = 5.0,
+    moving_instants: int = 3,
+) -> Any:
+    """The figure `draw_plan` saves (a pyplot Figure: close it with `plt.close`); arguments as there."""
     fig = plt.figure(figsize=(13, 6))
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     ax2 = fig.add_subplot(1, 2, 2)
@@ -134,9 +150,7 @@ def draw_plan(
         line += f", formation scale {float(np.min(scales)):.2f}-{float(np.max(scales)):.2f}"
     fig.suptitle(line, fontsize=10)
     fig.tight_layout()
-    fig.savefig(out, dpi=110, format=fmt, bbox_inches="tight")
-    plt.close(fig)
-    return out
+    return fig
 
 
 def _mover_path(ax2: Any, ax3: Any, ob: Obstacle, path: PlannedPath, instants: list[float]) -> None:
