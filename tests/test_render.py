@@ -250,3 +250,16 @@ def test_egl_missing_is_one_clear_line(monkeypatch):
         rmod.make_renderer(model, 64, 64)
     msg = str(err.value)
     assert "\n" not in msg and "apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1" in msg
+
+
+@needs_egl
+def test_video_writer_without_a_scenario_uses_the_same_tension_scale(tmp_path):
+    from uuvtransport.config.schema import load_scenario
+    from uuvtransport.model.scene import build_scene
+    from uuvtransport.viz.render import VideoWriter
+    from uuvtransport.viz.style import tension_scale
+
+    sc = load_scenario("single_lift")
+    with VideoWriter(build_scene(sc).model, tmp_path / "x.mp4", 64, 48) as video:
+        assert video.tension_scale == pytest.approx(tension_scale(sc), rel=1e-9)
+    assert not (tmp_path / "x.mp4").exists()  # no frame, no file

@@ -51,7 +51,6 @@ __all__ = [
 
 EGL_PACKAGES = "apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1"
 _tension_scale = tension_scale  # the name `tension_scale` is also VideoWriter's keyword argument
-_DEFAULT_TENSION_SCALE_N = 1000.0  # the ramp's top when VideoWriter is given neither scale nor scenario
 _SLACK_N = 1e-6  # below this a cable carries no load (the sim's SLACK_TENSION_N, sim/live.py)
 _MAX_GEOM = 10000  # mujoco.Renderer's default scene size; the trail and path use a few hundred
 _TRAIL_POINTS = 300  # the trail and the planned path are thinned to about this many points
@@ -168,6 +167,15 @@ class _Encoder:
                 os.replace(self.tmp, self.out)
             else:
                 self.tmp.unlink(missing_ok=True)
+
+
+def _model_tension_scale(model: mujoco.MjModel) -> float:
+    """`style.tension_scale` from the compiled model alone: the payload's net weight, N, is the weight of
+    its two bodies less what their gravity compensation (the buoyancy) carries."""
+    g = float(np.linalg.norm(model.opt.gravity))
+    ids = [model.body(names.PAYLOAD_BODY).id, model.body(names.PAYLOAD_BUOYANCY_BODY).id]
+    net = g * float(sum(model.body_mass[b] * (1.0 - model.body_gravcomp[b]) for b in ids))
+    return max(4.0 * abs(net) / names.N_VEHICLES, 1.0)
 
 
 def _camera(model: mujoco.MjModel, camera: str) -> int | None:
@@ -598,7 +606,8 @@ class VideoWriter:
             something would leave the frame), "side", or a model camera's name.
         scenario: the Scenario being run, optional: gives the tension scale (`style.tension_scale`),
             the title, the side view's direction (start to goal) and the overview's extent.
-        tension_scale: the top of the tension ramp, N (default: from `scenario`, else 1000 N).
+        tension_scale: the top of the tension ramp, N (default: `style.tension_scale(scenario)`, or the
+            same figure from the model's payload mass and buoyancy).
         events: (time s, level, message) known in advance, optional; `add_event` adds one as it happens.
         overlays: draw the time, colour bar, latest event and (at close) the status.
 
@@ -640,7 +649,7 @@ class VideoWriter:
             [model.sensor(names.cable_sensor(i)).adr[0] for i in range(names.N_VEHICLES)]
         )
         if tension_scale is None:
-            tension_scale = _tension_scale(scenario) if scenario is not None else _DEFAULT_TENSION_SCALE_N
+            tension_scale = _tension_scale(scenario) if scenario is not None else _model_tension_scale(model)
         self.tension_scale = float(tension_scale)
         self.events: list[tuple[float, str, str]] = sorted(events, key=lambda e: e[0])
         self._fovy = float(model.vis.global_.fovy)
