@@ -449,7 +449,14 @@ def make_figure(record: RunRecord, stem: str, sc: Scenario | None = None) -> Any
     return _MAKERS[stem](record, sc, time_marks(record))
 
 
-def plot(mcap_path: str | Path, out_dir: str | Path, verbose: bool = True, fmt: str = "png") -> list[Path]:
+def plot(
+    mcap_path: str | Path,
+    out_dir: str | Path,
+    verbose: bool = True,
+    fmt: str = "png",
+    only: list[str] | None = None,
+    dpi: float = _DPI,
+) -> list[Path]:
     """Write the paper-style figures of a run's log in `out_dir`, as PNG, SVG or PDF.
 
     The figures are those of FIGURES, named `<stem>.<fmt>`. A figure whose data the log lacks
@@ -461,7 +468,9 @@ def plot(mcap_path: str | Path, out_dir: str | Path, verbose: bool = True, fmt: 
         mcap_path: a run.mcap written by the sim loop.
         out_dir: folder for the files (created).
         verbose: report skipped figures on stderr.
-        fmt: "png" (150 dpi), "svg" or "pdf" (vector).
+        fmt: "png", "svg" or "pdf" (vector).
+        only: the stems to write (default: all of FIGURES).
+        dpi: resolution of PNG files, dots per inch.
 
     Returns:
         The files written, in FIGURES order.
@@ -471,6 +480,9 @@ def plot(mcap_path: str | Path, out_dir: str | Path, verbose: bool = True, fmt: 
     """
     if fmt not in FORMATS:
         raise ValueError(f"expected a format in {list(FORMATS)}, got {fmt!r}")
+    unknown = set(only or ()) - set(FIGURES)
+    if unknown:
+        raise ValueError(f"unknown figures {sorted(unknown)}; expected some of {list(FIGURES)}")
     record = read_run(mcap_path)
     sc = _scenario(record, mcap_path)
     marks = time_marks(record)
@@ -478,11 +490,13 @@ def plot(mcap_path: str | Path, out_dir: str | Path, verbose: bool = True, fmt: 
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     for stem, why in available_figures(record).items():
+        if only is not None and stem not in only:
+            continue
         if why is not None:
             if verbose:
                 print(f"plot: skipped {stem}.{fmt}: {why}", file=sys.stderr)
             continue
         path = out / f"{stem}.{fmt}"
-        _MAKERS[stem](record, sc, marks).savefig(path, dpi=_DPI)
+        _MAKERS[stem](record, sc, marks).savefig(path, dpi=dpi)
         written.append(path)
     return written
