@@ -263,3 +263,28 @@ def test_video_writer_without_a_scenario_uses_the_same_tension_scale(tmp_path):
     with VideoWriter(build_scene(sc).model, tmp_path / "x.mp4", 64, 48) as video:
         assert video.tension_scale == pytest.approx(tension_scale(sc), rel=1e-9)
     assert not (tmp_path / "x.mp4").exists()  # no frame, no file
+
+
+@needs_egl
+def test_overview_inset_shows_the_formation_close_up(mcap):
+    from uuvtransport.viz.render import LogFrames
+
+    w, h = 640, 360
+    with_inset = LogFrames(mcap, w, h, "overview", overlays=False)
+    without = LogFrames(mcap, w, h, "overview", overlays=False, inset=False)
+    try:
+        a, b = with_inset.frame(2.0).astype(int), without.frame(2.0).astype(int)
+        hidden = with_inset.frame(2.0, hidden=_body_geoms(with_inset)).astype(int)
+        iw, ih = with_inset.inset
+    finally:
+        with_inset.close()
+        without.close()
+    changed = np.abs(a - b).sum(axis=2) > 0
+    rows, cols = np.nonzero(changed)
+    # the inset is a box in the top-right corner, a third of the frame; nothing else changes
+    assert rows.max() < ih + 20 and cols.min() > w - iw - 20 and changed.sum() > 0.9 * iw * ih
+    # and in it the bodies are large: many more pixels than in the overview itself
+    box = (slice(0, ih + 20), slice(w - iw - 20, w))
+    bodies = np.abs(a - hidden).sum(axis=2) > 30
+    inside = int(bodies[box].sum())
+    assert inside > 200 and inside > 5 * (int(bodies.sum()) - inside)

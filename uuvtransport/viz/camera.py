@@ -102,6 +102,19 @@ def fit_overview(points: np.ndarray, fovy_deg: float, aspect: float) -> View:
         if best is None or d < best.distance - 1e-9:
             best = View(centre, d, float(az), OVERVIEW_ELEVATION_DEG)
     assert best is not None
+    # centre the points' image: shift the look-at by the midpoint of their projected extents (in the
+    # camera's plane at the look-at), then refit the distance; perspective makes it converge in a few
+    fwd, right, up = basis(best.azimuth, best.elevation)
+    for _ in range(3):
+        r = pts - best.lookat
+        depth = best.distance + r @ fwd
+        x, y = (r @ right) / depth, (r @ up) / depth
+        shift = best.distance * ((x.max() + x.min()) / 2 * right + (y.max() + y.min()) / 2 * up)
+        c = best.lookat + shift
+        d = fit_distance(pts, c, best.azimuth, best.elevation, fovy_deg, aspect, OVERVIEW_FILL)
+        if d > best.distance + 1e-9:
+            break
+        best = View(c, d, best.azimuth, best.elevation)
     return best
 
 

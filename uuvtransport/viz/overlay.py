@@ -48,9 +48,12 @@ class Overlay:
         width, height: image size, pixels.
         tension_scale: the tension at the top of the ramp, N.
         title: a short label drawn after the time (the scenario's name), or "".
+        top_reserved: pixels at the top right kept clear (the overview's inset); the bar goes below.
     """
 
-    def __init__(self, width: int, height: int, tension_scale: float, title: str = "") -> None:
+    def __init__(
+        self, width: int, height: int, tension_scale: float, title: str = "", top_reserved: int = 0
+    ) -> None:
         self.w, self.h = width, height
         self.scale = float(tension_scale)
         self.title = title
@@ -59,7 +62,8 @@ class Overlay:
         self.small = ImageFont.load_default(size=max(8, round(self.fs * 0.8)))
         self.bar = self._colour_bar()
         m = max(4, self.fs // 2)
-        self.bar_xy = (width - self.bar.width - m, (height - self.bar.height) // 2)
+        y = max((height - self.bar.height) // 2, top_reserved + m)
+        self.bar_xy = (width - self.bar.width - m, max(0, min(y, height - self.bar.height - m)))
 
     def _colour_bar(self) -> Image.Image:
         """The colour bar with its labels, as an RGBA patch (ramp top = scale N)."""

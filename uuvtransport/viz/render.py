@@ -57,6 +57,7 @@ _TRAIL_POINTS = 300  # the trail and the planned path are thinned to about this 
 _TRAIL_RGBA = PAYLOAD_RGBA / 255.0
 _PLANNED_RGBA = np.array([0.55, 0.6, 1.0, 0.7])
 _HALO_RGBA = np.array([1.0, 1.0, 0.6, 0.25])
+INSET_FRACTION = 0.32  # the overview's side-view inset, as a fraction of the frame's width and height
 
 
 class RenderError(RuntimeError):
@@ -398,6 +399,26 @@ class _LogViews:
         return None
 
 
+def _inset_size(width: int, height: int) -> tuple[int, int]:
+    """(width, height) of the overview's inset, pixels: about a third of the frame, even."""
+    return max(16, 2 * round(width * INSET_FRACTION / 2)), max(16, 2 * round(height * INSET_FRACTION / 2))
+
+
+def _inset_margin(height: int) -> int:
+    return max(4, round(height / 60))
+
+
+def _paste_inset(rgb: np.ndarray, inset: np.ndarray) -> np.ndarray:
+    """`rgb` with `inset` in its top-right corner, framed by a light 1-pixel border."""
+    out = np.array(rgb, copy=True)
+    h, w = inset.shape[:2]
+    m = _inset_margin(rgb.shape[0])
+    x0, y0 = rgb.shape[1] - w - m, m
+    out[y0 - 1 : y0 + h + 1, x0 - 1 : x0 + w + 1] = 220
+    out[y0 : y0 + h, x0 : x0 + w] = inset
+    return out
+
+
 def _status_text(summary: dict[str, Any]) -> str | None:
     if not summary.get("status"):
         return None
@@ -411,6 +432,8 @@ class LogFrames:
     Args:
         mcap_path: a run.mcap. width, height: pixels (even). camera: a view of `camera.VIEWS` or a
             model camera's name. overlays: draw the time, colour bar, event and status.
+        inset: with the overview camera, a side view of the formation in the top-right corner
+            (`INSET_FRACTION` of the frame), as the formation is small in a view of the whole path.
 
     Use `frame(t)` for the (height, width, 3) uint8 image at time t, s; `view_scene(t)` for the
     `MjvScene` the frame is drawn from (its camera gives the projection; no rendering needed);
@@ -424,6 +447,7 @@ class LogFrames:
         height: int = 480,
         camera: str = "follow",
         overlays: bool = True,
+        inset: bool = True,
     ) -> None:
         self.record = read_run(mcap_path)
         self.sc, self.scene = record_scene(self.record, mcap_path)
@@ -434,9 +458,23 @@ class LogFrames:
         self.pose = _Poser(self.record, self.sc, self.scene)
         self.views = _LogViews(self.model, self.record, self.sc, camera, width / height)
         self.cam = mujoco.MjvCamera()
-        self.overlay = Overlay(width, height, tension_scale(self.sc), self.sc.name) if overlays else None
+        self.opt = mujoco.MjvOption()
+        # the overview shows the whole path, so the formation is small in it: a side view inset shows it
+        self.inset = _inset_size(width, height) if inset and camera == "overview" else None
+        self._inset_views = (
+            _LogViews(self.model, self.record, self.sc, "side", self.inset[0] / self.inset[1])
+            if self.inset
+            else None
+        )
+        reserved = self.inset[1] + 2 * _inset_margin(height) if self.inset else 0
+        self.overlay = (
+            Overlay(width, height, tension_scale(self.sc), self.sc.name, top_reserved=reserved)
+            if overlays
+            else None
+        )
         self.status = _status_text(self.record.summary)
         self._renderer: mujoco.Renderer | None = None
+        self._inset_renderer: mujoco.Renderer | None = None
         self._scn: mujoco.MjvScene | None = None
         self.view: View | None = None
 
@@ -448,29 +486,34 @@ class LogFrames:
     def t1(self) -> float:
         return float(self.record.t[-1])
 
-    def _fill(self, scn: mujoco.MjvScene, opt: mujoco.MjvOption | None, tq: float) -> None:
+    def _fill(
+        self, scn: mujoco.MjvScene, tq: float, views: _LogViews | None = None
+    ) -> tuple[np.ndarray, int]:
+        """Pose the model at tq, s, and fill `scn` for `views` (default: the main camera's)."""
+        views = views or self.views
         centres, near = self.pose(self.model, self.data, tq)
-        self.view = self.views.at(centres)
-        if self.view is not None:
-            self.view.apply(self.cam)
-            cam = self.cam
+        view = views.at(centres)
+        if views is self.views:
+            self.view = view
+        if view is not None:
+            view.apply(self.cam)
         else:
             self.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
             self.cam.fixedcamid = self.cam_id
-            cam = self.cam
         mujoco.mjv_updateScene(
-            self.model, self.data, opt or mujoco.MjvOption(), None, cam, mujoco.mjtCatBit.mjCAT_ALL, scn
+            self.model, self.data, self.opt, None, self.cam, mujoco.mjtCatBit.mjCAT_ALL, scn
         )
         r = self.record
         trail = np.vstack([r.payload[: near + 1], r.payload[near : near + 1]])
-        overview = self.views.camera == "overview"
-        _decorate(scn, self.view, trail, r.waypoint if overview else None, centres if overview else None)
+        overview = views.camera == "overview"
+        _decorate(scn, view, trail, r.waypoint if overview else None, centres if overview else None)
+        return centres, near
 
     def view_scene(self, tq: float) -> mujoco.MjvScene:
         """The abstract scene (geoms and camera) of the frame at time tq, s; needs no GL context."""
         if self._scn is None:
             self._scn = mujoco.MjvScene(self.model, maxgeom=_MAX_GEOM)
-        self._fill(self._scn, None, tq)
+        self._fill(self._scn, tq)
         return self._scn
 
     def frame(self, tq: float, status: bool = False, hidden: np.ndarray | None = None) -> np.ndarray:
@@ -488,8 +531,13 @@ class LogFrames:
             alpha = self.model.geom_rgba[hidden, 3].copy()
             self.model.geom_rgba[hidden, 3] = 0.0
         try:
-            self._fill(rd.scene, rd.scene_option if hasattr(rd, "scene_option") else None, tq)
+            self._fill(rd.scene, tq)
             rgb = rd.render()
+            if self.inset is not None and self._inset_views is not None:
+                if self._inset_renderer is None:
+                    self._inset_renderer = make_renderer(self.model, *self.inset)
+                self._fill(self._inset_renderer.scene, tq, self._inset_views)
+                rgb = _paste_inset(rgb, self._inset_renderer.render())
         finally:
             if alpha is not None:
                 self.model.geom_rgba[hidden, 3] = alpha
@@ -499,9 +547,11 @@ class LogFrames:
         return self.overlay.apply(rgb, tq, ev, self.status if status else None)
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        """Free the GL contexts (idempotent)."""
+        for rd in (self._renderer, self._inset_renderer):
+            if rd is not None:
+                rd.close()
+        self._renderer = self._inset_renderer = None
 
 
 def render(
@@ -514,6 +564,7 @@ def render(
     progress: bool = True,
     overlays: bool = True,
     hold_s: float = 1.0,
+    inset: bool = True,
 ) -> RenderStats:
     """Render a run's log off-screen with MuJoCo (EGL) to an H.264 MP4; never re-runs physics.
 
@@ -530,12 +581,14 @@ def render(
         camera: "follow" (aimed at the formation's centroid, its distance fitted to the formation's
             largest extent over the run), "overview" (fixed, fitted to the whole path, the planned
             path and the obstacles; the trail, the planned path and a marker around the formation
-            are drawn), "side" (the formation alone, level, from the side of its travel) or the name
-            of a camera in the model.
+            are drawn, and with `inset` a side view of the formation in the top-right corner),
+            "side" (the formation alone, level, from the side of its travel) or the name of a
+            camera in the model.
         progress: show a tqdm progress bar on stderr.
         overlays: draw the simulated time, the tension colour bar, the latest event (for
             `overlay.EVENT_SHOW_S`) and, on `hold_s` of extra final frames, the run's status.
         hold_s: seconds of the last frame repeated with the status banner at the end (0: none).
+        inset: with the overview camera, a side view of the formation in the top-right corner.
 
     Returns:
         Frames written, wall time and the fps achieved (pipeline and renderer alone).
@@ -549,7 +602,7 @@ def render(
     from tqdm import tqdm
 
     wall0 = time.perf_counter()
-    lf = LogFrames(mcap_path, width, height, camera, overlays)
+    lf = LogFrames(mcap_path, width, height, camera, overlays, inset)
     t0, t1 = lf.t0, lf.t1
     n_frames = int(math.floor((t1 - t0) * fps + 1e-9)) + 1
     n_hold = int(round(hold_s * fps)) if overlays and lf.status else 0
@@ -610,6 +663,7 @@ class VideoWriter:
             same figure from the model's payload mass and buoyancy).
         events: (time s, level, message) known in advance, optional; `add_event` adds one as it happens.
         overlays: draw the time, colour bar, latest event and (at close) the status.
+        inset: with the overview camera, a side view of the formation in the top-right corner.
 
     Raises:
         RenderError: where EGL is unavailable.
@@ -628,6 +682,7 @@ class VideoWriter:
         tension_scale: float | None = None,
         events: Sequence[tuple[float, str, str]] = (),
         overlays: bool = True,
+        inset: bool = True,
     ) -> None:
         if not fps > 0:
             raise ValueError(f"expected fps > 0, got {fps}")
@@ -668,8 +723,15 @@ class VideoWriter:
                 c, s = np.asarray(o.center_m, float), np.asarray(o.size_m, float)
                 self._fixed += [c - s, c + s]
         title = scenario.name if scenario is not None else ""
-        self._overlay = Overlay(width, height, self.tension_scale, title) if overlays else None
+        self._side_distance: dict[str, float] = {}
+        # the overview's side-view inset, as in `render` (the formation is small in the overview)
+        self._inset = _inset_size(width, height) if inset and camera == "overview" else None
+        reserved = self._inset[1] + 2 * _inset_margin(height) if self._inset else 0
+        self._overlay = (
+            Overlay(width, height, self.tension_scale, title, top_reserved=reserved) if overlays else None
+        )
         self._renderer = make_renderer(model, width, height)
+        self._inset_renderer = make_renderer(model, *self._inset) if self._inset else None
         self._enc = _Encoder(Path(out), width, height, self.fps)
         self._last: np.ndarray | None = None
         self._last_raw: np.ndarray | None = None
@@ -685,6 +747,14 @@ class VideoWriter:
         """Show an event's text from time t, s (for `overlay.EVENT_SHOW_S`)."""
         self.events.append((float(t), level, message))
 
+    def _side_view(self, data: mujoco.MjData, aspect: float, which: str) -> View:
+        """The side view of the formation; its distance only ever grows (kept per `which` view)."""
+        pts = np.vstack([data.xpos[self._bodies], data.site_xpos[self._hands]])
+        centre = data.xpos[self._bodies].mean(axis=0)
+        d = fit_distance(pts, centre, self._side_az, SIDE_ELEVATION_DEG, self._fovy, aspect, SIDE_FILL)
+        self._side_distance[which] = max(self._side_distance.get(which, 0.0), d)
+        return View(centre, self._side_distance[which], self._side_az, SIDE_ELEVATION_DEG)
+
     def _view_for(self, data: mujoco.MjData) -> View | None:
         pts = np.vstack([data.xpos[self._bodies], data.site_xpos[self._hands]])
         centre = data.xpos[self._bodies].mean(axis=0)
@@ -693,11 +763,7 @@ class VideoWriter:
             self._distance = max(self._distance, _follow_distance(self.model, r))
             return View(centre, self._distance, FOLLOW_AZIMUTH_DEG, FOLLOW_ELEVATION_DEG)
         if self.camera == "side":
-            d = fit_distance(
-                pts, centre, self._side_az, SIDE_ELEVATION_DEG, self._fovy, self._aspect, SIDE_FILL
-            )
-            self._distance = max(self._distance, d)
-            return View(centre, self._distance, self._side_az, SIDE_ELEVATION_DEG)
+            return self._side_view(data, self._aspect, "main")
         if self.camera == "overview":
             v = self._view
             if v is not None:
@@ -737,6 +803,13 @@ class VideoWriter:
         trail = np.vstack([*self._trail, node])
         _decorate(rd.scene, view, trail, None, data.xpos[self._bodies] if overview else None)
         self._last_raw = rd.render()
+        if self._inset is not None and self._inset_renderer is not None:
+            side = self._side_view(data, self._inset[0] / self._inset[1], "inset")
+            side.apply(self._cam)
+            ird = self._inset_renderer
+            ird.update_scene(data, camera=self._cam)
+            _decorate(ird.scene, side, trail, None, None)
+            self._last_raw = _paste_inset(self._last_raw, ird.render())
         self._t = float(data.time)
         self._last = self._compose(self._last_raw, self._t)
         self._enc.write(self._last)
@@ -778,6 +851,8 @@ class VideoWriter:
                 for _ in range(int(round(hold_s * self.fps))):
                     self._enc.write(held)
             self._renderer.close()
+            if self._inset_renderer is not None:
+                self._inset_renderer.close()
         finally:
             self._enc.close()
 
