@@ -226,8 +226,12 @@ def _thin(points: np.ndarray, n_max: int = _TRAIL_POINTS) -> np.ndarray:
     return np.vstack([points[:-1:stride], points[-1:]])
 
 
-def _add_polyline(scn: mujoco.MjvScene, points: np.ndarray, width: float, rgba: np.ndarray) -> None:
-    """Append a polyline (k, 3), m, as capsules of radius `width` m to the scene (as many as fit)."""
+def _add_polyline(scn: mujoco.MjvScene, points: np.ndarray, width_px: float, rgba: np.ndarray) -> None:
+    """Append a polyline (k, 3), m, as line segments `width_px` pixels wide to the scene (as many as fit).
+
+    Lines, not capsules: a few hundred capsules cost ~10× the whole frame in Mesa's software
+    renderer, and a line keeps its width in pixels at any camera distance.
+    """
     mat = np.eye(3).ravel()
     zero = np.zeros(3)
     for a, b in zip(points[:-1], points[1:], strict=True):
@@ -236,8 +240,8 @@ def _add_polyline(scn: mujoco.MjvScene, points: np.ndarray, width: float, rgba: 
         if float(np.sum((b - a) ** 2)) < 1e-12:
             continue
         g = scn.geoms[scn.ngeom]
-        mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CAPSULE, zero, zero, mat, rgba.astype(np.float32))
-        mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, width, a, b)
+        mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_LINE, zero, zero, mat, rgba.astype(np.float32))
+        mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width_px, a, b)
         g.category = mujoco.mjtCatBit.mjCAT_DECOR
         scn.ngeom += 1
 
@@ -268,13 +272,13 @@ def _decorate(
 ) -> None:
     """Draw the payload's trail (k, 3), m, and for the overview the planned path and a formation marker.
 
-    Line widths scale with the camera distance so the lines stay a few pixels wide at any zoom.
+    Lines are drawn a fixed number of pixels wide, so they read the same at any camera distance.
     """
     d = view.distance if view is not None else 10.0
     if planned is not None and len(planned) > 1:
-        _add_polyline(scn, _thin(planned), 0.0015 * d, _PLANNED_RGBA)
+        _add_polyline(scn, _thin(planned), 2.0, _PLANNED_RGBA)
     if len(trail) > 1:
-        _add_polyline(scn, _thin(trail), max(0.02, 0.0025 * d), _TRAIL_RGBA)
+        _add_polyline(scn, _thin(trail), 3.0, _TRAIL_RGBA)
     if formation is not None and view is not None:
         c = formation.mean(axis=0)
         r = float(np.max(np.linalg.norm(formation - c, axis=1)))
