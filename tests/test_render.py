@@ -164,6 +164,13 @@ def test_latest_event_is_shown_for_a_few_seconds():
     assert latest_event(ev, 1.5) == ev[0]
     assert latest_event(ev, 2.0) == ev[1]
     assert latest_event(ev, 2.0 + EVENT_SHOW_S + 0.1) is None
+    # a scenario event stays on screen over the routine lines that follow it
+    ev = [
+        (1.0, "warning", "event cable_break on cable/vehicle 2: cable breaks"),
+        (1.1, "warning", "cable_2 went slack"),
+    ]
+    assert latest_event(ev, 1.5) == ev[0]
+    assert latest_event(ev, 1.0 + EVENT_SHOW_S + 0.05) == ev[1]
 
 
 @needs_egl

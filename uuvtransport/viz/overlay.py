@@ -13,7 +13,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from uuvtransport.viz.style import TENSION_RAMP, TENSION_STOPS
 
-__all__ = ["EVENT_SHOW_S", "Overlay", "latest_event"]
+__all__ = ["EVENT_SHOW_S", "Overlay", "latest_event", "notable_event"]
 
 EVENT_SHOW_S = 4.0  # s: how long an event's text stays on screen after it happened
 _BOX = (0, 0, 0, 150)  # translucent backing behind text, RGBA
@@ -22,19 +22,23 @@ _WARN = (255, 200, 80, 255)
 _ERROR = (255, 110, 100, 255)
 
 
+def notable_event(level: str, message: str) -> bool:
+    """A scenario event ('event ...' lines) or an error (a cable breaking, a contact), not the run's
+    start or end nor the routine slack/taut lines: what figures mark and videos keep on screen."""
+    if message.startswith("event "):
+        return True
+    return level == "error" and not message.startswith(("run started", "run ended"))
+
+
 def latest_event(
     events: Sequence[tuple[float, str, str]], t: float, show_s: float = EVENT_SHOW_S
 ) -> tuple[float, str, str] | None:
-    """The last (time s, level, message) with time ≤ t < time + show_s, or None."""
-    found = None
-    for ev in events:
-        if ev[0] <= t + 1e-9:
-            found = ev
-        else:
-            break
-    if found is not None and t - found[0] < show_s:
-        return found
-    return None
+    """The event to show at time t, s: of the (time s, level, message) with time ≤ t < time + show_s,
+    the latest notable one (`notable_event`) if any, else the latest; None if there is none."""
+    recent = [ev for ev in events if ev[0] <= t + 1e-9 and t - ev[0] < show_s]
+    notable = [ev for ev in recent if notable_event(ev[1], ev[2])]
+    pick = notable or recent
+    return pick[-1] if pick else None
 
 
 class Overlay:

@@ -21,6 +21,7 @@ from uuvtransport.io.log import RunRecord, read_run
 from uuvtransport.io.metrics import reconfiguring
 from uuvtransport.model import names
 from uuvtransport.model.scene import superquadric_mesh
+from uuvtransport.viz.overlay import notable_event
 from uuvtransport.viz.style import EVENT_HEX, PAYLOAD_HEX, RECONFIG_HEX, VEHICLE_HEX
 
 __all__ = ["FIGURES", "FORMATS", "TimeMarks", "available_figures", "make_figure", "plot", "time_marks"]
@@ -70,7 +71,8 @@ def time_marks(record: RunRecord) -> TimeMarks:
     """The reconfiguration windows (from the logged formation scale) and the events to mark on time plots.
 
     Events marked: the scenario's events (logged as 'event ...') and error-level lines (a cable
-    breaking, a contact); the routine slack/taut lines are left to the tension figure's shading.
+    breaking, a contact); the routine slack/taut lines are left to the tension figure's shading, and
+    the run's start and end lines (its status is in the summary) are not marked.
     """
     windows: list[tuple[float, float]] = []
     n = len(record.scale)
@@ -80,9 +82,7 @@ def time_marks(record: RunRecord) -> TimeMarks:
         for a, b in _intervals(reconfiguring(t, record.scale)):
             windows.append((float(t[a]), float(t[b]) + dt))
     events = [
-        (float(when), _event_label(msg))
-        for when, level, msg in record.events
-        if msg.startswith("event ") or level == "error"
+        (float(when), _event_label(msg)) for when, level, msg in record.events if notable_event(level, msg)
     ]
     return TimeMarks(windows, events)
 
