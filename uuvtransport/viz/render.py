@@ -57,6 +57,7 @@ _TRAIL_POINTS = 300  # the trail and the planned path are thinned to about this 
 _TRAIL_RGBA = PAYLOAD_RGBA / 255.0
 _PLANNED_RGBA = np.array([0.55, 0.6, 1.0, 0.7])
 _HALO_RGBA = np.array([1.0, 1.0, 0.6, 0.25])
+_OBSTACLE_ALPHA = 0.55  # the overview's obstacles, translucent so the formation shows through
 INSET_FRACTION = 0.32  # the overview's side-view inset, as a fraction of the frame's width and height
 
 
@@ -244,6 +245,18 @@ def _add_polyline(scn: mujoco.MjvScene, points: np.ndarray, width_px: float, rgb
         mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width_px, a, b)
         g.category = mujoco.mjtCatBit.mjCAT_DECOR
         scn.ngeom += 1
+
+
+def _fade(scn: mujoco.MjvScene, geoms: np.ndarray, alpha: float) -> None:
+    """Make the scene's copies of these model geoms translucent (the model is left as it is).
+
+    The overview fades the obstacles so that the formation and its trail behind one stay visible.
+    """
+    ids = set(np.asarray(geoms).tolist())
+    for k in range(scn.ngeom):
+        g = scn.geoms[k]
+        if g.objtype == mujoco.mjtObj.mjOBJ_GEOM and g.objid in ids:
+            g.rgba[3] = min(float(g.rgba[3]), alpha)
 
 
 def _add_sphere(scn: mujoco.MjvScene, centre: np.ndarray, radius: float, rgba: np.ndarray) -> None:
@@ -510,6 +523,8 @@ class LogFrames:
         r = self.record
         trail = np.vstack([r.payload[: near + 1], r.payload[near : near + 1]])
         overview = views.camera == "overview"
+        if overview:
+            _fade(scn, self.scene.obstacle_geoms, _OBSTACLE_ALPHA)
         _decorate(scn, view, trail, r.waypoint if overview else None, centres if overview else None)
         return centres, near
 
@@ -704,6 +719,12 @@ class VideoWriter:
         )
         self._node = model.site(names.PAYLOAD_NODE_SITE).id
         self._cables = np.array([model.tendon(names.cable_tendon(i)).id for i in range(names.N_VEHICLES)])
+        # the obstacles: geoms of bodies hung on the world without joints (static or mocap); the
+        # vehicles and the payload are free bodies, their buoyancy bodies hang on them
+        fixed = [
+            b for b in range(1, model.nbody) if model.body_parentid[b] == 0 and model.body_jntnum[b] == 0
+        ]
+        self._obstacle_geoms = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in fixed], int)
         self._sensors = np.array(
             [model.sensor(names.cable_sensor(i)).adr[0] for i in range(names.N_VEHICLES)]
         )
@@ -805,6 +826,8 @@ class VideoWriter:
             rd.update_scene(data, camera=self._cam_id)
         overview = self.camera == "overview"
         trail = np.vstack([*self._trail, node])
+        if overview:
+            _fade(rd.scene, self._obstacle_geoms, _OBSTACLE_ALPHA)
         _decorate(rd.scene, view, trail, None, data.xpos[self._bodies] if overview else None)
         self._last_raw = rd.render()
         if self._inset is not None and self._inset_renderer is not None:
