@@ -97,6 +97,17 @@ def test_formation_stays_in_frame_for_the_whole_run(full_mcap, camera):
         for p in (r.payload[0], r.payload[-1], *r.obstacle_center[0]):
             px, _ = project(lf.view_scene(float(r.t[-1])), p[None], w, h)
             assert 0 <= px[0, 0] < w and 0 <= px[0, 1] < h
+        # and draws them translucent, so that the formation shows through one in front of it
+        import mujoco
+
+        scn = lf.view_scene(float(r.t[-1]))
+        obstacles = set(lf.scene.obstacle_geoms.tolist())
+        faded = [
+            float(scn.geoms[k].rgba[3])
+            for k in range(scn.ngeom)
+            if scn.geoms[k].objtype == mujoco.mjtObj.mjOBJ_GEOM and scn.geoms[k].objid in obstacles
+        ]
+        assert len(faded) == len(obstacles) and max(faded) < 0.6
 
 
 def _body_geoms(lf) -> np.ndarray:
