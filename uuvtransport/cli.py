@@ -165,14 +165,17 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from uuvtransport.viz.plan_figure import draw_plan
 
     path, scales, shapes = plan_offline(sc)
+    out = Path(args.output)
+    if args.format is not None:
+        out = out.with_suffix(f".{args.format}")
     out = draw_plan(
         path,
         _planner_obstacles(sc),
-        args.output,
+        out,
         scales=scales,
         shapes=shapes,
-        title=f"{sc.name}: IFF path ({path.status}, {path.times[-1]:.0f} s, "
-        f"scale {scales.min():.2f}-{scales.max():.2f})",
+        title=f"{sc.name}: IFF path",
+        fmt=args.format or (out.suffix.lstrip(".") or "png"),
     )
     print(
         f"{sc.name}: {path.status} ({path.reason}); {len(path.times)} waypoints, "
@@ -201,6 +204,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
         fps=args.fps,
         camera=args.camera,
         progress=sys.stderr.isatty(),
+        overlays=args.overlays,
     )
     print(f"wrote {st.path}: {st.frames} frames in {st.seconds:.1f} s ({st.fps:.0f} frames/s)")
     return 0
@@ -209,7 +213,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_plot(args: argparse.Namespace) -> int:
     from uuvtransport.viz.plot import plot
 
-    for path in plot(args.mcap, args.output):
+    for path in plot(args.mcap, args.output, fmt=args.format):
         print(f"wrote {path}")
     return 0
 
@@ -288,19 +292,32 @@ def _main(argv: list[str] | None = None) -> int:
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--fps", type=float, default=30.0)
-    p.add_argument("--camera", default="follow", help="'follow' (default) or a camera named in the model")
+    p.add_argument(
+        "--camera",
+        default="follow",
+        help="'follow' (default), 'overview' (the whole path and obstacles), 'side' (the formation), "
+        "or a camera named in the model",
+    )
+    p.add_argument("--no-overlays", dest="overlays", action="store_false", help="no time, colour bar, events")
     p.set_defaults(func=_cmd_render)
 
-    p = sub.add_parser("plot", help="paper-style figures (PNG) from a run's log")
+    p = sub.add_parser("plot", help="paper-style figures (PNG, SVG or PDF) from a run's log")
     p.add_argument("mcap")
     p.add_argument("-o", "--output", required=True)
+    p.add_argument("--format", choices=("png", "svg", "pdf"), default="png", help="file format (default png)")
     p.set_defaults(func=_cmd_plot)
 
     sub.add_parser("regression", help="the cable-tension regression suite (see uuvtransport regression -h)")
 
-    p = sub.add_parser("plan", help="draw the planned path among the obstacles (PNG)")
+    p = sub.add_parser("plan", help="draw the planned path among the obstacles (PNG, SVG or PDF)")
     p.add_argument("scenario")
     p.add_argument("-o", "--output", required=True)
+    p.add_argument(
+        "--format",
+        choices=("png", "svg", "pdf"),
+        default=None,
+        help="file format (default: the output's suffix)",
+    )
     p.set_defaults(func=_cmd_plan)
 
     args = parser.parse_args(argv)
