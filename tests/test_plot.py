@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from uuvtransport.analysis import RECONFIG_GRACE_S
 from uuvtransport.io.log import RunRecord, read_run
-from uuvtransport.io.metrics import RECONFIG_GRACE_S, reconfiguring
 from uuvtransport.viz.plot import FIGURES, available_figures, make_figure, plot, time_marks
 
 DURATION_S = 4.0
@@ -73,13 +73,7 @@ def test_vector_formats(runs, tmp_path, fmt, magic):
 
 
 def test_reconfiguration_windows_are_the_sims(runs):
-    # io.metrics.reconfiguring is the sim's function (moved so that viz may use it): same ticks
-    from uuvtransport.sim.metrics import reconfiguring as sim_reconfiguring
-
-    rng = np.random.default_rng(0)
-    t = np.arange(300) * 0.1
-    scale = np.repeat(rng.uniform(0.5, 1.0, 6), 50)
-    assert np.array_equal(reconfiguring(t, scale), sim_reconfiguring(t, scale))
+    # the figures shade the windows the summary leaves out of its settling figures
     record = _with_scale_step(read_run(runs["adaptive"]), 1.0)
     (a, b), *rest = time_marks(record).reconfig
     t = record.t

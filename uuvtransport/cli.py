@@ -72,7 +72,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     width = max(len(k) for k, _ in rows)
     for k, v in rows:
         print(f"  {k:<{width}}  {v}")
-    print(f"  {'wrote':<{width}}  {result.mcap_path}, {result.summary_path}")
+    wrote = [str(p) for p in (result.mcap_path, result.summary_path) if p is not None]
+    if args.video and observers[0].error is None:
+        wrote.append(str(observers[0].path))
+    print(f"  {'wrote':<{width}}  {', '.join(wrote)}")
     if s["status"] == "interrupted":
         # a scheduler must not read an interrupted job as done: 128 + the signal's number
         for name, code in _SIGNAL_EXIT.items():
@@ -103,22 +106,24 @@ class _VideoObserver:
         try:
             from uuvtransport.viz.render import VideoWriter  # lazily: plain runs need no GL
 
-            self.writer = VideoWriter(sim.model, self.path)
-            self.writer.on_tick(tick.t, sim.model, sim.data)
+            self.writer = VideoWriter(sim.model, self.path, scenario=sim.scenario)
+            self.on_tick(sim, tick)
         except Exception as exc:  # noqa: BLE001 - reported after the run
             self.writer, self.error = None, f"{self.path}: no video ({_one_line(exc)})"
 
     def on_tick(self, sim: Any, tick: Any) -> None:
         if self.writer is not None and tick.status != "diverged":
             try:
-                self.writer.on_tick(tick.t, sim.model, sim.data)
+                for e in tick.events:  # shown on the video for a few seconds
+                    self.writer.add_event(e.t, e.text, e.level)
+                self.writer.on_tick(tick.t, sim.model, sim.data, tension=tick.tension, broken=sim.broken)
             except Exception as exc:  # noqa: BLE001
                 self.writer, self.error = None, f"{self.path}: video stopped ({_one_line(exc)})"
 
     def on_close(self, sim: Any, result: Any) -> None:
         if self.writer is not None:
             try:
-                self.writer.close()
+                self.writer.close(status=result.summary.status)
             except Exception as exc:  # noqa: BLE001
                 self.error = f"{self.path}: video not finished ({_one_line(exc)})"
 

@@ -9,6 +9,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from uuvtransport.analysis import formation_time, reconfiguring, recovery_times, settling, tension_metrics
 from uuvtransport.config.schema import Scenario
 from uuvtransport.control.interface import (
     N_VEHICLES,
@@ -19,7 +20,6 @@ from uuvtransport.control.interface import (
 from uuvtransport.io.log import RunLog
 from uuvtransport.kernels.metrics import sphere_gaps, tick_figures
 from uuvtransport.model.scene import Scene
-from uuvtransport.sim.metrics import formation_time, reconfiguring, recovery_times, settling, tension_metrics
 
 SLACK_TENSION_N = 1e-6  # below this a cable carries no load: it is slack
 

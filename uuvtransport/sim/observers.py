@@ -36,8 +36,20 @@ def _exclusive_temp(folder: Path, name: str) -> Path:
     An existing file or a planted symlink is never followed or reused: the name is new.
     """
     fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".partial", dir=folder)
-    os.close(fd)
+    try:
+        os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes it private; the outputs get the usual mode
+    finally:
+        os.close(fd)
     return Path(tmp)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _umask()
 
 
 def write_summary(path: Path, summary: dict[str, Any]) -> None:

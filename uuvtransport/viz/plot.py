@@ -1,7 +1,7 @@
 """Paper-style figures (PNG, SVG, PDF) of a run's log: paths, edge errors, inputs, adaptation, tensions.
 
 Every time plot shades the formation's reconfiguration windows (where the desired scale changes,
-`io.metrics.reconfiguring`, the same ticks the summary leaves out of its settling figures) and
+`analysis.reconfiguring`, the same ticks the summary leaves out of its settling figures) and
 marks the scenario's events (and errors: breaks, contacts) from the log's events topic.
 """
 
@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
+from uuvtransport.analysis import reconfiguring
 from uuvtransport.config.schema import Scenario, parse_scenario
 from uuvtransport.io.log import RunRecord, read_run
-from uuvtransport.io.metrics import reconfiguring
 from uuvtransport.model import names
 from uuvtransport.model.scene import superquadric_mesh
 from uuvtransport.viz.overlay import notable_event
@@ -51,7 +51,7 @@ class TimeMarks:
 
     Attributes:
         reconfig: (start s, end s) windows where the formation reshapes (its scale changes, plus
-            `io.metrics.RECONFIG_GRACE_S` after).
+            `analysis.RECONFIG_GRACE_S` after).
         events: (time s, short label) of the scenario's events and of error events (breaks, contacts).
     """
 

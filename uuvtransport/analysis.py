@@ -1,7 +1,7 @@
-"""Run metrics from recorded arrays: settling, cable tension figures and recovery after events.
+"""A run's figures from its per-tick arrays: settling, reconfiguration windows, cable tensions, recovery.
 
-Plain numpy, so the sim loop (at the end of a run) and the regression suite (from a log) compute
-the same figures the same way.
+Plain numpy, below both sim/ and viz/, so the summary (at the end of a run), the regression suite
+and the figures compute them the same way from the same code.
 """
 
 from __future__ import annotations
