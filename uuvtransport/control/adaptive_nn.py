@@ -8,6 +8,7 @@ settings and state and calls it. `uuvtransport.reference.control` writes the sam
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -20,6 +21,7 @@ from uuvtransport.control.interface import (
     Reference,
     VehicleDesign,
 )
+from uuvtransport.kernels import bind
 from uuvtransport.kernels.law import LawBuffers, LawGains, LawInput, LawMemory, tick_kernel
 
 __all__ = [
@@ -215,6 +217,7 @@ class AdaptiveNNLaw:
         self.vf_tau_s = float(vf_filter_tau_s)
         if self.vf_tau_s <= 0.0:
             raise ValueError(f"the filter time constant must be positive, got {vf_filter_tau_s}")
+        self._tick_entry: Any = None  # `tick_kernel` bound to this law's argument types, at the first tick
         self.kernel_gains = LawGains(
             L=self.L,
             cos_floor=self.cos_floor,
@@ -351,7 +354,12 @@ class AdaptiveNNLaw:
             saturated=np.empty(k, dtype=np.bool_),
             degenerate=np.empty(1, dtype=np.bool_),
         )
-        tick_kernel(self.kernel_gains, inp, LawMemory(self.phi_hat, self.w_hat, self.V, y), out)
+        mem = LawMemory(self.phi_hat, self.w_hat, self.V, y)
+        if self._tick_entry is None:
+            # the kernel's entry point for exactly these argument types, which this method always
+            # builds the same way (no per-call typing of the four NamedTuples: ~8 µs a tick)
+            self._tick_entry = bind(tick_kernel, self.kernel_gains, inp, mem, out)
+        self._tick_entry(self.kernel_gains, inp, mem, out)
         if seed:
             self._vf_y = y
         return LawOutput(

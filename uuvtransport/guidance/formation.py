@@ -28,7 +28,7 @@ from typing import Literal
 import numpy as np
 
 from uuvtransport.guidance.iff import Obstacle, ObstacleField
-from uuvtransport.kernels.flow import bind
+from uuvtransport.kernels import bind
 from uuvtransport.kernels.scale import WidthSearch, free_width_kernel
 from uuvtransport.kernels.scale import warm_up as _warm_scale
 from uuvtransport.reference.geometry import rigidity_matrix

@@ -55,11 +55,11 @@ from typing import Literal, Protocol
 
 import numpy as np
 
+from uuvtransport.kernels import bind
 from uuvtransport.kernels import geometry as _geometry
 from uuvtransport.kernels.flow import (
     ObstacleArrays,
     PlannerParams,
-    bind,
     flow_kernel,
     flow_terms,
     project_out_kernel,

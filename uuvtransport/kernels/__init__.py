@@ -14,13 +14,29 @@ loop both ways), so a debugger (pdb, an IDE's breakpoints) steps through it line
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
-__all__ = ["warm_up", "is_cached"]
+__all__ = ["warm_up", "is_cached", "bind"]
 
 _WARM = False
 _MODULES = ("law", "measure", "metrics", "flow", "scale")  # geometry.py compiles into its callers
+
+
+def bind(kernel: Any, *args: object) -> Any:
+    """The compiled entry point of `kernel` for the types of `args` (compiled or loaded now).
+
+    Calling it skips numba's per-call typing of the arguments (~1 µs per NamedTuple argument), so the
+    caller must pass arguments of exactly these types (C-contiguous arrays of the same dtypes and
+    ranks): each caller builds its arguments the one way. Under NUMBA_DISABLE_JIT=1 it is the
+    plain function.
+    """
+    if not hasattr(kernel, "compile"):
+        return kernel
+    from numba import typeof
+
+    return kernel.compile(tuple(typeof(a) for a in args))
 
 
 def is_cached() -> bool:

@@ -11,10 +11,10 @@ distance come from `geometry`. IEEE semantics as numpy's under `errstate(all="ig
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
-from numba import njit, typeof
+from numba import njit
 
 from uuvtransport.kernels.geometry import (
     field_gamma,
@@ -31,7 +31,6 @@ __all__ = [
     "flow_kernel",
     "step_kernel",
     "project_out_kernel",
-    "bind",
     "warm_up",
 ]
 
@@ -326,17 +325,6 @@ def project_out_kernel(
             rel = q[i] - ck[i]
             q[i] = ck[i] + rel * lam * (1.0 + 1e-6) + 1e-9 * rel / nr
     return False
-
-
-def bind(kernel: Any, *args: object) -> Any:
-    """The compiled entry point of `kernel` for the types of `args` (compiled or loaded now).
-
-    Calling it skips numba's per-call typing of the arguments (~1 µs per NamedTuple argument), so the
-    caller must pass arguments of exactly these types (C-contiguous float64 arrays of the same ranks).
-    """
-    if not hasattr(kernel, "compile"):  # NUMBA_DISABLE_JIT=1: the kernel is the plain function
-        return kernel
-    return kernel.compile(tuple(typeof(a) for a in args))
 
 
 def _example() -> tuple[np.ndarray, np.ndarray, ObstacleArrays, PlannerParams]:
