@@ -10,9 +10,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import stat
 import tomllib
 import types
 import typing
+import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,9 +38,29 @@ __all__ = [
     "parse_scenario",
     "scenario_to_toml",
     "reference_markdown",
+    "check_value",
+    "COORD_LIMIT_M",
+    "SIZE_MIN_M",
+    "SIZE_MAX_M",
+    "EXPONENT_MIN",
+    "EXPONENT_MAX",
+    "SPEED_LIMIT_M_S",
+    "MAX_OBSTACLES",
+    "MAX_FILE_BYTES",
 ]
 
 Vec3 = tuple[float, float, float]
+
+# Limits on what a scenario may ask for; each was measured, `_LIMIT_DOCS` says how (and the reference
+# page repeats it, "Limits").
+COORD_LIMIT_M = 1e5  # |x|, |y|, |z| of every position, m
+SIZE_MIN_M = 0.01  # smallest obstacle semi-axis, m
+SIZE_MAX_M = 1e4  # largest obstacle semi-axis, m (a tenth of the coordinate range)
+EXPONENT_MIN = 0.1  # smallest superquadric exponent
+EXPONENT_MAX = 10.0  # largest superquadric exponent
+SPEED_LIMIT_M_S = 10.0  # each component of obstacle velocities, currents and gusts, m/s
+MAX_OBSTACLES = 1000
+MAX_FILE_BYTES = 1 << 20  # a scenario file, bytes (the shipped ones are under 4 KiB)
 
 
 class ScenarioError(ValueError):
@@ -105,7 +128,13 @@ class Water:
 
     density_kg_m3: float = _f(1000.0, "kg/m³", "Water density (MuJoCo option density).", lo=0.0, hi=2000.0)
     viscosity_pa_s: float = _f(0.0009, "Pa·s", "Dynamic viscosity (MuJoCo option viscosity).", lo=0.0, hi=1.0)
-    current_m_s: Vec3 = _f((0.0, 0.0, 0.0), "m/s", "Uniform current velocity (MuJoCo option wind).")
+    current_m_s: Vec3 = _f(
+        (0.0, 0.0, 0.0),
+        "m/s",
+        "Uniform current velocity (MuJoCo option wind).",
+        lo=-SPEED_LIMIT_M_S,
+        hi=SPEED_LIMIT_M_S,
+    )
 
 
 @dataclass(frozen=True)
@@ -138,7 +167,9 @@ class Vehicle:
     design_mass_kg: float = _f(10.0, "kg", "Design model m (paper Sec. 5).", lo=0.0, lo_open=True, hi=1e4)
     design_inertia_pitch_kgm2: float = _f(0.8, "kg·m²", "Design model I1.", lo=0.0, lo_open=True, hi=1e4)
     design_inertia_yaw_kgm2: float = _f(0.03, "kg·m²", "Design model I2.", lo=0.0, lo_open=True, hi=1e4)
-    design_damping: Vec3 = _f((0.5, 0.05, 0.8), "N·s/m, N·m·s/rad", "Design model diag(D̄).")
+    design_damping: Vec3 = _f(
+        (0.5, 0.05, 0.8), "N·s/m, N·m·s/rad", "Design model diag(D̄).", lo=0.0, hi=1e4
+    )
     initial_offset_m: float = _f(
         0.5, "m", "Initial hand points: desired plus U[-x, x]³ (paper Sec. 5).", lo=0.0, hi=5.0
     )
@@ -195,8 +226,8 @@ class Formation:
 class Planner:
     """The IFF planner (method.md §5)."""
 
-    start_m: Vec3 = _f((0.0, 0.0, 0.0), "m", "Payload node's start.")
-    goal_m: Vec3 = _f((50.0, 50.0, 30.0), "m", "Payload node's goal.")
+    start_m: Vec3 = _f((0.0, 0.0, 0.0), "m", "Payload node's start.", lo=-COORD_LIMIT_M, hi=COORD_LIMIT_M)
+    goal_m: Vec3 = _f((50.0, 50.0, 30.0), "m", "Payload node's goal.", lo=-COORD_LIMIT_M, hi=COORD_LIMIT_M)
     speed_m_s: float = _f(0.45, "m/s", "C0: sink-flow speed.", lo=0.0, lo_open=True, hi=10.0)
     goal_tolerance_m: float = _f(
         1.0,
@@ -296,10 +327,20 @@ class Obstacle:
         "'sphere', 'cylinder', 'cone', 'box' (default exponents) or 'custom'.",
         choices=("sphere", "cylinder", "cone", "box", "custom"),
     )
-    center_m: Vec3 = _f((0.0, 0.0, 0.0), "m", "Centre at t = 0 (for motion 'path', taken from the path).")
-    size_m: Vec3 = _f((1.0, 1.0, 1.0), "m", "Semi-axes a, b, c.")
+    center_m: Vec3 = _f(
+        (0.0, 0.0, 0.0),
+        "m",
+        "Centre at t = 0 (for motion 'path', taken from the path).",
+        lo=-COORD_LIMIT_M,
+        hi=COORD_LIMIT_M,
+    )
+    size_m: Vec3 = _f((1.0, 1.0, 1.0), "m", "Semi-axes a, b, c.", lo=SIZE_MIN_M, hi=SIZE_MAX_M)
     exponents: Vec3 | None = _f(
-        None, "", "α, β, γ; default by shape: sphere 1,1,1; cylinder 1,1,4; cone 1,1,0.5; box 4,4,4."
+        None,
+        "",
+        "α, β, γ; default by shape: sphere 1,1,1; cylinder 1,1,4; cone 1,1,0.5; box 4,4,4.",
+        lo=EXPONENT_MIN,
+        hi=EXPONENT_MAX,
     )
     rho0: float | None = _f(None, "", "ρ0 (default: planner.rho0).", lo=0.0, lo_open=True, hi=100.0)
     sigma0: float | None = _f(None, "", "σ0 (default: planner.sigma0).", lo=0.0, lo_open=True, hi=100.0)
@@ -312,13 +353,27 @@ class Obstacle:
         "'static', 'linear', 'circular' or 'path'.",
         choices=("static", "linear", "circular", "path"),
     )
-    velocity_m_s: Vec3 = _f((0.0, 0.0, 0.0), "m/s", "Velocity for motion = 'linear'.")
+    velocity_m_s: Vec3 = _f(
+        (0.0, 0.0, 0.0),
+        "m/s",
+        "Velocity for motion = 'linear'.",
+        lo=-SPEED_LIMIT_M_S,
+        hi=SPEED_LIMIT_M_S,
+    )
     orbit_center_m: Vec3 = _f(
-        (0.0, 0.0, 0.0), "m", "Orbit centre for motion = 'circular' (horizontal circle)."
+        (0.0, 0.0, 0.0),
+        "m",
+        "Orbit centre for motion = 'circular' (horizontal circle).",
+        lo=-COORD_LIMIT_M,
+        hi=COORD_LIMIT_M,
     )
     angular_rate_rad_s: float = _f(0.0, "rad/s", "Orbit rate for motion = 'circular'.", lo=-10.0, hi=10.0)
-    path_times_s: tuple[float, ...] = _f((), "s", "Increasing times for motion = 'path'.")
-    path_points_m: tuple[Vec3, ...] = _f((), "m", "Positions at path_times_s (held after the last).")
+    path_times_s: tuple[float, ...] = _f(
+        (), "s", "Increasing times for motion = 'path'.", lo=-1e7, hi=1e7
+    )
+    path_points_m: tuple[Vec3, ...] = _f(
+        (), "m", "Positions at path_times_s (held after the last).", lo=-COORD_LIMIT_M, hi=COORD_LIMIT_M
+    )
 
 
 @dataclass(frozen=True)
@@ -353,7 +408,13 @@ class Event:
     value: float = _f(
         0.0, "N | m | gain", "Weight change (N), cable length change (m) or thruster gain.", lo=-1e4, hi=1e4
     )
-    vector: Vec3 = _f((0.0, 0.0, 0.0), "m/s", "Current (current_change) or gust velocity (current_gust).")
+    vector: Vec3 = _f(
+        (0.0, 0.0, 0.0),
+        "m/s",
+        "Current (current_change) or gust velocity (current_gust).",
+        lo=-SPEED_LIMIT_M_S,
+        hi=SPEED_LIMIT_M_S,
+    )
     ramp_s: float = _f(
         0.0, "s", "Ramp time of a current change, gust, or cable length change.", lo=0.0, hi=1e5
     )
@@ -406,6 +467,23 @@ _DEFAULT_EXPONENTS = {
 }
 
 
+def _short(value: Any, limit: int = 40) -> str:
+    """repr(value) cut to about `limit` characters: a huge bad value must not flood the error line."""
+    try:
+        r = repr(value)
+    except (RecursionError, ValueError):  # a deeply nested array, an integer of > 4300 digits
+        return f"a {type(value).__name__}"
+    return r if len(r) <= limit else f"{r[: limit - 3]}... ({len(r)} characters)"
+
+
+def _bad_char(text: str) -> str | None:
+    """The first control character (Unicode Cc: newline, tab, NUL, ...) or lone surrogate in text."""
+    for ch in text:
+        if unicodedata.category(ch) in ("Cc", "Cs"):
+            return ch
+    return None
+
+
 def _typename(tp: Any) -> str:
     if tp is float:
         return "a number"
@@ -422,11 +500,13 @@ def _typename(tp: Any) -> str:
 
 def _number(value: Any, file: str, key: str, integer: bool = False) -> float | int:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ScenarioError(file, key, f"expected {'an integer' if integer else 'a number'}, got {value!r}")
+        raise ScenarioError(
+            file, key, f"expected {'an integer' if integer else 'a number'}, got {_short(value)}"
+        )
     if integer and not isinstance(value, int):
-        raise ScenarioError(file, key, f"expected an integer, got {value!r}")
+        raise ScenarioError(file, key, f"expected an integer, got {_short(value)}")
     if not math.isfinite(value):
-        raise ScenarioError(file, key, f"expected a finite number, got {value!r}")
+        raise ScenarioError(file, key, f"expected a finite number, got {_short(value)}")
     return int(value) if integer else float(value)
 
 
@@ -441,20 +521,28 @@ def _convert(tp: Any, value: Any, file: str, key: str) -> Any:
         return _number(value, file, key, integer=True)
     if tp is str:
         if not isinstance(value, str):
-            raise ScenarioError(file, key, f"expected a string, got {value!r}")
+            raise ScenarioError(file, key, f"expected a string, got {_short(value)}")
+        bad = _bad_char(value)
+        if bad is not None:
+            # a newline in a name makes the run's own log unreadable; a NUL ends a MuJoCo name early
+            raise ScenarioError(
+                file,
+                key,
+                f"expected a string without control characters, got {ascii(bad)} in {_short(value)}",
+            )
         return value
     if tp is bool:
         if not isinstance(value, bool):
-            raise ScenarioError(file, key, f"expected true or false, got {value!r}")
+            raise ScenarioError(file, key, f"expected true or false, got {_short(value)}")
         return value
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, list | tuple):
-            raise ScenarioError(file, key, f"expected an array, got {value!r}")
+            raise ScenarioError(file, key, f"expected an array, got {_short(value)}")
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_convert(args[0], v, file, f"{key}[{i}]") for i, v in enumerate(value))
         if len(value) != len(args):
-            raise ScenarioError(file, key, f"expected an array of {len(args)} numbers, got {value!r}")
+            raise ScenarioError(file, key, f"expected an array of {len(args)} numbers, got {_short(value)}")
         return tuple(
             _convert(a, v, file, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True))
         )
@@ -466,33 +554,42 @@ def _convert(tp: Any, value: Any, file: str, key: str) -> Any:
 def _check_range(f: dataclasses.Field, value: Any, file: str, key: str) -> None:
     m = f.metadata
     if m.get("choices") and value not in m["choices"]:
-        raise ScenarioError(file, key, f"expected one of {', '.join(m['choices'])}; got {value!r}")
+        raise ScenarioError(file, key, f"expected one of {', '.join(m['choices'])}; got {_short(value)}")
+    if isinstance(value, tuple):  # a vector or a list of them: the range holds for every component
+        for i, v in enumerate(value):
+            _check_range(f, v, file, f"{key}[{i}]")
+        return
     if isinstance(value, int | float) and not isinstance(value, bool):
         lo, hi = m.get("lo"), m.get("hi")
         if lo is not None and (value <= lo if m.get("lo_open") else value < lo):
             raise ScenarioError(
-                file, key, f"expected a value {'>' if m.get('lo_open') else '≥'} {lo}, got {value}"
+                file, key, f"expected a value {'>' if m.get('lo_open') else '≥'} {lo}, got {_short(value)}"
             )
         if hi is not None and value > hi:
-            raise ScenarioError(file, key, f"expected a value ≤ {hi}, got {value}")
+            raise ScenarioError(file, key, f"expected a value ≤ {hi}, got {_short(value)}")
 
 
 def _build(cls: type, table: Any, file: str, prefix: str) -> Any:
     if not isinstance(table, dict):
-        raise ScenarioError(file, prefix, f"expected a table, got {table!r}")
+        raise ScenarioError(file, prefix, f"expected a table, got {_short(table)}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if not f.metadata.get("internal")}
     kwargs: dict[str, Any] = {}
     for k, v in table.items():
         key = f"{prefix}.{k}" if prefix else k
         if k not in fields:
-            raise ScenarioError(file, key, f"unknown key (expected one of: {', '.join(fields)})")
+            shown = key if len(key) <= 60 and _bad_char(key) is None else _short(key, 60)
+            raise ScenarioError(file, shown, f"unknown key (expected one of: {', '.join(fields)})")
         f = fields[k]
         tp = hints[k]
         if typing.get_origin(tp) is tuple and dataclasses.is_dataclass(typing.get_args(tp)[0]):
             item = typing.get_args(tp)[0]
             if not isinstance(v, list):
-                raise ScenarioError(file, key, f"expected an array of tables ([[{k}]]), got {v!r}")
+                raise ScenarioError(file, key, f"expected an array of tables ([[{k}]]), got {_short(v)}")
+            if k == "obstacles" and len(v) > MAX_OBSTACLES:
+                raise ScenarioError(
+                    file, key, f"expected at most {MAX_OBSTACLES} obstacles (MuJoCo's memory), got {len(v)}"
+                )
             kwargs[k] = tuple(_build(item, t, file, f"{key}[{i}]") for i, t in enumerate(v))
             continue
         val = _convert(tp, v, file, key)
@@ -658,7 +755,10 @@ def parse_scenario(data: dict[str, Any], file: str | Path = "<scenario>") -> Sce
     Raises:
         ScenarioError: naming the file, the key and what was expected.
     """
-    sc = _build(Scenario, data, str(file), "")
+    try:
+        sc = _build(Scenario, data, str(file), "")
+    except RecursionError:  # a table nested thousands deep, handed over already parsed
+        raise ScenarioError(file, "", "expected a scenario table, got one nested too deeply") from None
     if not sc.name:
         sc = dataclasses.replace(sc, name=Path(str(file)).stem)
     return dataclasses.replace(_validate(sc, str(file)), source=str(file))
@@ -667,18 +767,33 @@ def parse_scenario(data: dict[str, Any], file: str | Path = "<scenario>") -> Sce
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file (a path, or a shipped scenario's name such as 'single_lift').
 
+    The file must be a regular file of at most `MAX_FILE_BYTES` (a device such as /dev/zero or a
+    FIFO would be read until memory runs out, or block).
+
     Raises:
         ScenarioError: for a missing or unreadable file, bad TOML, or any invalid field.
     """
     from uuvtransport.paths import scenario_path
 
-    p = scenario_path(path)
     try:
-        text = p.read_bytes().decode("utf-8")
+        p = scenario_path(path)
+        st = os.stat(p)  # stat, not open: opening a FIFO would block
     except FileNotFoundError:
         raise ScenarioError(
             path, "", "no such scenario file (expected a path or a shipped scenario name)"
         ) from None
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the path
+        raise ScenarioError(_short(str(path), 80), "", f"cannot read the file ({exc.__class__.__name__})") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise ScenarioError(p, "", "expected a regular file (not a folder, device or pipe)")
+    if st.st_size > MAX_FILE_BYTES:
+        raise ScenarioError(p, "", f"expected a file of at most {MAX_FILE_BYTES} bytes, got {st.st_size}")
+    try:
+        with open(p, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)  # bounded even if the file grows after the stat
+        if len(raw) > MAX_FILE_BYTES:
+            raise ScenarioError(p, "", f"expected a file of at most {MAX_FILE_BYTES} bytes")
+        text = raw.decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(
             path, "", f"cannot read the file as UTF-8 text ({exc.__class__.__name__})"
@@ -686,8 +801,62 @@ def load_scenario(path: str | Path) -> Scenario:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
+        dup = _duplicate_key(text, str(exc))
+        if dup is not None:
+            raise ScenarioError(p, dup, "expected each key once, got it a second time") from None
         raise ScenarioError(p, "", f"expected valid TOML ({exc})") from None
+    except RecursionError:
+        raise ScenarioError(p, "", "expected TOML nested at most a few hundred levels deep") from None
+    except ValueError as exc:  # tomllib passes int()'s own: an integer of more than 4300 digits
+        raise ScenarioError(p, "", f"expected valid TOML ({_short(str(exc), 80)})") from None
     return parse_scenario(data, p)
+
+
+def _duplicate_key(text: str, message: str) -> str | None:
+    """The dotted key that tomllib refused as given twice ("Cannot overwrite a value", "Cannot
+    declare ... twice"), found in the text; None for any other TOML error."""
+    if "Cannot overwrite" not in message and "Cannot declare" not in message:
+        return None
+    seen: set[str] = set()
+    table = ""
+    for raw in text.splitlines():
+        line = raw.split("#", 1)[0].strip()  # a '#' inside a quoted key or string is rare; tolerated
+        if not line:
+            continue
+        if line.startswith("[["):
+            table = line.strip("[] ")
+            seen = {k for k in seen if not k.startswith(table + ".")}  # a new element of the array
+            continue
+        if line.startswith("["):
+            table = line.strip("[] ")
+            if table in seen:
+                return table
+            seen.add(table)
+            continue
+        if "=" in line:
+            k = ".".join(part.strip().strip('"\'') for part in line.split("=", 1)[0].split("."))
+            full = f"{table}.{k}" if table else k
+            if full in seen:
+                return full if len(full) <= 60 and _bad_char(full) is None else _short(full, 60)
+            seen.add(full)
+    return None
+
+
+def check_value(cls: type, name: str, value: Any, source: str, key: str = "") -> Any:
+    """`value` for field `name` of the dataclass `cls`, converted and checked against the field's
+    type and documented range as a scenario file's value would be (for command-line overrides).
+
+    Args:
+        source: what to name as the file in the error (e.g. "--duration").
+        key: the key to name (default: none, the source says it).
+
+    Raises:
+        ScenarioError: for a wrong type or a value out of range.
+    """
+    f = {g.name: g for g in dataclasses.fields(cls)}[name]
+    val = _convert(typing.get_type_hints(cls)[name], value, source, key)
+    _check_range(f, val, source, key)
+    return val
 
 
 def _toml_value(v: Any) -> str:
@@ -727,6 +896,27 @@ def scenario_to_toml(sc: Scenario) -> str:
     return "\n".join(top) + "\n\n" + "\n\n".join(tables + arrays) + "\n"
 
 
+_LIMIT_DOCS = {
+    "COORD_LIMIT_M": "float64 resolves 1.5e-11 m at 1e5 m; MuJoCo resets a simulation whose positions "
+    "pass mjMAXVAL = 1e10 m (a start near 1e10 m reset at t = 0); float32 meshes and renderers resolve "
+    "8 mm at 1e5 m, a tenth of a hull's radius.",
+    "SIZE_MIN_M": "MuJoCo refuses the mesh of a 1e-6 m box (mesh volume too small); 1e-5 m compiles.",
+    "EXPONENT_MIN": "MuJoCo cannot hull the mesh at 0.01 (surface area too small) or 1e-6 (coplanar "
+    "vertices); 0.05 compiles.",
+    "EXPONENT_MAX": "Γ's powers overflow float64 (every command NaN) above 20.7 for the farthest point "
+    "from the smallest obstacle the other limits allow (Δ/a ≈ 4e7); at 10, Γ < 1e152.",
+    "SPEED_LIMIT_M_S": "Over the longest run (1e6 s) a linear obstacle travels at most 1e7 m, where Γ at "
+    "exponent 10 stays finite.",
+    "MAX_OBSTACLES": "With 1961-1970 obstacles MuJoCo's first step fails (mj_stackAlloc: out of memory "
+    "in mj_broadphase, ~2 bytes per geom pair); 1000 leaves a factor ~4.",
+}
+
+
+def _doc_tail(name: str) -> str:
+    """The measurement behind the limit `name`, for the reference page."""
+    return f" {_LIMIT_DOCS[name]}"
+
+
 def reference_markdown() -> str:
     """The scenario reference page (docs/scenario-reference.md), generated from the dataclasses."""
     lines = [
@@ -735,7 +925,24 @@ def reference_markdown() -> str:
         "Generated by `python -m uuvtransport.config.schema > docs/scenario-reference.md`;",
         "do not edit by hand.",
         "Scenario files are TOML. Units are SI. Unknown keys are errors; so are wrong types, NaN or",
-        "infinite numbers and values out of range. `uuvtransport check FILE` validates a file.",
+        "infinite numbers and values out of range. `uuvtransport check FILE` validates a file",
+        "and runs the same pre-flight as `run` (scene build, start and goal outside every obstacle).",
+        "",
+        "## Limits",
+        "",
+        "Strings (names, descriptions) may not hold control characters (newline, tab, NUL: Unicode",
+        "category Cc). A scenario file is a regular file of at most "
+        f"{MAX_FILE_BYTES} bytes. The ranges below were measured:",
+        "",
+        f"- positions (start, goal, obstacle and orbit centres, path points): |x|, |y|, |z| ≤ {COORD_LIMIT_M:g} m."
+        + _doc_tail("COORD_LIMIT_M"),
+        f"- obstacle semi-axes: {SIZE_MIN_M:g} m to {SIZE_MAX_M:g} m." + _doc_tail("SIZE_MIN_M"),
+        f"- superquadric exponents: {EXPONENT_MIN:g} to {EXPONENT_MAX:g}."
+        + _doc_tail("EXPONENT_MIN")
+        + _doc_tail("EXPONENT_MAX"),
+        f"- obstacle velocities, currents, gusts: each component ≤ {SPEED_LIMIT_M_S:g} m/s."
+        + _doc_tail("SPEED_LIMIT_M_S"),
+        f"- at most {MAX_OBSTACLES} obstacles." + _doc_tail("MAX_OBSTACLES"),
         "",
     ]
 
@@ -762,6 +969,8 @@ def reference_markdown() -> str:
                 lo = "" if m.get("lo") is None else f"{'>' if m.get('lo_open') else '≥'} {m['lo']}"
                 hi = "" if m.get("hi") is None else f"≤ {m['hi']}"
                 rng = ", ".join(x for x in (lo, hi) if x)
+                if isinstance(default, tuple) or default is None:  # a vector: every component
+                    rng = f"each {rng}"
             # a bare | in a cell (choices, |ṡ|, "N | m") would split it
             unit, rng, doc = (str(x).replace("|", "\\|") for x in (m["unit"], rng, m["doc"]))
             lines.append(
