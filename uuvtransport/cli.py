@@ -8,15 +8,21 @@ expected; 1 for anything else, with a message.
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import shlex
+import stat
 import sys
 from pathlib import Path
 from typing import NoReturn
 
-from uuvtransport.config.schema import ScenarioError, load_scenario
+from uuvtransport.config.schema import Scenario, ScenarioError, check_value, load_scenario
 from uuvtransport.guidance.iff import PlanningError
 
 __all__ = ["main"]
+
+FPS_RANGE = (1.0, 240.0)  # render --fps, frames per simulated second (a video player's range)
+MAX_PLAN_STEPS = 200_000  # plan: waypoints kept (~600 B each, ~120 MB; 10,000 s at 20 Hz)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -25,12 +31,54 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"uuvtransport: error: {message}\n")
 
 
+def _out_dir(value: str, flag: str) -> Path:
+    """An output folder: refused (before any work) if empty, a file, a device, or below a file."""
+    if not value:
+        raise ScenarioError(flag, "", "expected a folder, got an empty path")
+    p = Path(value)
+    if p.exists() and not p.is_dir():
+        raise ScenarioError(flag, "", f"expected a folder, got the file {value}")
+    _no_file_above(p, flag)
+    return p
+
+
+def _out_file(value: str, flag: str) -> Path:
+    """An output file: refused if empty, a folder, not a regular file (/dev/null), or below a file."""
+    if not value:
+        raise ScenarioError(flag, "", "expected a file path, got an empty path")
+    p = Path(value)
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        st = None
+    except (OSError, ValueError) as exc:
+        why = exc.__class__.__name__
+        raise ScenarioError(flag, "", f"cannot use {value!r} as an output file ({why})") from None
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        raise ScenarioError(flag, "", f"expected a file path, got the folder {value}")
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        # the writers write a temporary file beside it and rename: that would replace a device
+        raise ScenarioError(flag, "", f"expected a regular file path, got {value} (a device or pipe)")
+    _no_file_above(p.parent, flag)
+    return p
+
+
+def _no_file_above(p: Path, flag: str) -> None:
+    for q in (p, *p.parents):
+        if q.exists():
+            if not q.is_dir():
+                raise ScenarioError(flag, "", f"expected a path in a folder, but {q} is a file")
+            return
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    _out_dir(args.out, "--out")
     sc = load_scenario(args.scenario)
-    if args.duration is not None and not (args.duration > 0 and args.duration < float("inf")):
-        raise ScenarioError("--duration", "", f"expected a positive number of seconds, got {args.duration}")
-    if args.seed is not None and args.seed < 0:
-        raise ScenarioError("--seed", "", f"expected a seed ≥ 0, got {args.seed}")
+    # the same types and ranges as the file's duration_s and seed
+    if args.duration is not None:
+        check_value(Scenario, "duration_s", args.duration, "--duration")
+    if args.seed is not None:
+        check_value(Scenario, "seed", args.seed, "--seed")
     from uuvtransport.sim.loop import run
 
     result = run(
@@ -66,13 +114,48 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 1 if s["status"] == "diverged" else 0
 
 
+def _first_line(exc: BaseException) -> str:
+    """An exception's message as one line (MuJoCo's compiler errors run to several)."""
+    lines = [x.strip() for x in str(exc).splitlines() if x.strip()]
+    return lines[0] if lines else exc.__class__.__name__
+
+
 def _fmt(x: float | None, unit: str) -> str:
     return "n/a" if x is None else f"{x:.3f} {unit}"
+
+
+def _preflight(sc: Scenario) -> None:
+    """What `run` does before its first step, without stepping: the initial state, the compiled
+    scene at its start keyframe, the controller and the guidance (the planner's start and goal checks).
+
+    Raises:
+        PlanningError: the start or the goal lies inside an (inflated) obstacle.
+        ValueError: MuJoCo refuses the scene.
+    """
+    import mujoco
+    import numpy as np
+
+    from uuvtransport.guidance.planner import Guidance
+    from uuvtransport.model.scene import build_scene
+    from uuvtransport.sim.build import initial_state, make_controller
+
+    scene = build_scene(sc, initial_state(sc, np.random.default_rng(sc.seed)))
+    data = mujoco.MjData(scene.model)
+    mujoco.mj_resetDataKeyframe(scene.model, data, scene.model.key("start").id)
+    mujoco.mj_forward(scene.model, data)
+    make_controller(sc).reset(sc.seed)
+    Guidance(sc)
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
     for path in args.scenarios:
         sc = load_scenario(path)
+        try:
+            _preflight(sc)
+        except PlanningError as exc:
+            raise ScenarioError(sc.source, "planner", str(exc)) from None
+        except ValueError as exc:  # MuJoCo's compiler
+            raise ScenarioError(sc.source, "", f"MuJoCo refuses the scene ({_first_line(exc)})") from None
         print(
             f"{path}: ok ({sc.name}: {len(sc.obstacles)} obstacles, {len(sc.events)} events, "
             f"controller {sc.controller.kind})"
@@ -81,6 +164,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
+    _out_file(args.output, "--output")
     sc = load_scenario(args.scenario)
     import numpy as np
 
@@ -99,11 +183,22 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
+    _out_file(args.output, "--output")
     sc = load_scenario(args.scenario)
     from uuvtransport.guidance.planner import plan_offline
     from uuvtransport.viz.plan_figure import draw_plan
 
-    path, scales, shapes = plan_offline(sc)
+    # the offline plan keeps every waypoint: bound it (a far goal grew ~60 MiB/s)
+    dt = 1.0 / sc.sim.control_rate_hz
+    cap_s = MAX_PLAN_STEPS * dt
+    path, scales, shapes = plan_offline(sc, max_time_s=min(sc.duration_s, cap_s))
+    if path.status != "reached_goal" and sc.duration_s > cap_s:
+        raise ScenarioError(
+            sc.source,
+            "duration_s",
+            f"plan keeps at most {MAX_PLAN_STEPS} waypoints ({cap_s:g} s at {sc.sim.control_rate_hz:g} Hz) "
+            f"and the goal was not reached within them; expected a goal nearer the start",
+        )
     out = draw_plan(
         path,
         _planner_obstacles(sc),
@@ -121,6 +216,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
+    if args.save is not None:
+        _out_file(args.save, "--save")
     from uuvtransport.viz.replay import replay
 
     out = replay(args.mcap, save=args.save, spawn=args.spawn or args.save is None)
@@ -130,6 +227,10 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
+    lo, hi = FPS_RANGE
+    if not (math.isfinite(args.fps) and lo <= args.fps <= hi):
+        raise ScenarioError("--fps", "", f"expected frames per second in [{lo:g}, {hi:g}], got {args.fps:g}")
+    _out_file(args.output, "--output")
     from uuvtransport.viz.render import render
 
     st = render(
@@ -146,6 +247,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
+    _out_dir(args.output, "--output")
     from uuvtransport.viz.plot import plot
 
     for path in plot(args.mcap, args.output):
@@ -238,16 +340,19 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except ValueError as exc:
         if args.func in (_cmd_replay, _cmd_render, _cmd_plot):
-            # an unreadable log, an odd image size, an unknown camera: bad input
-            print(f"uuvtransport: error: {args.mcap}: {exc}", file=sys.stderr)
+            # an unreadable log, an odd image size, an unknown camera: bad input; the path once
+            msg = _first_line(exc)
+            if not msg.startswith(str(args.mcap)):
+                msg = f"{args.mcap}: {msg}"
+            print(f"uuvtransport: error: {msg}", file=sys.stderr)
             return 2
-        print(f"uuvtransport: {exc.__class__.__name__}: {exc}", file=sys.stderr)
+        print(f"uuvtransport: {exc.__class__.__name__}: {_first_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("uuvtransport: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # noqa: BLE001 - the contract: exit 1 with a message
-        print(f"uuvtransport: {exc.__class__.__name__}: {exc}", file=sys.stderr)
+        print(f"uuvtransport: {exc.__class__.__name__}: {_first_line(exc)}", file=sys.stderr)
         return 1
 
 

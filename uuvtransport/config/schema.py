@@ -167,9 +167,7 @@ class Vehicle:
     design_mass_kg: float = _f(10.0, "kg", "Design model m (paper Sec. 5).", lo=0.0, lo_open=True, hi=1e4)
     design_inertia_pitch_kgm2: float = _f(0.8, "kg·m²", "Design model I1.", lo=0.0, lo_open=True, hi=1e4)
     design_inertia_yaw_kgm2: float = _f(0.03, "kg·m²", "Design model I2.", lo=0.0, lo_open=True, hi=1e4)
-    design_damping: Vec3 = _f(
-        (0.5, 0.05, 0.8), "N·s/m, N·m·s/rad", "Design model diag(D̄).", lo=0.0, hi=1e4
-    )
+    design_damping: Vec3 = _f((0.5, 0.05, 0.8), "N·s/m, N·m·s/rad", "Design model diag(D̄).", lo=0.0, hi=1e4)
     initial_offset_m: float = _f(
         0.5, "m", "Initial hand points: desired plus U[-x, x]³ (paper Sec. 5).", lo=0.0, hi=5.0
     )
@@ -368,9 +366,7 @@ class Obstacle:
         hi=COORD_LIMIT_M,
     )
     angular_rate_rad_s: float = _f(0.0, "rad/s", "Orbit rate for motion = 'circular'.", lo=-10.0, hi=10.0)
-    path_times_s: tuple[float, ...] = _f(
-        (), "s", "Increasing times for motion = 'path'.", lo=-1e7, hi=1e7
-    )
+    path_times_s: tuple[float, ...] = _f((), "s", "Increasing times for motion = 'path'.", lo=-1e7, hi=1e7)
     path_points_m: tuple[Vec3, ...] = _f(
         (), "m", "Positions at path_times_s (held after the last).", lo=-COORD_LIMIT_M, hi=COORD_LIMIT_M
     )
@@ -783,7 +779,8 @@ def load_scenario(path: str | Path) -> Scenario:
             path, "", "no such scenario file (expected a path or a shipped scenario name)"
         ) from None
     except (OSError, ValueError) as exc:  # ValueError: a NUL in the path
-        raise ScenarioError(_short(str(path), 80), "", f"cannot read the file ({exc.__class__.__name__})") from None
+        why = exc.__class__.__name__
+        raise ScenarioError(_short(str(path), 80), "", f"cannot read the file ({why})") from None
     if not stat.S_ISREG(st.st_mode):
         raise ScenarioError(p, "", "expected a regular file (not a folder, device or pipe)")
     if st.st_size > MAX_FILE_BYTES:
@@ -834,7 +831,7 @@ def _duplicate_key(text: str, message: str) -> str | None:
             seen.add(table)
             continue
         if "=" in line:
-            k = ".".join(part.strip().strip('"\'') for part in line.split("=", 1)[0].split("."))
+            k = ".".join(part.strip().strip("\"'") for part in line.split("=", 1)[0].split("."))
             full = f"{table}.{k}" if table else k
             if full in seen:
                 return full if len(full) <= 60 and _bad_char(full) is None else _short(full, 60)
@@ -934,8 +931,8 @@ def reference_markdown() -> str:
         "category Cc). A scenario file is a regular file of at most "
         f"{MAX_FILE_BYTES} bytes. The ranges below were measured:",
         "",
-        f"- positions (start, goal, obstacle and orbit centres, path points): |x|, |y|, |z| ≤ {COORD_LIMIT_M:g} m."
-        + _doc_tail("COORD_LIMIT_M"),
+        "- positions (start, goal, obstacle and orbit centres, path points): "
+        f"|x|, |y|, |z| ≤ {COORD_LIMIT_M:g} m." + _doc_tail("COORD_LIMIT_M"),
         f"- obstacle semi-axes: {SIZE_MIN_M:g} m to {SIZE_MAX_M:g} m." + _doc_tail("SIZE_MIN_M"),
         f"- superquadric exponents: {EXPONENT_MIN:g} to {EXPONENT_MAX:g}."
         + _doc_tail("EXPONENT_MIN")

@@ -640,8 +640,10 @@ def read_run(path: str | Path) -> RunRecord:
     """Read a run.mcap written by `RunLog` into arrays, with the standard protobuf decoder.
 
     Raises:
-        ValueError: if the file is not a readable MCAP or lacks the state topic.
+        ValueError: if the file is not a readable MCAP, lacks the state topic, or a channel's
+            messages do not decode as its schema says (one line, naming the path once).
     """
+    from google.protobuf.message import DecodeError
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
     from mcap_protobuf.decoder import DecoderFactory
@@ -651,14 +653,32 @@ def read_run(path: str | Path) -> RunRecord:
         with open(path, "rb") as f:
             reader = make_reader(f, decoder_factories=[DecoderFactory()])
             meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-            for _, channel, message, proto in reader.iter_decoded_messages(log_time_order=True):
+            for schema, channel, message, proto in reader.iter_decoded_messages(log_time_order=True):
                 if channel.topic in topics:
+                    want = TOPICS[channel.topic].DESCRIPTOR.full_name
+                    if schema is None or schema.name != want:
+                        got = schema.name if schema is not None else "no schema"
+                        raise ValueError(f"channel {channel.topic} carries {got!r}, expected {want!r}")
                     topics[channel.topic].append((message.log_time, proto))
-    except (McapError, OSError, ValueError, EOFError) as exc:
-        raise ValueError(f"{path}: cannot read as an MCAP run log ({exc})") from None
+    except (McapError, OSError, ValueError, EOFError, DecodeError) as exc:
+        raise ValueError(f"{path}: cannot read as an MCAP run log ({_one_line(exc)})") from None
+    try:
+        return _record(topics, meta, path)
+    except (AttributeError, TypeError, IndexError, ValueError) as exc:  # messages not as RunLog writes them
+        raise ValueError(f"{path}: not a run log as uuvtransport writes it ({_one_line(exc)})") from None
+
+
+def _one_line(exc: BaseException) -> str:
+    """An exception's message as one line, cut to 200 characters."""
+    msg = " ".join(str(exc).split()) or exc.__class__.__name__
+    return msg if len(msg) <= 200 else msg[:197] + "..."
+
+
+def _record(topics: dict[str, list[Any]], meta: dict[str, dict[str, str]], path: str | Path) -> RunRecord:
+    """The decoded messages by topic as a `RunRecord`."""
     st = [p for _, p in topics["/uuvtransport/state"]]
     if not st:
-        raise ValueError(f"{path}: no /uuvtransport/state messages")
+        raise ValueError("no /uuvtransport/state messages")
     T = len(st)
 
     def arr(rows: list[Any], fill: tuple[int, ...]) -> np.ndarray:

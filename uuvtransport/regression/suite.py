@@ -41,7 +41,9 @@ import datetime
 import json
 import math
 import os
+import signal
 import sys
+import sysconfig
 import tempfile
 import time
 import tomllib
@@ -434,12 +436,21 @@ def run_suite(
                 if not quiet:
                     print(f"  {n}: {done[n][1]:.1f} s", file=sys.stderr)
         else:
-            with concurrent.futures.ProcessPoolExecutor(min(jobs, len(selected))) as pool:
+            pool = concurrent.futures.ProcessPoolExecutor(min(jobs, len(selected)), initializer=_worker_init)
+            try:
                 futs = {pool.submit(_measure_job, str(d), n, str(out), transform): n for n in selected}
                 for f in concurrent.futures.as_completed(futs):
                     done[futs[f]] = f.result()
                     if not quiet:
                         print(f"  {futs[f]}: {done[futs[f]][1]:.1f} s", file=sys.stderr)
+            except BaseException:
+                # Ctrl-C (or a failure here): stop the running cases now rather than wait for them;
+                # the executor has no public way to stop a running job
+                for proc in list(getattr(pool, "_processes", {}).values()):
+                    proc.terminate()
+                pool.shutdown(wait=True, cancel_futures=True)
+                raise
+            pool.shutdown()
     finally:
         if tmp is not None:
             tmp.cleanup()
@@ -470,6 +481,20 @@ def run_suite(
         tmpj.write_text(json.dumps(suite.as_dict(), indent=2, default=float) + "\n")
         os.replace(tmpj, p)
     return suite
+
+
+def _worker_init() -> None:
+    """Workers leave Ctrl-C to the parent, which stops them: one message, not one traceback each."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _installed(directory: Path) -> bool:
+    """Whether the folder lies in an installed package (site-packages), not a source checkout."""
+    d = directory.resolve()
+    roots = {Path(sysconfig.get_paths()[k]).resolve() for k in ("purelib", "platlib")}
+    return any(r == d or r in d.parents for r in roots) or any(
+        part in ("site-packages", "dist-packages") for part in d.parts
+    )
 
 
 def _is_fast(sc: Scenario, bounds: dict[str, Any] | None) -> bool:
@@ -755,6 +780,21 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # --help, or a bad argument (already reported in one line)
         return int(exc.code or 0)
     try:
+        from uuvtransport.cli import _out_dir, _out_file
+
+        if args.json:
+            _out_file(args.json, "--json")
+        if args.out is not None:
+            _out_dir(args.out, "--out")
+        if args.jobs < 1:
+            raise ScenarioError("--jobs", "", f"expected at least 1 worker, got {args.jobs}")
+        if args.update_bounds and _installed(cases_dir()):
+            raise ScenarioError(
+                cases_dir(),
+                "",
+                "--update-bounds rewrites the shipped bounds files, and these are in an installed "
+                "package; expected a source checkout (run it from the repository)",
+            )
         if args.soak:
             if not (args.soak_duration > 0 and math.isfinite(args.soak_duration)):
                 raise ScenarioError(
@@ -775,6 +815,9 @@ def main(argv: list[str] | None = None) -> int:
     except ScenarioError as exc:
         print(f"uuvtransport regression: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("uuvtransport regression: interrupted", file=sys.stderr)
+        return 130
     print(format_table(suite))
     if args.json:
         print(f"wrote {args.json}")

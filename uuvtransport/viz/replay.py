@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import sys
 import tomllib
 from collections.abc import Sequence
 from pathlib import Path
@@ -370,12 +372,20 @@ def replay(mcap_path: str | Path, save: str | Path | None = None, spawn: bool = 
     Returns:
         The `.rrd` path if `save` was given, else None.
 
+    The `.rrd` is written under a temporary name in its folder and renamed when complete, so a
+    failed replay leaves no partial recording (and an older one at that path stays as it was).
+
     Raises:
-        ValueError: if neither `save` nor `spawn` is asked for, or the log is unreadable or lacks
-            its scenario record.
+        ValueError: if neither `save` nor `spawn` is asked for, `spawn` is asked for where no viewer
+            can open (no display), or the log is unreadable or lacks its scenario record.
     """
     if save is None and not spawn:
         raise ValueError("replay: nothing to do; give save=PATH.rrd and/or spawn=True")
+    if spawn:
+        why = _viewer_unavailable()
+        if why:
+            # the SDK would retry connecting to a viewer that cannot open for ~17 s, then fail
+            raise ValueError(f"replay: no Rerun viewer can open here ({why}); use --save OUT.rrd instead")
     import rerun as rr
 
     record = read_run(mcap_path)
@@ -384,21 +394,38 @@ def replay(mcap_path: str | Path, save: str | Path | None = None, spawn: bool = 
     # a fresh recording id per replay: two replays of one scenario and seed must not merge in a viewer
     rec = rr.RecordingStream("uuvtransport")
     out = Path(save) if save is not None else None
+    tmp = None
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
-    # sinks are set before anything is logged, so no data waits in a memory buffer
-    if spawn:
-        rr.spawn(connect=False, default_blueprint=blueprint, recording=rec)
-        sinks: list[Any] = [rr.GrpcSink()]
-        if out is not None:
-            sinks.append(rr.FileSink(str(out)))
-        rec.set_sinks(*sinks, default_blueprint=blueprint)
-    else:
-        rec.save(str(out), default_blueprint=blueprint)
-    rec.set_log_time_enabled(False)  # one timeline, sim_time: wall-clock log time means nothing here
-    rec.send_recording_name(f"{sc.name} ({Path(mcap_path).name})")
-    _log_scene(rec, record, sc, scene)
-    _log_plots(rec, record)
-    rec.flush()
-    rec.disconnect()
+        tmp = out.with_name(f".{out.name}.{os.getpid()}.partial")
+    try:
+        # sinks are set before anything is logged, so no data waits in a memory buffer
+        if spawn:
+            rr.spawn(connect=False, default_blueprint=blueprint, recording=rec)
+            sinks: list[Any] = [rr.GrpcSink()]
+            if tmp is not None:
+                sinks.append(rr.FileSink(str(tmp)))
+            rec.set_sinks(*sinks, default_blueprint=blueprint)
+        else:
+            rec.save(str(tmp), default_blueprint=blueprint)
+        rec.set_log_time_enabled(False)  # one timeline, sim_time: wall-clock log time means nothing here
+        rec.send_recording_name(f"{sc.name} ({Path(mcap_path).name})")
+        _log_scene(rec, record, sc, scene)
+        _log_plots(rec, record)
+        rec.flush()
+        rec.disconnect()  # closes the file sink: the recording is whole
+        if tmp is not None and out is not None:
+            os.replace(tmp, out)
+    finally:
+        if tmp is not None and tmp.exists():  # the replay failed part way: no partial recording
+            rec.disconnect()
+            tmp.unlink()
     return out
+
+
+def _viewer_unavailable() -> str:
+    """Why a Rerun viewer could not open a window here ("" if it could): on Linux, no display."""
+    display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    if sys.platform.startswith("linux") and not display:
+        return "DISPLAY and WAYLAND_DISPLAY are unset"
+    return ""
