@@ -501,6 +501,8 @@ def _number(value: Any, file: str, key: str, integer: bool = False) -> float | i
         )
     if integer and not isinstance(value, int):
         raise ScenarioError(file, key, f"expected an integer, got {_short(value)}")
+    if isinstance(value, int) and abs(value) > 2**63:  # no field takes more; float() would overflow
+        raise ScenarioError(file, key, f"expected a number of at most 19 digits, got {_short(value)}")
     if not math.isfinite(value):
         raise ScenarioError(file, key, f"expected a finite number, got {_short(value)}")
     return int(value) if integer else float(value)
