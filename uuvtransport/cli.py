@@ -22,7 +22,7 @@ from uuvtransport.guidance.iff import PlanningError
 __all__ = ["main"]
 
 FPS_RANGE = (1.0, 240.0)  # render --fps, frames per simulated second (a video player's range)
-MAX_PLAN_STEPS = 200_000  # plan: waypoints kept (~600 B each, ~120 MB; 10,000 s at 20 Hz)
+MAX_PLAN_STEPS = 200_000  # plan: waypoints kept (10,000 s at 20 Hz); a capped far goal peaks at ~300 MB RSS
 
 
 class _Parser(argparse.ArgumentParser):

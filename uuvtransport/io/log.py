@@ -649,17 +649,27 @@ def read_run(path: str | Path) -> RunRecord:
     from mcap_protobuf.decoder import DecoderFactory
 
     topics: dict[str, list[Any]] = {k: [] for k in TOPICS}
+    factory = DecoderFactory()
+    decoders: dict[int, Any] = {}
     try:
         with open(path, "rb") as f:
-            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            reader = make_reader(f)
             meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-            for schema, channel, message, proto in reader.iter_decoded_messages(log_time_order=True):
-                if channel.topic in topics:
-                    want = TOPICS[channel.topic].DESCRIPTOR.full_name
-                    if schema is None or schema.name != want:
-                        got = schema.name if schema is not None else "no schema"
-                        raise ValueError(f"channel {channel.topic} carries {got!r}, expected {want!r}")
-                    topics[channel.topic].append((message.log_time, proto))
+            for schema, channel, message in reader.iter_messages(topics=list(TOPICS), log_time_order=True):
+                want = TOPICS[channel.topic].DESCRIPTOR.full_name
+                if schema is None or schema.name != want:
+                    got = schema.name if schema is not None else "no schema"
+                    raise ValueError(f"channel {channel.topic} carries {got!r}, expected {want!r}")
+                if schema.id not in decoders:
+                    decoders[schema.id] = factory.decoder_for(channel.message_encoding, schema)
+                    if decoders[schema.id] is None:
+                        enc = channel.message_encoding
+                        raise ValueError(f"channel {channel.topic} is not protobuf ({enc!r})")
+                try:
+                    proto = decoders[schema.id](message.data)
+                except DecodeError as exc:  # a channel whose bytes are not its schema's message
+                    raise ValueError(f"channel {channel.topic}: {exc}") from None
+                topics[channel.topic].append((message.log_time, proto))
     except (McapError, OSError, ValueError, EOFError, DecodeError) as exc:
         raise ValueError(f"{path}: cannot read as an MCAP run log ({_one_line(exc)})") from None
     try:
