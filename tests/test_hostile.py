@@ -71,13 +71,15 @@ def test_box_exponents_of_300_are_refused(tmp_path, capsys):
     _refused(capsys, ["check", str(f)], str(f), "obstacles[0].exponents[0]", "≤ 10")
 
 
-_LIM = schema.COORD_LIMIT_M
+# the documented limits (test_limits_are_on_the_reference_page checks the schema holds these)
+_LIM, _SPEED = 1e5, 10.0
+_EXP, _SIZE = (0.1, 10.0), (0.01, 1e4)
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    e=st.one_of(st.sampled_from([schema.EXPONENT_MIN, schema.EXPONENT_MAX]), st.floats(0.1, 10.0)),
-    a=st.one_of(st.sampled_from([schema.SIZE_MIN_M, schema.SIZE_MAX_M]), st.floats(0.01, 1e4)),
+    e=st.one_of(st.sampled_from(_EXP), st.floats(*_EXP)),
+    a=st.one_of(st.sampled_from(_SIZE), st.floats(*_SIZE)),
     corner=st.sampled_from([-1.0, 1.0]),
     moving=st.booleans(),
 )
@@ -96,7 +98,7 @@ def test_guidance_stays_finite_anywhere_within_the_limits(e, a, corner, moving):
     }
     t0 = 0.0
     if moving:
-        obstacle |= {"motion": "linear", "velocity_m_s": [-corner * schema.SPEED_LIMIT_M_S] * 3}
+        obstacle |= {"motion": "linear", "velocity_m_s": [-corner * _SPEED] * 3}
         t0 = 1e6  # the longest run: the obstacle is 1e7 m out
     data = {
         "duration_s": 1e6,
@@ -432,6 +434,9 @@ def test_check_is_still_ok_on_the_shipped_scenarios(capsys):
 
 
 def test_limits_are_on_the_reference_page():
+    assert (schema.COORD_LIMIT_M, schema.SPEED_LIMIT_M_S) == (_LIM, _SPEED)
+    assert (schema.EXPONENT_MIN, schema.EXPONENT_MAX) == _EXP
+    assert (schema.SIZE_MIN_M, schema.SIZE_MAX_M) == _SIZE
     page = (REPO / "docs" / "scenario-reference.md").read_text()
     assert page == schema.reference_markdown() + "\n"
     for text in ("≤ 100000 m", "0.1 to 10", f"at most {schema.MAX_OBSTACLES} obstacles", "mjMAXVAL"):
