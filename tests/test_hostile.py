@@ -8,6 +8,7 @@ and numbers); the rest are the specific failures found, one test each.
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import subprocess
@@ -19,7 +20,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from uuvtransport import cli
@@ -116,6 +117,55 @@ def test_guidance_stays_finite_anywhere_within_the_limits(e, a, corner, moving):
         ref = g(t0 + 0.05 * k, 0.05, g.p)
         for v in (ref.waypoint, ref.waypoint_vel, ref.d, ref.d_dot, ref.shape, np.asarray(ref.scale)):
             assert np.all(np.isfinite(v)), (e, a, corner, moving, ref)
+
+
+_ANY = st.floats(allow_nan=False, allow_infinity=False, width=64)
+
+
+def _log_uniform(lo: float, hi: float) -> st.SearchStrategy[float]:
+    return st.floats(math.log10(lo), math.log10(hi)).map(lambda x: 10.0**x)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    size=st.lists(_log_uniform(1e-3, 2e4), min_size=3, max_size=3),
+    exps=st.lists(_log_uniform(0.02, 30.0), min_size=3, max_size=3),
+    centre=st.lists(st.floats(-1.3e5, 1.3e5), min_size=3, max_size=3),
+    wild=st.one_of(st.none(), st.tuples(st.integers(0, 8), _ANY)),
+)
+def test_an_accepted_obstacle_builds_in_mujoco_and_plans_finite(size, exps, centre, wild):
+    """Any numbers (around the limits, and one of them anything at all): the validator refuses them
+    naming the key, or MuJoCo meshes the obstacle, the first step runs and the guidance's first
+    references are finite."""
+    if wild is not None:
+        [size, exps, centre][wild[0] // 3][wild[0] % 3] = wild[1]
+    import mujoco
+
+    from uuvtransport.guidance.planner import Guidance
+    from uuvtransport.model.scene import build_scene
+    from uuvtransport.sim.build import initial_state
+
+    ob = {"name": "b", "shape": "custom", "size_m": size, "exponents": exps, "center_m": centre}
+    try:
+        sc = parse_scenario({"obstacles": [ob], "planner": {"goal_m": [0.0, 0.0, 40.0]}}, "n.toml")
+    except ScenarioError as exc:
+        assert exc.key.startswith("obstacles[0]."), exc
+        event("refused")
+        return
+    try:
+        g = Guidance(sc)
+    except ValueError as exc:  # PlanningError: the start or the goal inside it is a clean refusal too
+        assert "inside obstacle" in str(exc)
+        event("start or goal inside")
+        return
+    event("accepted")
+    scene = build_scene(sc, initial_state(sc, np.random.default_rng(0)))
+    data = mujoco.MjData(scene.model)
+    mujoco.mj_resetDataKeyframe(scene.model, data, scene.model.key("start").id)
+    mujoco.mj_step(scene.model, data)
+    for k in range(3):
+        ref = g(0.05 * k, 0.05, g.p)
+        assert np.all(np.isfinite(ref.waypoint)) and np.all(np.isfinite(ref.shape)), (size, exps, centre)
 
 
 # ------------------------------------------------------------------- 2. strings: refused or round-trip
