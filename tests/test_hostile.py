@@ -395,22 +395,31 @@ def test_update_bounds_refuses_an_installed_package(tmp_path, capsys, monkeypatc
 
 
 def test_ctrl_c_during_regression_is_one_line_and_exit_130(tmp_path):
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    # two cases long enough (an hour simulated) that Ctrl-C surely lands while both workers run
+    cases = tmp_path / "cases"
+    cases.mkdir()
+    text = (REPO / "scenarios" / "regression" / "snatch_single.toml").read_text()
+    for name in ("long_a", "long_b"):
+        (cases / f"{name}.toml").write_text(text.replace("duration_s = 25.0", "duration_s = 3600.0"))
+    # the real command line, with the suite's folder pointed at these cases
+    wrapper = (
+        "import sys; from pathlib import Path; from uuvtransport.regression import suite; "
+        "suite.cases_dir = lambda: Path(sys.argv[1]); sys.exit(suite.main(sys.argv[2:]))"
+    )
     proc = subprocess.Popen(
-        [sys.executable, "-m", "uuvtransport.regression.suite", "-j", "2", "--json", str(tmp_path / "r.json")]
-        + ["--out", str(tmp_path / "runs"), "snatch_single", "mass_step_up"],
+        [sys.executable, "-c", wrapper, str(cases), "-j", "2", "--json", str(tmp_path / "r.json")]
+        + ["--out", str(tmp_path / "runs"), "long_a", "long_b"],
         stderr=subprocess.PIPE,
         stdout=subprocess.PIPE,
         text=True,
-        env=env,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
         start_new_session=True,  # its own process group, as a terminal's Ctrl-C reaches it
     )
-    # wait for the workers to have started a case (their run folders appear), then Ctrl-C the group
-    for _ in range(600):
-        if proc.poll() is not None or any((tmp_path / "runs").glob("*/")):
+    # wait until both workers have started a case (their run folders appear), then Ctrl-C the group
+    for _ in range(1200):
+        if proc.poll() is not None or len(list((tmp_path / "runs").glob("long_*"))) == 2:
             break
         time.sleep(0.1)
-    time.sleep(0.5)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     lines = err.strip().splitlines()
