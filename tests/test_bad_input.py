@@ -113,7 +113,7 @@ def _spots() -> list[Spot]:
         hints = typing.get_type_hints(cls)
         for f in _fields(cls):
             out.append(Spot((table, f.name), f"{table}.{f.name}", hints[f.name], f.metadata))
-    for arr, cls in (("events", config.Event), ("obstacles", config.Obstacle)):
+    for arr, cls in (("events", config.EventConfig), ("obstacles", config.ObstacleConfig)):
         hints = typing.get_type_hints(cls)
         for i, item in enumerate(BASE[arr]):
             for f in _fields(cls):

@@ -128,7 +128,12 @@ def test_every_field_is_documented_with_a_unit():
             seen.append(f"{cls.__name__}.{f.name}")
 
     walk(Scenario)
-    assert {"Sim.timestep_s", "Obstacle.center_m", "Event.time_s", "Controller.k_a"} <= set(seen)
+    assert {
+        "SimConfig.timestep_s",
+        "ObstacleConfig.center_m",
+        "EventConfig.time_s",
+        "ControllerConfig.k_a",
+    } <= set(seen)
     text = reference_markdown()
     for section in (
         "[sim]",

@@ -22,7 +22,7 @@ TIME_FIGURES = ("edge_errors", "control_inputs", "nn_weights", "phi_hat", "distu
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory) -> dict[str, Path]:
-    from uuvtransport.config.schema import Event, load_scenario
+    from uuvtransport.config.schema import EventConfig, load_scenario
     from uuvtransport.sim.loop import run
 
     # the baseline PD law logs no ϕ̂, Ŵ or estimate, whatever the shipped scenario's default law is
@@ -34,7 +34,7 @@ def runs(tmp_path_factory) -> dict[str, Path]:
     paper = dataclasses.replace(
         sc,
         controller=dataclasses.replace(sc.controller, kind="paper"),
-        events=(Event(type="payload_mass_step", time_s=EVENT_AT_S, value=2.0),),
+        events=(EventConfig(type="payload_mass_step", time_s=EVENT_AT_S, value=2.0),),
     )
     run(paper, base / "adaptive", duration=DURATION_S, progress=False)
     return {"baseline": base / "baseline" / "run.mcap", "adaptive": base / "adaptive" / "run.mcap"}

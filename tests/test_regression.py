@@ -17,7 +17,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from uuvtransport.config.schema import Event, Scenario, load_scenario
+from uuvtransport.config.schema import EventConfig, Scenario, load_scenario
 from uuvtransport.io.log import read_run
 from uuvtransport.regression.suite import (
     FAST_MAX_DURATION_S,
@@ -34,7 +34,7 @@ from uuvtransport.sim.loop import run
 
 CASES = list_cases()
 # every event type the scenario schema offers
-EVENT_TYPES = set(next(f for f in dataclasses.fields(Event) if f.name == "type").metadata["choices"])
+EVENT_TYPES = set(next(f for f in dataclasses.fields(EventConfig) if f.name == "type").metadata["choices"])
 
 
 def _bounds(case: str) -> dict:

@@ -15,7 +15,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from uuvtransport.config.schema import Sim, load_scenario, parse_scenario
+from uuvtransport.config.schema import SimConfig, load_scenario, parse_scenario
 from uuvtransport.io.log import read_run
 from uuvtransport.sim.loop import STATUSES, run
 
@@ -226,7 +226,7 @@ def test_chosen_timestep_agrees_with_a_four_times_smaller_one():
         run(sc, None, duration=10.0, progress=False, on_tick=on_tick)
         return np.array(pos), np.array(ten)
 
-    dt = Sim().timestep_s  # the default
+    dt = SimConfig().timestep_s  # the default
     pa, ta = trajectory(dt)
     pb, tb = trajectory(dt / 4.0)
     assert np.abs(pa - pb).max() < 0.005

@@ -26,17 +26,17 @@ from uuvtransport.fleet import DOUBLE_HOOK_HALF_SPACING_M
 
 __all__ = [
     "ScenarioError",
-    "Sim",
-    "Water",
-    "Vehicle",
-    "Payload",
-    "Cable",
-    "Formation",
-    "Planner",
-    "Controller",
-    "Disturbance",
-    "Obstacle",
-    "Event",
+    "SimConfig",
+    "WaterConfig",
+    "VehicleConfig",
+    "PayloadConfig",
+    "CableConfig",
+    "FormationConfig",
+    "PlannerConfig",
+    "ControllerConfig",
+    "DisturbanceConfig",
+    "ObstacleConfig",
+    "EventConfig",
     "Scenario",
     "load_scenario",
     "parse_scenario",
@@ -95,7 +95,7 @@ def _f(
 
 
 @dataclass(frozen=True)
-class Sim:
+class SimConfig:
     """Time stepping and logging."""
 
     timestep_s: float = _f(
@@ -129,7 +129,7 @@ class Sim:
 
 
 @dataclass(frozen=True)
-class Water:
+class WaterConfig:
     """The medium."""
 
     density_kg_m3: float = _f(1000.0, "kg/m³", "Water density (MuJoCo option density).", lo=0.0, hi=2000.0)
@@ -144,7 +144,7 @@ class Water:
 
 
 @dataclass(frozen=True)
-class Vehicle:
+class VehicleConfig:
     """The four UUVs (models/uuv.xml) and the controller's design model of them (method.md §1)."""
 
     net_buoyancy_n: float = _f(
@@ -184,7 +184,7 @@ class Vehicle:
 
 
 @dataclass(frozen=True)
-class Payload:
+class PayloadConfig:
     """The towed payload (models/payload_*.xml)."""
 
     variant: str = _f(
@@ -199,7 +199,7 @@ class Payload:
 
 
 @dataclass(frozen=True)
-class Cable:
+class CableConfig:
     """The four cables: straight, massless, one-sided tendons (slack or taut)."""
 
     length_m: float = _f(2.5, "m", "Cable length from tow point to hook.", lo=0.1, hi=50.0)
@@ -213,7 +213,7 @@ class Cable:
 
 
 @dataclass(frozen=True)
-class Formation:
+class FormationConfig:
     """The desired shape (method.md §2, §6)."""
 
     side_m: float = _f(2.0, "m", "Side of the vehicles' square (hand points).", lo=0.2, hi=50.0)
@@ -227,7 +227,7 @@ class Formation:
 
 
 @dataclass(frozen=True)
-class Planner:
+class PlannerConfig:
     """The IFF planner (method.md §5)."""
 
     start_m: Vec3 = _f((0.0, 0.0, 0.0), "m", "Payload node's start.", lo=-COORD_LIMIT_M, hi=COORD_LIMIT_M)
@@ -262,7 +262,7 @@ class Planner:
 
 
 @dataclass(frozen=True)
-class Controller:
+class ControllerConfig:
     """Formation controller selection and gains (method.md §3, §4; paper Sec. 5).
 
     The defaults are tuned for the simulated vehicle (README, "Controller"); the paper's own values
@@ -311,7 +311,7 @@ class Controller:
 
 
 @dataclass(frozen=True)
-class Disturbance:
+class DisturbanceConfig:
     """Random bounded disturbances on the vehicles (paper Sec. 5.3), seeded by the scenario's seed."""
 
     amplitude_n: float = _f(0.0, "N", "Bound of each force component (0 = off).", lo=0.0, hi=1000.0)
@@ -321,7 +321,7 @@ class Disturbance:
 
 
 @dataclass(frozen=True)
-class Obstacle:
+class ObstacleConfig:
     """One obstacle (method.md §5, eq. 12-13): Γ(p) = |Δx/a|^2α + |Δy/b|^2β + |Δz/c|^2γ."""
 
     name: str = _f("", "", "Unique name (required).")
@@ -379,7 +379,7 @@ class Obstacle:
 
 
 @dataclass(frozen=True)
-class Event:
+class EventConfig:
     """A timed event (fault or change), logged on /uuvtransport/events when it fires.
 
     Types and the fields each uses:
@@ -437,17 +437,17 @@ class Scenario:
         hi=2**32 - 1,
     )
     duration_s: float = _f(200.0, "s", "Longest simulated time.", lo=0.0, lo_open=True, hi=1e6)
-    sim: Sim = field(default_factory=Sim)
-    water: Water = field(default_factory=Water)
-    vehicle: Vehicle = field(default_factory=Vehicle)
-    payload: Payload = field(default_factory=Payload)
-    cable: Cable = field(default_factory=Cable)
-    formation: Formation = field(default_factory=Formation)
-    planner: Planner = field(default_factory=Planner)
-    controller: Controller = field(default_factory=Controller)
-    disturbance: Disturbance = field(default_factory=Disturbance)
-    obstacles: tuple[Obstacle, ...] = ()
-    events: tuple[Event, ...] = ()
+    sim: SimConfig = field(default_factory=SimConfig)
+    water: WaterConfig = field(default_factory=WaterConfig)
+    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
+    payload: PayloadConfig = field(default_factory=PayloadConfig)
+    cable: CableConfig = field(default_factory=CableConfig)
+    formation: FormationConfig = field(default_factory=FormationConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    obstacles: tuple[ObstacleConfig, ...] = ()
+    events: tuple[EventConfig, ...] = ()
     source: str = field(default="", compare=False, metadata={"internal": True})
 
     @property
@@ -1051,8 +1051,8 @@ def reference_markdown() -> str:
             continue
         cls = typing.get_type_hints(Scenario)[f.name]
         table(cls, f"[{f.name}]")
-    table(Obstacle, "[[obstacles]] (one table per obstacle)")
-    table(Event, "[[events]] (one table per event, in time order)")
+    table(ObstacleConfig, "[[obstacles]] (one table per obstacle)")
+    table(EventConfig, "[[events]] (one table per event, in time order)")
     return "\n".join(lines)
 
 

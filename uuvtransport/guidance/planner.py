@@ -19,8 +19,7 @@ from typing import Literal
 
 import numpy as np
 
-from uuvtransport.config.schema import Obstacle as ObstacleConfig
-from uuvtransport.config.schema import Scenario
+from uuvtransport.config.schema import ObstacleConfig, Scenario
 from uuvtransport.control.interface import Reference
 from uuvtransport.fleet import DOUBLE_HOOK_HALF_SPACING_M, HULL_RADIUS_M
 from uuvtransport.guidance.formation import EDGES, FormationGeometry, FormationScaler

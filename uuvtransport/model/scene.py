@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from uuvtransport.config.schema import Obstacle, Scenario
+from uuvtransport.config.schema import ObstacleConfig, Scenario
 from uuvtransport.model import names
 from uuvtransport.paths import resource_path
 from uuvtransport.reference.geometry import superquadric_mesh  # the one Γ = 1 mesh: scene, plots, replay
@@ -84,7 +84,7 @@ def yaw_pitch_quat(heading: float, pitch: float) -> np.ndarray:
     return out
 
 
-def _add_obstacle(spec: mujoco.MjSpec, o: Obstacle) -> None:
+def _add_obstacle(spec: mujoco.MjSpec, o: ObstacleConfig) -> None:
     moving = o.motion != "static"
     body = spec.worldbody.add_body(name=names.obstacle_body(o.name), pos=list(o.center_m), mocap=moving)
     common = dict(name=names.obstacle_geom(o.name), contype=1, conaffinity=2, rgba=[0.45, 0.5, 0.55, 1.0])

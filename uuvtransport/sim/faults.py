@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uuvtransport.config.schema import Event, Scenario
+from uuvtransport.config.schema import EventConfig, Scenario
 from uuvtransport.fleet import N_VEHICLES
 
 __all__ = ["Schedule", "ScheduleState", "describe"]
@@ -65,7 +65,7 @@ class Schedule:
     """
 
     def __init__(self, sc: Scenario, seed: int) -> None:
-        self.events: tuple[Event, ...] = sc.events
+        self.events: tuple[EventConfig, ...] = sc.events
         self.base_current = np.asarray(sc.water.current_m_s, dtype=float)
         self.base_length = float(sc.cable.length_m)
         self.amplitude = float(sc.disturbance.amplitude_n)
@@ -126,7 +126,7 @@ class Schedule:
         w = 0.5 - 0.5 * math.cos(math.pi * min(max(s, 0.0), 1.0))
         return (1 - w) * self._knots[k] + w * self._knots[k + 1]
 
-    def fired(self, t: float) -> list[Event]:
+    def fired(self, t: float) -> list[EventConfig]:
         """Events whose time has come since the last call (each returned once, in order)."""
         out = []
         while self._fired < len(self.events) and self.events[self._fired].time_s <= t + _EPS:
@@ -147,7 +147,7 @@ def _linear(t: float, t0: float, ramp: float) -> float:
     return 1.0 if ramp <= 0 else min(1.0, (t - t0) / ramp)
 
 
-def describe(e: Event) -> str:
+def describe(e: EventConfig) -> str:
     """One line for the events topic."""
     who = f" on cable/vehicle {e.vehicle}" if e.vehicle else ""
     rate = e.value / e.ramp_s if e.ramp_s > 0 else float("inf")
