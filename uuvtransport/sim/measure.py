@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import mujoco
 import numpy as np
 
 from uuvtransport.control.interface import (
     Measurement,
 )
+from uuvtransport.kernels import bind
 from uuvtransport.kernels.measure import Kinematics, vehicle_kinematics
 from uuvtransport.model.scene import Scene
 
@@ -21,6 +24,7 @@ class Measurer:
         self._node_vel = np.zeros(6)  # mj_objectVelocity's (angular, linear) at the payload node, world frame
         self._bodies = np.ascontiguousarray(scene.vehicle_bodies, dtype=np.int64)
         self._dofs = np.ascontiguousarray(scene.vehicle_dof, dtype=np.int64)
+        self._entry: Any = None
 
     def __call__(self, data: mujoco.MjData) -> Measurement:
         s = self.s
@@ -42,5 +46,8 @@ class Measurer:
         """Hand velocities (k, 3) m/s, θ, φ (k,) rad and η (k, 3) of the vehicles (`vehicle_kinematics`)."""
         k = len(self._bodies)
         out = Kinematics(np.empty((k, 3)), np.empty(k), np.empty(k), np.empty((k, 3)))
-        vehicle_kinematics(data.xmat, data.qvel, self._bodies, self._dofs, self.L, out)
+        args = (data.xmat, data.qvel, self._bodies, self._dofs, self.L, out)
+        if self._entry is None:  # bound once to these argument types: no per-call typing
+            self._entry = bind(vehicle_kinematics, *args)
+        self._entry(*args)
         return out

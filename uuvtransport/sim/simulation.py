@@ -285,12 +285,12 @@ class Simulation:
         self._peak = np.zeros(N_VEHICLES)
         self._badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
         # the warnings after which MuJoCo has reset the state (or it holds NaN): the run has diverged
-        self._fatal_warnings = np.array(
-            [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
-                              mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADCTRL)]
+        self._fatal_warnings = tuple(
+            int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+                             mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADCTRL)
         )  # fmt: skip
         self._warn_n = data.warning.number
-        self._warn_seen = self._warn_n.copy()
+        self._fatal_seen = int(self._warn_n[list(self._fatal_warnings)].sum())
         self._goal = np.asarray(sc.planner.goal_m, dtype=float)
         self._goal_xyz = self._goal.tolist()
         self._trace = TraceBuffer(EDGES)
@@ -384,11 +384,9 @@ class Simulation:
         # A bad acceleration, position, velocity or control makes MuJoCo reset the state silently;
         # NaN or runaway speeds mean the same.
         vmax = float(np.abs(data.qvel).max())
-        warn_n = self._warn_n  # a view of MuJoCo's warning counters: any change is looked at closely
-        nwarn = 0
-        if (warn_n != self._warn_seen).any():
-            nwarn = int((warn_n - self._warn_seen)[self._fatal_warnings].sum())
-            self._warn_seen[:] = warn_n
+        w, (i0, i1, i2, i3) = self._warn_n, self._fatal_warnings  # a view of MuJoCo's warning counters
+        fatal = int(w[i0]) + int(w[i1]) + int(w[i2]) + int(w[i3])
+        nwarn, self._fatal_seen = fatal - self._fatal_seen, fatal
         if nwarn or not math.isfinite(vmax) or vmax > _RUNAWAY_SPEED:
             return self._end(
                 tick,
