@@ -1,17 +1,18 @@
 """Speed of the closed loop with logging against bare mj_step on the same scene.
 
-    python benchmarks/bench_loop.py [SCENARIO] [--duration S] [--controller KIND] [--repeat N]
+    python benchmarks/bench_loop.py [SCENARIO] [--duration S] [--controller KIND] [--repeat N] [--cpu]
 
 Prints steps per second of bare `mj_step` (stepping the scene's exported physics with zero
 controls, `nstep` = the loop's substeps, so the comparison isolates what the loop adds) and of
 `uuvtransport.sim.loop.run` writing run.mcap, for the same simulated time, and the ratio.
-Run on demand; never inside the test suite.
+`--cpu` times both by this process's CPU time instead of the wall clock (a busy machine moves the
+wall clock, not the CPU time; the loop's is its whole `run` less that of a one-tick run, i.e. less
+the scene build and the log's opening and closing). Run on demand; never inside the test suite.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import tempfile
 import time
 
@@ -24,22 +25,29 @@ from uuvtransport.sim.build import initial_state
 from uuvtransport.sim.loop import run
 
 
-def bare(sc, duration: float) -> float:
+def bare(sc, duration: float, clock=time.perf_counter) -> float:
     scene = build_scene(sc, initial_state(sc, np.random.default_rng(sc.seed)))
     m = scene.model
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, m.key("start").id)
     n = int(round(duration / (m.opt.timestep * sc.substeps)))
-    t0 = time.perf_counter()
+    t0 = clock()
     for _ in range(n):
         mujoco.mj_step(m, d, nstep=sc.substeps)
-    return time.perf_counter() - t0
+    return clock() - t0
 
 
-def loop(sc, duration: float) -> tuple[float, dict]:
+def loop(sc, duration: float, cpu: bool = False) -> tuple[float, dict]:
     with tempfile.TemporaryDirectory() as tmp:
+        if not cpu:
+            r = run(sc, tmp, duration=duration, progress=False)
+            return r.summary["wall_time_s"], r.summary
+        c0 = time.process_time()
+        run(sc, tmp, duration=1.0 / sc.sim.control_rate_hz, progress=False)
+        c1 = time.process_time()
         r = run(sc, tmp, duration=duration, progress=False)
-    return r.summary["wall_time_s"], r.summary
+        c2 = time.process_time()
+    return (c2 - c1) - (c1 - c0), r.summary
 
 
 def main() -> None:
@@ -48,20 +56,23 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--controller", default=None)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--cpu", action="store_true", help="time by CPU time, not the wall clock")
     args = ap.parse_args()
-    sc = load_scenario(args.scenario)
-    if args.controller:
-        sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, kind=args.controller))
+    kind = {"controller.kind": args.controller} if args.controller else None
+    sc = load_scenario(args.scenario, overrides=kind)
+    clock = time.process_time if args.cpu else time.perf_counter
+    run(sc, None, duration=1.0, progress=False)  # kernels loaded, files cached
     # the loop must not stop early at the goal or a collision for a fair comparison
-    b = min(bare(sc, args.duration) for _ in range(args.repeat))
-    results = [loop(sc, args.duration) for _ in range(args.repeat)]
+    b = min(bare(sc, args.duration, clock) for _ in range(args.repeat))
+    results = [loop(sc, args.duration, args.cpu) for _ in range(args.repeat)]
     w, summary = min(results, key=lambda x: x[0])
     steps = summary["steps"]
     sim_t = summary["sim_time_s"]
     bsteps = int(round(args.duration / sc.sim.timestep_s))
     print(
         f"scenario {sc.name}, controller {sc.controller.kind}, dt {sc.sim.timestep_s} s, "
-        f"control {sc.sim.control_rate_hz} Hz, log {sc.sim.log_rate_hz} Hz, {sim_t:.1f} s simulated"
+        f"control {sc.sim.control_rate_hz} Hz, log {sc.sim.log_rate_hz} Hz, {sim_t:.1f} s simulated, "
+        f"{'CPU time' if args.cpu else 'wall clock'}"
     )
     print(f"bare mj_step : {bsteps / b:10.0f} steps/s  ({args.duration / b:6.0f}x real time)")
     print(
