@@ -128,7 +128,7 @@ def test_a_file_size_limit_leaves_a_summary_and_names_the_file(tmp_path):
     )
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert p.returncode == 1, p.stderr
-    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip() and "compiling kernels" not in ln]
     assert len(lines) == 1 and ".run.mcap." in lines[0] and "could not be written" in lines[0], p.stderr
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert "no log" in s["reason"]
@@ -181,3 +181,19 @@ def test_sighup_ends_the_run_like_sigterm(tmp_path):
     assert p.returncode == 129
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "interrupted" and "SIGHUP" in s["reason"]
+
+
+def test_a_video_that_cannot_start_never_costs_the_run(tmp_path, monkeypatch, cli):
+    import uuvtransport.viz.render as render
+
+    def no_egl(*a, **k):
+        raise RuntimeError("eglInitialize failed\nmore detail")
+
+    monkeypatch.setattr(render, "VideoWriter", no_egl)
+    r = cli("run", "single_lift", "--duration", "1", "--video", "--out", tmp_path / "o")
+    assert r.code == 0, r.err
+    lines = [ln for ln in r.err.splitlines() if ln.strip() and "compiling kernels" not in ln]
+    assert len(lines) == 1 and "run.mp4" in lines[0] and "eglInitialize failed" in lines[0], r.err
+    assert read_run(tmp_path / "o" / "run.mcap").t.size > 0
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["status"] == "timeout"
+    assert not (tmp_path / "o" / "run.mp4").exists()
