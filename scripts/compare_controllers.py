@@ -14,10 +14,8 @@ the block between `<!-- compare:start -->` and `<!-- compare:end -->` in FILE (w
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import re
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -38,18 +36,30 @@ COLUMNS = [
 ]
 
 
-def _one(job: tuple[str, str, str, int | None]) -> dict[str, Any]:
-    name, kind, out, seed = job
-    from uuvtransport.config.schema import load_scenario
-    from uuvtransport.sim.loop import run
+def _tag(name: str, kind: str, seed: int | None) -> str:
+    return f"{name}__{kind}" + ("" if seed is None else f"__seed{seed}")
 
-    sc = load_scenario(name)
-    sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, kind=kind))
-    tag = f"{name}__{kind}" + ("" if seed is None else f"__seed{seed}")
-    r = run(sc, Path(out) / tag, seed=seed, progress=False)
-    s = dict(r.summary)
-    s["time_to_goal_s"] = s["sim_time_s"] if s["status"] == "reached_goal" else None
-    return s
+
+def _rows(jobs: list[tuple[str, str, int | None]], out: Path, workers: int) -> list[dict[str, Any]]:
+    """Every (scenario, controller kind, seed) run on the sweep engine's pool; rows in the jobs' order."""
+    from uuvtransport.config.schema import load_scenario
+    from uuvtransport.sweep.engine import run_items
+
+    items = []
+    for name, kind, seed in jobs:
+        ov: dict[str, Any] = {"controller.kind": kind} | ({} if seed is None else {"seed": seed})
+        items.append((load_scenario(name, overrides=ov), _tag(name, kind, seed)))
+    by_tag = {}
+    for rec in run_items(items, out_root=out, workers=workers):
+        if rec.error or rec.summary is None:
+            raise SystemExit(f"{rec.tag}: the run failed: {rec.error}")
+        by_tag[rec.tag] = rec.summary
+    rows = []
+    for name, kind, seed in jobs:
+        s = dict(by_tag[_tag(name, kind, seed)])
+        s["time_to_goal_s"] = s["sim_time_s"] if s["status"] == "reached_goal" else None
+        rows.append(s)
+    return rows
 
 
 def _cell(value: Any, fmt: str) -> str:
@@ -85,9 +95,8 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     seeds: list[int | None] = list(args.seeds) if args.seeds else [None]
-    jobs = [(n, k, str(out), sd) for n in args.scenarios for k in args.kinds for sd in seeds]
-    with ProcessPoolExecutor(args.jobs) as ex:
-        rows = list(ex.map(_one, jobs))
+    jobs = [(n, k, sd) for n in args.scenarios for k in args.kinds for sd in seeds]
+    rows = _rows(jobs, out, args.jobs)
     (out / "table.json").write_text(json.dumps(rows, indent=1, default=float) + "\n")
     md = table_markdown(rows)
     (out / "table.md").write_text(md + "\n")

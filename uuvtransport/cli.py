@@ -211,6 +211,18 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from uuvtransport.sweep.runner import run_sweep
+
+    if args.workers is not None and args.workers < 1:
+        raise ScenarioError("--workers", "", f"expected a number of processes ≥ 1, got {args.workers}")
+    res = run_sweep(args.sweep, args.out, workers=args.workers, ray=args.ray, mcap=args.keep_mcap)
+    counts = ", ".join(f"{k} {n}" for k, n in sorted(res.statuses.items()))
+    print(f"{len(res.rows)} runs ({res.ran} run now, {res.skipped} found done): {counts}")
+    print(f"wrote {res.parquet}" + (f" and {res.figure}" if res.figure else ""))
+    return 0
+
+
 def _log_path(value: str) -> str:
     """An existing run log (checked before any output is made)."""
     if not Path(value).is_file():
@@ -294,6 +306,19 @@ def _main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=_cmd_plot)
 
     sub.add_parser("regression", help="the cable-tension regression suite (see uuvtransport regression -h)")
+
+    p = sub.add_parser(
+        "sweep", help="many runs from a sweep file (grid, Monte Carlo) into DIR/results.parquet"
+    )
+    p.add_argument("sweep", help="the sweep file (TOML; see uuvtransport.sweep.spec)")
+    p.add_argument("--out", required=True, help="the sweep's folder; the same folder again resumes")
+    p.add_argument("--workers", type=int, default=None, help="processes or Ray CPUs (default: every core)")
+    p.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                   help="run on Ray: a local cluster, or join the one at ADDRESS")  # fmt: skip
+    p.add_argument(
+        "--mcap", dest="keep_mcap", action="store_true", help="also keep each run's log in DIR/runs/RUN_ID/"
+    )
+    p.set_defaults(func=_cmd_sweep)
 
     p = sub.add_parser("plan", help="draw the planned path among the obstacles (PNG)")
     p.add_argument("scenario")

@@ -35,7 +35,6 @@ still reported as a failure (edit `[expect]` by hand if the new outcome is inten
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
 import dataclasses
 import datetime
 import json
@@ -367,6 +366,12 @@ def _measure_job(
     return m, time.perf_counter() - t0
 
 
+def _measure_item(
+    args: tuple[str, str, str, Callable[[Scenario], Scenario] | None],
+) -> tuple[dict[str, Any], float]:
+    return _measure_job(*args)
+
+
 def run_case(
     case: str,
     *,
@@ -435,12 +440,13 @@ def run_suite(
                 if not quiet:
                     print(f"  {n}: {done[n][1]:.1f} s", file=sys.stderr)
         else:
-            with concurrent.futures.ProcessPoolExecutor(min(jobs, len(selected))) as pool:
-                futs = {pool.submit(_measure_job, str(d), n, str(out), transform): n for n in selected}
-                for f in concurrent.futures.as_completed(futs):
-                    done[futs[f]] = f.result()
-                    if not quiet:
-                        print(f"  {futs[f]}: {done[futs[f]][1]:.1f} s", file=sys.stderr)
+            from uuvtransport.sweep.engine import imap_unordered  # the one pool (warmed workers)
+
+            args = [(str(d), n, str(out), transform) for n in selected]
+            for i, r in imap_unordered(_measure_item, args, workers=jobs):
+                done[selected[i]] = r
+                if not quiet:
+                    print(f"  {selected[i]}: {r[1]:.1f} s", file=sys.stderr)
     finally:
         if tmp is not None:
             tmp.cleanup()

@@ -76,10 +76,11 @@ def warm() -> None:
     _WARMED = True
 
 
-def _init_worker() -> None:
+def _init_worker(warm_kernels: bool = True) -> None:
     # Ctrl-C is the parent's: it stops handing out items; a worker finishes the item it holds
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    warm()
+    if warm_kernels:
+        warm()
 
 
 def _call(fn: Callable[[T], R], i: int, item: T) -> tuple[int, R]:
@@ -100,6 +101,7 @@ def imap_unordered(
     ray: str | bool | None = None,
     batch_size: int | None = None,
     on_error: Callable[[int, BaseException], R] | None = None,
+    warm: bool = True,
 ) -> Iterator[tuple[int, R]]:
     """Call `fn` on every item in worker processes; yield `(index, result)` as each finishes.
 
@@ -113,6 +115,7 @@ def imap_unordered(
         batch_size: Ray only: items per task (default: about 4 tasks per CPU).
         on_error: called with (index, exception) when `fn` raises or its worker dies; its value is
             yielded for that item. None: the exception propagates (the remaining items are cancelled).
+        warm: warm each worker's kernels before its first item (local pool; Ray workers always warm).
     """
     todo = list(items)
     if not todo:
@@ -132,7 +135,7 @@ def imap_unordered(
             yield i, r
         return
     ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(n, mp_context=ctx, initializer=_init_worker)
+    pool = ProcessPoolExecutor(n, mp_context=ctx, initializer=_init_worker, initargs=(warm,))
     futs: dict[Future[tuple[int, R]], int] = {}
     try:
         futs = {pool.submit(_call, fn, i, item): i for i, item in enumerate(todo)}
@@ -300,7 +303,12 @@ def run_items(
     todo = list(items)
     tags = [tag for _, tag in todo]
     jobs = [
-        (what, tag, None if base is None else str(base), None if out_root is None else str(Path(out_root) / tag))
+        (
+            what,
+            tag,
+            None if base is None else str(base),
+            None if out_root is None else str(Path(out_root) / tag),
+        )
         for what, tag in todo
     ]
     for _, rec in imap_unordered(run_item, jobs, workers=workers, ray=ray, on_error=_failed_record(tags)):

@@ -68,7 +68,10 @@ def summarize(
         groups.setdefault(tuple(json.dumps(r.get(k)) for k in by), []).append(r)
     out = []
     for key, rs in groups.items():
-        col = lambda name: [r.get(name) for r in rs]  # noqa: E731
+
+        def col(name: str, rs: list[Mapping[str, Any]] = rs) -> list[Any]:
+            return [r.get(name) for r in rs]
+
         settle = col("settling_time_s")
         out.append(
             {
@@ -128,14 +131,15 @@ def markdown(groups: Sequence[Mapping[str, Any]], by: Sequence[str]) -> str:
 def _categories(rows: Sequence[Mapping[str, Any]], key: str) -> tuple[list[str], list[str]]:
     """Each row's label on the axis and the labels in order (numbers with many values are binned)."""
     vals = [r.get(key) for r in rows]
-    distinct = list(dict.fromkeys(json.dumps(v) for v in vals))
+    distinct = set(json.dumps(v) for v in vals)
     numeric = all(isinstance(v, int | float) and not isinstance(v, bool) for v in vals)
     if len(distinct) <= _MAX_CATEGORIES or not numeric:
-        labels = [json.dumps(v).strip('"') for v in vals]
-        order = [d.strip('"') for d in distinct]
-        if numeric:
-            order.sort(key=float)
-        return labels, order
+
+        def label(v: Any) -> str:
+            return f"{v:.4g}" if isinstance(v, float) else json.dumps(v).strip('"')
+
+        ordered = sorted(set(vals), key=float) if numeric else list(dict.fromkeys(label(v) for v in vals))
+        return [label(v) for v in vals], [label(v) for v in ordered] if numeric else ordered
     edges = np.linspace(min(vals), max(vals), 9)
     idx = np.clip(np.searchsorted(edges, vals, side="right") - 1, 0, 7)
     names = [f"{edges[i]:.3g}–{edges[i + 1]:.3g}" for i in range(8)]
@@ -203,7 +207,9 @@ def figure_axes(spec: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) -> l
 def main(argv: list[str] | None = None) -> int:
     from uuvtransport.sweep.table import read_rows
 
-    p = argparse.ArgumentParser(prog="python -m uuvtransport.sweep.report", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(
+        prog="python -m uuvtransport.sweep.report", description=__doc__.splitlines()[0]
+    )
     p.add_argument("dir", help="the sweep's folder (with results.parquet)")
     p.add_argument("--md", action="store_true", help="print the Markdown table (the default)")
     p.add_argument("--json", action="store_true", help="print the groups as JSON instead")

@@ -134,7 +134,9 @@ def run_sweep(
         counts: Counter[str] = Counter()
         try:
             with Wal(wal_path) as wal:
-                for rec in run_items(items, base=spec.base_path, out_root=mcap_root, workers=workers, ray=ray):
+                for rec in run_items(
+                    items, base=spec.base_path, out_root=mcap_root, workers=workers, ray=ray
+                ):
                     if rec.status == "interrupted":
                         continue  # not a result: a resumed sweep runs it again
                     done[rec.tag] = wal.append(rec, axes[rec.tag])

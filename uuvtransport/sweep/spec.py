@@ -113,12 +113,17 @@ class SweepSpec:
         }
 
 
+def _at(section: str, key: str) -> str:
+    """Where a key sits in the sweep file, as TOML writes it: `grid."controller.k_a"`."""
+    return f'{section}."{key}"' if "." in key or "[" in key else f"{section}.{key}"
+
+
 def _is_number(v: Any) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool)
 
 
 def _grid_values(file: str, key: str, value: Any) -> list[Any]:
-    where = f"grid.{key}"
+    where = _at("grid", key)
     if isinstance(value, list):
         if not value:
             raise ScenarioError(file, where, "expected a non-empty list of values")
@@ -126,7 +131,9 @@ def _grid_values(file: str, key: str, value: Any) -> list[Any]:
     if isinstance(value, dict) and set(value) == {"range"}:
         r = value["range"]
         if not (isinstance(r, list) and 2 <= len(r) <= 3 and all(isinstance(x, int) for x in r)):
-            raise ScenarioError(file, where, "expected range = [start, stop] or [start, stop, step] of integers")
+            raise ScenarioError(
+                file, where, "expected range = [start, stop] or [start, stop, step] of integers"
+            )
         if len(r) == 3 and r[2] == 0:
             raise ScenarioError(file, where, "expected a range step other than 0")
         out = list(range(*r))
@@ -140,7 +147,9 @@ def _grid_values(file: str, key: str, value: Any) -> list[Any]:
             raise ScenarioError(file, where, "expected linspace = [lo, hi, count] (count an integer ≥ 1)")
         return [float(x) for x in np.linspace(float(r[0]), float(r[1]), int(r[2]))]
     raise ScenarioError(
-        file, where, "expected a list of values, { range = [start, stop, step] } or { linspace = [lo, hi, n] }"
+        file,
+        where,
+        "expected a list of values, { range = [start, stop, step] } or { linspace = [lo, hi, n] }",
     )
 
 
@@ -163,7 +172,7 @@ def _random_tables(file: str, table: Any) -> tuple[int, int, dict[str, dict[str,
         if not isinstance(sub, dict):
             raise ScenarioError(file, f"random.{kind}", "expected a table of dotted keys")
         for key, v in sub.items():
-            where = f"random.{kind}.{key}"
+            where = _at(f"random.{kind}", key)
             if kind == "choice":
                 if not isinstance(v, list) or not v:
                     raise ScenarioError(file, where, "expected a non-empty list of values")
@@ -179,7 +188,9 @@ def _random_tables(file: str, table: Any) -> tuple[int, int, dict[str, dict[str,
                     raise ScenarioError(file, where, f"expected lo ≤ hi; got {v}")
         kinds[kind] = dict(sub)
     if not any(kinds.values()):
-        raise ScenarioError(file, "random", "expected at least one key in random.uniform, .integers or .choice")
+        raise ScenarioError(
+            file, "random", "expected at least one key in random.uniform, .integers or .choice"
+        )
     return n, seed, {k: v for k, v in kinds.items() if v}
 
 
@@ -253,12 +264,12 @@ def parse_sweep(data: Mapping[str, Any], file: str | Path = "<sweep>", *, valida
     n, seed, random = (0, 0, {}) if "random" not in data else _random_tables(f, data["random"])
 
     # where each key is set, for errors: a key is set in one place only
-    where: dict[str, str] = {k: f"overrides.{k}" for k in overrides}
+    where: dict[str, str] = {k: _at("overrides", k) for k in overrides}
     for section, keys in [("grid", grid), *((f"random.{kind}", t) for kind, t in random.items())]:
         for k in keys:
             if k in where:
-                raise ScenarioError(f, f"{section}.{k}", f"expected each key once (also set in {where[k]})")
-            where[k] = f"{section}.{k}"
+                raise ScenarioError(f, _at(section, k), f"expected each key once (also set in {where[k]})")
+            where[k] = _at(section, k)
     if SAMPLE_COLUMN in where and random:
         raise ScenarioError(f, where[SAMPLE_COLUMN], f"'{SAMPLE_COLUMN}' names the random sample's column")
 
@@ -267,7 +278,7 @@ def parse_sweep(data: Mapping[str, Any], file: str | Path = "<sweep>", *, valida
         load_scenario(base_path, overrides=overrides)
     except ScenarioError as exc:
         if exc.key and exc.key in overrides:
-            raise ScenarioError(f, f"overrides.{exc.key}", exc.expected) from None
+            raise ScenarioError(f, _at("overrides", exc.key), exc.expected) from None
         if not exc.key and "no such scenario" in exc.expected:
             raise ScenarioError(f, "base", f"{exc.expected}; got {base!r}") from None
         raise
@@ -296,7 +307,9 @@ def parse_sweep(data: Mapping[str, Any], file: str | Path = "<sweep>", *, valida
                 load_scenario(base_path, overrides=r.overrides)
             except ScenarioError as exc:
                 key = where.get(exc.key, exc.key or "base")
-                raise ScenarioError(f, key, f"{exc.expected} (in the run with {_axes_text(r.axes)})") from None
+                raise ScenarioError(
+                    f, key, f"{exc.expected} (in the run with {_axes_text(r.axes)})"
+                ) from None
     return SweepSpec(
         file=f,
         base=base,
@@ -325,7 +338,9 @@ def load_sweep(path: str | Path, *, validate: bool = True) -> SweepSpec:
     except FileNotFoundError:
         raise ScenarioError(path, "", "no such sweep file") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(path, "", f"cannot read the file as UTF-8 text ({exc.__class__.__name__})") from None
+        raise ScenarioError(
+            path, "", f"cannot read the file as UTF-8 text ({exc.__class__.__name__})"
+        ) from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(path, "", f"expected valid TOML ({exc})") from None
     return parse_sweep(data, p, validate=validate)
