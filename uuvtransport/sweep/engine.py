@@ -186,7 +186,7 @@ def _imap_ray(
         size = batch_size or max(1, math.ceil(len(todo) / (_BATCHES_PER_CPU * max(1, cpus))))
         indexed = list(enumerate(todo))
         batches = [indexed[k : k + size] for k in range(0, len(indexed), size)]
-        task = ray_mod.remote(num_cpus=1, max_retries=0)(_ray_batch)
+        task: Any = ray_mod.remote(num_cpus=1, max_retries=0)(_ray_batch)
         refs = {task.remote(fn, b): b for b in batches}
         pending = list(refs)
         while pending:

@@ -4,8 +4,9 @@
 
 Per group (default: every grid axis but `seed`, and `choice` axes): the runs, their statuses, the
 success rate (status reached_goal), the recovery rate, and the distributions (median, 90th
-percentile) of the settling time, the RMS edge error, the slowest recovery after an event and
-the peak cable tension.
+percentile) of the formation time (first within tolerance), the settling time, the slowest
+recovery after an event, the RMS edge error, the share of time out of tolerance and the peak cable
+tension.
 
 A run has *recovered* when its status is an expected one (`--expect`, default: reached_goal and
 timeout, the endings that are not failures) and its formation came back: every event's
@@ -80,6 +81,8 @@ def summarize(
                 "statuses": dict(Counter(r["status"] for r in rs).most_common()),
                 "success_rate": sum(r["status"] == "reached_goal" for r in rs) / len(rs),
                 "recovery_rate": sum(recovered(r, expect) for r in rs) / len(rs),
+                "formation_median_s": _q(col("formation_time_s"), 50),
+                "formation_p90_s": _q(col("formation_time_s"), 90),
                 "settled": sum(s is not None for s in settle),
                 "settling_median_s": _q(settle, 50),
                 "settling_p90_s": _q(settle, 90),
@@ -106,6 +109,8 @@ def markdown(groups: Sequence[Mapping[str, Any]], by: Sequence[str]) -> str:
         ("statuses", "statuses", None),
         ("success_rate", "reached goal", "{:.0%}"),
         ("recovery_rate", "recovered", "{:.0%}"),
+        ("formation_median_s", "formed median (s)", "{:.1f}"),
+        ("formation_p90_s", "formed p90 (s)", "{:.1f}"),
         ("settled", "settled", "{}"),
         ("settling_median_s", "settling median (s)", "{:.1f}"),
         ("settling_p90_s", "settling p90 (s)", "{:.1f}"),
@@ -130,25 +135,34 @@ def markdown(groups: Sequence[Mapping[str, Any]], by: Sequence[str]) -> str:
 
 def _categories(rows: Sequence[Mapping[str, Any]], key: str) -> tuple[list[str], list[str]]:
     """Each row's label on the axis and the labels in order (numbers with many values are binned)."""
-    vals = [r.get(key) for r in rows]
-    distinct = set(json.dumps(v) for v in vals)
+    vals: list[Any] = [r.get(key) for r in rows]
+    distinct = {json.dumps(v) for v in vals}
     numeric = all(isinstance(v, int | float) and not isinstance(v, bool) for v in vals)
     if len(distinct) <= _MAX_CATEGORIES or not numeric:
 
         def label(v: Any) -> str:
             return f"{v:.4g}" if isinstance(v, float) else json.dumps(v).strip('"')
 
-        ordered = sorted(set(vals), key=float) if numeric else list(dict.fromkeys(label(v) for v in vals))
-        return [label(v) for v in vals], [label(v) for v in ordered] if numeric else ordered
+        if numeric:
+            order = [label(v) for v in sorted(set(vals))]
+        else:
+            order = list(dict.fromkeys(label(v) for v in vals))
+        return [label(v) for v in vals], order
     edges = np.linspace(min(vals), max(vals), 9)
     idx = np.clip(np.searchsorted(edges, vals, side="right") - 1, 0, 7)
     names = [f"{edges[i]:.3g}–{edges[i + 1]:.3g}" for i in range(8)]
     return [names[i] for i in idx], names
 
 
-def figure(rows: Sequence[Mapping[str, Any]], axes: Sequence[str], path: str | Path) -> Path:
-    """DIR/summary.png: per axis (a row of panels), per value: success rate, settling time, RMS
-    edge error and peak tension (box plots of the runs' values)."""
+def figure(
+    rows: Sequence[Mapping[str, Any]],
+    axes: Sequence[str],
+    path: str | Path,
+    expect: Sequence[str] = DEFAULT_EXPECT,
+) -> Path:
+    """DIR/summary.png: per axis (a row of panels), per value: the success rate (reached goal) and
+    the recovery rate (`recovered`), and box plots of the settling time, the RMS edge error and the
+    peak tension over the runs."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -167,14 +181,19 @@ def figure(rows: Sequence[Mapping[str, Any]], axes: Sequence[str], path: str | P
         else:
             labels, order = _categories(rows, key)
         ax = grid[a][0]
-        rates = []
+        rates, recov = [], []
         for c in order:
             sel = [r for r, lab in zip(rows, labels, strict=True) if lab == c]
             rates.append(sum(r["status"] == "reached_goal" for r in sel) / max(1, len(sel)))
-        ax.bar(range(len(order)), rates, color="tab:green")
-        ax.set_ylim(0, 1)
+            recov.append(sum(recovered(r, expect) for r in sel) / max(1, len(sel)))
+        x = np.arange(len(order))
+        ax.bar(x - 0.2, rates, width=0.4, color="tab:green", label="reached goal")
+        ax.bar(x + 0.2, recov, width=0.4, color="tab:blue", label="recovered")
+        ax.set_ylim(0, 1.05)
         ax.set_ylabel(key)
-        ax.set_title("success rate (reached goal)")
+        ax.set_title("success and recovery rate")
+        if a == 0:
+            ax.legend(fontsize=7, loc="lower right")
         for m, (name, title) in enumerate(metrics, start=1):
             ax = grid[a][m]
             data = []
@@ -230,7 +249,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         print(markdown(groups, by))
     if args.figure:
-        figure(rows, figure_axes(spec, rows), args.figure)
+        figure(rows, figure_axes(spec, rows), args.figure, args.expect)
     return 0
 
 

@@ -31,7 +31,6 @@ from tqdm import tqdm
 
 from uuvtransport.errors import OutputError
 from uuvtransport.sweep.engine import run_items
-from uuvtransport.sweep.report import figure, figure_axes
 from uuvtransport.sweep.spec import SweepSpec, load_sweep
 from uuvtransport.sweep.table import RETRY_STATUSES, Wal, read_wal, row_of, write_parquet
 
@@ -150,6 +149,8 @@ def run_sweep(
             write_parquet(parquet, rows)
         fig = None
         if make_figure and rows:
+            from uuvtransport.sweep.report import figure, figure_axes  # matplotlib only when drawing
+
             fig = figure(rows, figure_axes(spec.to_dict(), rows), out / "summary.png")
     finally:
         lock.close()
