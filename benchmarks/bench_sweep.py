@@ -29,6 +29,8 @@ from pathlib import Path
 from uuvtransport.sweep import parse_sweep, run_sweep
 from uuvtransport.sweep.engine import warm
 
+TIMING = ("wall_s", "wall_time_s", "realtime_factor")  # columns that depend on the machine, not the run
+
 
 def _spec(n: int, duration: float):
     return parse_sweep(
@@ -59,6 +61,9 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=32, help="runs per sweep (default 32)")
     ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds per run (default 60)")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument(
+        "--repeat", type=int, default=3, help="rounds of serial, pool, Ray; the best of each kept"
+    )
     ap.add_argument("--no-ray", action="store_true")
     args = ap.parse_args()
     spec = _spec(args.n, args.duration)
@@ -68,27 +73,51 @@ def main() -> None:
 
     t0 = time.perf_counter()
     warm()
-    print(f"warm-up in this process (import, numba cache, a 0.1 s run): {time.perf_counter() - t0:.2f} s")
+    warm_s = time.perf_counter() - t0
+    print(f"warm-up in this process (numba's cache, a 0.1 s run): {warm_s:.2f} s")
 
-    serial, rows = _sweep(spec, 1)
-    runs = [r["wall_s"] for r in rows]
+    try:
+        import ray
+    except ImportError:
+        ray = None
+        print("ray: not installed (pip install 'uuvtransport[ray]'); the Ray figures are left out")
+    use_ray = ray is not None and not args.no_ray
+
+    # rounds of serial, pooled and Ray sweeps, each one's best kept: the neighbours' load comes and goes
+    times: dict[str, list[float]] = {"serial": [], "pool": [], "ray": []}
+    figures: dict[str, list[dict]] = {}
+    for k in range(args.repeat):
+        for name, workers, backend in (
+            ("serial", 1, None),
+            ("pool", args.workers, None),
+            ("ray", args.workers, "local"),
+        ):
+            if name == "ray" and not use_ray:
+                continue
+            w, rows = _sweep(spec, workers, backend)
+            times[name].append(w)
+            figures[name] = [{c: v for c, v in r.items() if c not in TIMING} for r in rows]
+            if name == "serial":
+                runs = [r["wall_s"] for r in rows]
+            if name == "pool":
+                busy = sum(r["wall_s"] for r in rows) / (args.workers * w)  # the workers' share spent running
+        print(
+            f"round {k + 1}: "
+            + ", ".join(f"{n} {t[-1]:.2f} s" for n, t in times.items() if t)
+            + f"  [{_load()}]"
+        )
+    assert all(f == figures["serial"] for f in figures.values()), "the backends' figures differ"
+    serial, pooled = min(times["serial"]), min(times["pool"])
     print(
-        f"serial:         {serial:7.2f} s  ({serial / args.n:.3f} s/run; "
-        f"median run {statistics.median(runs):.3f} s)"
-        f"  [{_load()}]"
+        f"serial:    best {serial:6.2f} s  ({serial / args.n:.3f} s/run; "
+        f"the median run {statistics.median(runs):.3f} s)"
     )
-    pooled, prow = _sweep(spec, args.workers)
     print(
-        f"{args.workers} workers:      {pooled:7.2f} s  speed-up {serial / pooled:.2f}x "
-        f"(start-up and warm-up of the workers included)  [{_load()}]"
+        f"{args.workers} workers: best {pooled:6.2f} s  speed-up {serial / pooled:.2f}x "
+        f"(the workers' start-up included); {(serial + warm_s) / pooled:.2f}x against a cold serial sweep "
+        f"(its warm-up counted, as `uuvtransport sweep --workers 1` pays it); workers busy {busy:.0%} "
+        "of the last pool's wall time"
     )
-    same = [
-        {k: v for k, v in r.items() if k not in ("wall_s", "wall_time_s", "realtime_factor")} for r in rows
-    ]
-    same_p = [
-        {k: v for k, v in r.items() if k not in ("wall_s", "wall_time_s", "realtime_factor")} for r in prow
-    ]
-    assert same == same_p, "the pool's figures differ from the serial ones"
 
     # the cost of a run beyond its own stepping: a sweep of short runs against separate processes
     short = _spec(args.n, 2.0)
@@ -117,30 +146,16 @@ def main() -> None:
         f"overhead {s_wall / args.n - s_run:.3f} s); one `uuvtransport run` process {proc:.3f} s "
         f"(overhead {proc - s_run:.3f} s)  [{_load()}]"
     )
-
-    if args.no_ray:
+    if not use_ray:
         return
-    try:
-        import ray
-    except ImportError:
-        print("ray: not installed (pip install 'uuvtransport[ray]')")
-        return
-    ray_wall, rrows = _sweep(spec, args.workers, ray="local")
     t0 = time.perf_counter()
     ray.init(num_cpus=args.workers, include_dashboard=False, log_to_driver=False, configure_logging=False)
     init = time.perf_counter() - t0
-    try:
-        ray_warm, _ = _sweep(spec, args.workers, ray="local")  # joins the cluster started above
-    finally:
-        ray.shutdown()
-    same_r = [
-        {k: v for k, v in r.items() if k not in ("wall_s", "wall_time_s", "realtime_factor")} for r in rrows
-    ]
-    assert same == same_r, "Ray's figures differ from the pool's"
+    ray.shutdown()
+    best = min(times["ray"])
     print(
-        f"ray ({args.workers} CPUs):   {ray_wall:7.2f} s  ({ray_wall / pooled - 1:+.0%} against the pool; "
-        f"ray.init {init:.2f} s; on a started cluster {ray_warm:.2f} s, {ray_warm / pooled - 1:+.0%})"
-        f"  [{_load()}]"
+        f"ray ({args.workers} CPUs): best {best:6.2f} s  ({best / pooled - 1:+.0%} against the pool; "
+        f"ray.init alone {init:.2f} s of it)"
     )
 
 
