@@ -20,7 +20,9 @@ from __future__ import annotations
 import fcntl
 import json
 import os
+import signal
 import sys
+import threading
 import time
 from collections import Counter
 from dataclasses import dataclass, field
@@ -113,6 +115,11 @@ def run_sweep(
     except (FileExistsError, NotADirectoryError):
         raise OutputError(f"{out}: expected a folder for the sweep's results") from None
     lock = _lock(out)
+    restore = []
+    if threading.current_thread() is threading.main_thread():
+        # SIGTERM and SIGHUP stop a sweep as Ctrl-C does: the runs done so far reach results.parquet
+        for sig in (signal.SIGTERM, signal.SIGHUP):
+            restore.append((sig, signal.signal(sig, signal.default_int_handler)))
     try:
         _write_json(out / "sweep.json", spec.to_dict())
         wal_path = out / "runs.jsonl"
@@ -154,6 +161,8 @@ def run_sweep(
             fig = figure(rows, figure_axes(spec.to_dict(), rows), out / "summary.png")
     finally:
         lock.close()
+        for sig, old in restore:
+            signal.signal(sig, old)
     return SweepResult(
         spec=spec,
         out_dir=out,
