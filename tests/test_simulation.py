@@ -271,3 +271,19 @@ class EnvMixinTest(unittest.TestCase):
         suite.run(result)
         assert result.testsRun > 0
         assert not result.failures and not result.errors, (result.failures, result.errors)
+
+
+def test_the_progress_bar_ends_where_the_run_ends():
+    import io
+
+    from uuvtransport.sim.observers import ProgressBar
+
+    # a goal reached long before the duration: the bar must read 100 % at the run's real end
+    sc = load_scenario("single_lift", overrides={"duration_s": 400.0, "planner.goal_m": [1.0, 1.0, -0.5]})
+    buf = io.StringIO()
+    bar = ProgressBar(force=True, file=buf)
+    res = Simulation(sc, observers=[bar]).run(seed=1)
+    assert res.summary.status == "reached_goal" and res.summary.sim_time_s < 100
+    last = buf.getvalue().replace("\r", "\n").strip().splitlines()[-1]
+    assert "100%" in last, last
+    assert f"{int(res.summary.sim_time_s)}/{int(res.summary.sim_time_s)}" in last, last

@@ -207,8 +207,9 @@ class McapRecorder:
 class ProgressBar:
     """A tqdm bar on stderr in simulated seconds (only on a terminal); it ends where the run ends."""
 
-    def __init__(self, desc: str = "", force: bool = False) -> None:
+    def __init__(self, desc: str = "", force: bool = False, file: Any = None) -> None:
         self.desc = desc
+        self.file = file
         self.enabled = force or sys.stderr.isatty()
         self.bar: Any = None
 
@@ -221,7 +222,8 @@ class ProgressBar:
             total=round(sim.scenario.duration_s),
             unit="sim s",
             desc=self.desc or sim.scenario.name,
-            leave=False,
+            file=self.file,
+            leave=True,  # it ends at the run's real end (the goal may come before the duration)
         )
         self._shown = 0
 
