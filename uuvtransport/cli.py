@@ -150,26 +150,16 @@ def _fmt(x: float | None, unit: str) -> str:
 
 
 def _preflight(sc: Scenario) -> None:
-    """What `run` does before its first step, without stepping: the initial state, the compiled
-    scene at its start keyframe, the controller and the guidance (the planner's start and goal checks).
+    """What `run` does before its first step, without stepping: the parts from the scenario, the
+    compiled scene at its start keyframe and the first tick (measure, plan, control).
 
     Raises:
         PlanningError: the start or the goal lies inside an (inflated) obstacle.
         ValueError: MuJoCo refuses the scene.
     """
-    import mujoco
-    import numpy as np
+    from uuvtransport.sim.simulation import Simulation
 
-    from uuvtransport.guidance.planner import Guidance
-    from uuvtransport.model.scene import build_scene
-    from uuvtransport.sim.build import initial_state, make_controller
-
-    scene = build_scene(sc, initial_state(sc, np.random.default_rng(sc.seed)))
-    data = mujoco.MjData(scene.model)
-    mujoco.mj_resetDataKeyframe(scene.model, data, scene.model.key("start").id)
-    mujoco.mj_forward(scene.model, data)
-    make_controller(sc).reset(sc.seed)
-    Guidance(sc)
+    Simulation(sc).reset(sc.seed)
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
