@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
@@ -17,9 +17,17 @@ from uuvtransport.control.interface import (
     Measurement,
     Reference,
 )
-from uuvtransport.io.log import RunLog
 from uuvtransport.kernels.metrics import sphere_gaps, tick_figures
 from uuvtransport.model.scene import Scene
+
+
+class EventSink(Protocol):
+    """Where the running figures report what happened (the simulation's per-tick events, a log)."""
+
+    def event(self, t: float, text: str, level: str = "info") -> None:
+        """Something at time t, s: one line for a person; level "info", "warning" or "error"."""
+        ...
+
 
 SLACK_TENSION_N = 1e-6  # below this a cable carries no load: it is slack
 
@@ -104,7 +112,7 @@ def update_metrics(
     cmd: Command,
     tension: np.ndarray,
     dt: float,
-    log: RunLog | None,
+    log: EventSink | None,
 ) -> None:
     """Fold one control tick's figures (`kernels.metrics.tick_figures`) into the running ones, and log
     the cables that went slack or taut again."""
@@ -145,7 +153,7 @@ def update_metrics(
 
 
 def check_breaks(
-    m: LiveMetrics, sc: Scenario, t: float, peak: np.ndarray, broken: np.ndarray, log: RunLog | None
+    m: LiveMetrics, sc: Scenario, t: float, peak: np.ndarray, broken: np.ndarray, log: EventSink | None
 ) -> bool:
     """Tension peaks of the last tick: the maximum, overloads, breaks on overload; True if a cable broke."""
     pmax = float(peak.max())
@@ -175,7 +183,7 @@ def update_contacts(
     model: mujoco.MjModel,
     data: mujoco.MjData,
     scene: Scene,
-    log: RunLog | None,
+    log: EventSink | None,
     check_clearance: bool,
 ) -> None:
     contact = False

@@ -329,11 +329,13 @@ class Simulation:
             raise RuntimeError("call reset() before step()")
         if tick.done:
             raise RuntimeError(f"the run has ended ({tick.status}); call reset() to start another")
+        assert self.data is not None
+        data = self.data
         t0 = time.perf_counter()
         _WARNINGS.sink = self._events
         try:
             if self._stop:
-                new = self._end(tick, "interrupted", f"{self._stop[0]} at t = {self.data.time:.3f} s")
+                new = self._end(tick, "interrupted", f"{self._stop[0]} at t = {data.time:.3f} s")
             else:
                 new = self._advance_and_observe(tick, tau_bar)
             self._tick = new
@@ -341,11 +343,13 @@ class Simulation:
                 ob.on_tick(self, new)
         except KeyboardInterrupt:
             # Ctrl-C without a handler (or raised by an observer): the run ends, its log stays whole
-            new = self._tick = self._end(self._tick, "interrupted", f"SIGINT at t = {self.data.time:.3f} s")
+            new = self._tick = self._end(
+                self._tick or tick, "interrupted", f"SIGINT at t = {data.time:.3f} s"
+            )
         except BaseException as exc:
             self._wall += time.perf_counter() - t0
             self._tick = self._end(
-                self._tick, "error", f"{exc.__class__.__name__}: {exc} at t = {self.data.time:.3f} s"
+                self._tick or tick, "error", f"{exc.__class__.__name__}: {exc} at t = {data.time:.3f} s"
             )
             self._close()
             raise
@@ -537,7 +541,7 @@ class Simulation:
             self.reset(seed)
         tick = self._tick
         assert tick is not None
-        restore: list[tuple[int, Any]] = []
+        restore: list[tuple[signal.Signals, Any]] = []
         if handle_signals and threading.current_thread() is threading.main_thread():
             for sig in _STOP_SIGNALS:
                 restore.append((sig, signal.signal(sig, self._on_signal)))
@@ -562,6 +566,7 @@ class Simulation:
         if tick is None:
             raise RuntimeError("call reset() first")
         if not tick.done:
+            assert self.data is not None
             self._tick = self._end(tick, "interrupted", f"{reason} at t = {self.data.time:.3f} s")
             for ob in self.observers:
                 ob.on_tick(self, self._tick)

@@ -140,6 +140,18 @@ class TraceBuffer:
         "scale": (),
     }
 
+    # the columns (rows 0..n-1 written), set in __init__ from _SHAPES
+    t: np.ndarray
+    hand_pos: np.ndarray
+    payload_pos: np.ndarray
+    payload_vel: np.ndarray
+    tension: np.ndarray
+    peak_tension: np.ndarray
+    tau_bar: np.ndarray
+    waypoint: np.ndarray
+    scale: np.ndarray
+    d: np.ndarray
+
     def __init__(self, edges: np.ndarray, capacity: int = 1024) -> None:
         self.edges = np.array(edges, dtype=np.int64)
         self.n = 0
