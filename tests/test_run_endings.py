@@ -135,17 +135,13 @@ def test_a_file_size_limit_leaves_a_summary_and_names_the_file(tmp_path):
     assert not (tmp_path / "o" / "run.mcap").exists() and not list((tmp_path / "o").glob("*.partial"))
 
 
-def _far(tmp_path: Path) -> Path:
+def _start_far_run(tmp_path: Path, settle_s: float) -> tuple[subprocess.Popen, Path]:
+    """A `uuvtransport run` process that cannot end by itself (a goal 2 km away), once it is logging."""
     far = tmp_path / "far.toml"
     far.write_text("duration_s = 3600.0\n[planner]\nstart_m = [0.0, 0.0, 0.0]\ngoal_m = [2000.0, 0.0, 0.0]\n")
-    return far
-
-
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_a_second_sigint_while_closing_still_leaves_a_whole_log(tmp_path, seed):
     out = tmp_path / "out"
     p = subprocess.Popen(
-        [sys.executable, "-m", "uuvtransport.cli", "run", str(_far(tmp_path)), "--out", str(out)],
+        [sys.executable, "-m", "uuvtransport.cli", "run", str(far), "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -153,7 +149,13 @@ def test_a_second_sigint_while_closing_still_leaves_a_whole_log(tmp_path, seed):
     deadline = time.time() + 120
     while not list(out.glob(".run.mcap.*.partial")) and time.time() < deadline:
         time.sleep(0.05)
-    time.sleep(0.5)
+    time.sleep(settle_s)
+    return p, out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_second_sigint_while_closing_still_leaves_a_whole_log(tmp_path, seed):
+    p, out = _start_far_run(tmp_path, settle_s=0.5)
     p.send_signal(signal.SIGINT)
     time.sleep(np.random.default_rng(seed).uniform(0.002, 0.010))  # during the closing
     p.send_signal(signal.SIGINT)
@@ -165,17 +167,7 @@ def test_a_second_sigint_while_closing_still_leaves_a_whole_log(tmp_path, seed):
 
 
 def test_sighup_ends_the_run_like_sigterm(tmp_path):
-    out = tmp_path / "out"
-    p = subprocess.Popen(
-        [sys.executable, "-m", "uuvtransport.cli", "run", str(_far(tmp_path)), "--out", str(out)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    deadline = time.time() + 120
-    while not list(out.glob(".run.mcap.*.partial")) and time.time() < deadline:
-        time.sleep(0.05)
-    time.sleep(0.3)
+    p, out = _start_far_run(tmp_path, settle_s=0.3)
     p.send_signal(signal.SIGHUP)
     p.communicate(timeout=120)
     assert p.returncode == 129
