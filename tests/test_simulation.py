@@ -287,3 +287,14 @@ def test_the_progress_bar_ends_where_the_run_ends():
     last = buf.getvalue().replace("\r", "\n").strip().splitlines()[-1]
     assert "100%" in last, last
     assert f"{int(res.summary.sim_time_s)}/{int(res.summary.sim_time_s)}" in last, last
+
+
+def test_a_reset_mid_run_closes_the_run_under_way(short_sc):
+    c = _Counter()
+    sim = Simulation(short_sc, observers=[c])
+    sim.reset(seed=1)
+    sim.step()
+    sim.reset(seed=2)
+    assert c.closes == 1 and c.result.summary.status == "interrupted"
+    assert "reset before the end" in c.result.summary.reason
+    assert c.resets == 2 and not sim.done

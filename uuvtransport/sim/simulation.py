@@ -246,6 +246,8 @@ class Simulation:
         The same seed gives the same run: initial offsets and headings, disturbances, NN weights.
         """
         sc = self.scenario
+        if self._tick is not None and not self._tick.done:
+            self.stop("reset before the end")  # the run under way closes first (its log stays whole)
         self.seed = sc.seed if seed is None else int(seed)
         rng = np.random.default_rng(self.seed)
         self.initial = init = initial_state(sc, rng)
@@ -283,7 +285,6 @@ class Simulation:
         # the cable sensors are contiguous, so a basic slice is a view that tracks every physics step
         self._sens_view = data.sensordata[sens[0] : sens[-1] + 1] if np.all(np.diff(sens) == 1) else None
         self._peak = np.zeros(N_VEHICLES)
-        self._badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
         # the warnings after which MuJoCo has reset the state (or it holds NaN): the run has diverged
         self._fatal_warnings = tuple(
             int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
