@@ -134,20 +134,17 @@ def test_edge_errors_have_every_edge_and_a_readable_tolerance_band(runs):
 
 def test_tensions_use_the_full_rate_peaks_when_logged(runs):
     record = read_run(runs["adaptive"])
+    assert record.peak_tension is not None  # the log carries them
     fig = make_figure(record, "tensions")
     for i, ax in enumerate(fig.axes):
-        np.testing.assert_array_equal(ax.get_lines()[0].get_ydata(), record.tension[:, i])
-
-    @dataclasses.dataclass(frozen=True)
-    class WithPeak(RunRecord):
-        peak_tension: np.ndarray | None = None
-
-    fields = {f.name: getattr(record, f.name) for f in dataclasses.fields(RunRecord)}
-    peaked = WithPeak(**fields, peak_tension=record.tension * 1.5 + 1.0)
-    fig = make_figure(peaked, "tensions")
-    for i, ax in enumerate(fig.axes):
-        np.testing.assert_array_equal(ax.get_lines()[0].get_ydata(), peaked.peak_tension[:, i])
+        np.testing.assert_array_equal(ax.get_lines()[0].get_ydata(), record.peak_tension[:, i])
     assert "peak per tick" in fig.axes[0].get_title()
+    # an older log without them: the sampled tension, said so
+    sampled = dataclasses.replace(record, peak_tension=None)
+    fig = make_figure(sampled, "tensions")
+    for i, ax in enumerate(fig.axes):
+        np.testing.assert_array_equal(ax.get_lines()[0].get_ydata(), record.tension[:, i])
+    assert "sampled" in fig.axes[0].get_title()
 
 
 def test_trajectory_figures_draw_every_path(runs):

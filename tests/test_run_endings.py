@@ -189,3 +189,16 @@ def test_a_video_that_cannot_start_never_costs_the_run(tmp_path, monkeypatch, cl
     assert read_run(tmp_path / "o" / "run.mcap").t.size > 0
     assert json.loads((tmp_path / "o" / "summary.json").read_text())["status"] == "timeout"
     assert not (tmp_path / "o" / "run.mp4").exists()
+
+
+def test_the_log_carries_the_tension_peaks_the_summary_reports(tmp_path):
+    from uuvtransport.paths import scenario_path
+
+    # a snatch: a peak far above what a 5 Hz sample of the tension sees
+    sc = load_scenario(scenario_path("regression/snatch_single"), overrides={"duration_s": 20.0})
+    r = run(sc, tmp_path, progress=False)
+    rec = read_run(tmp_path / "run.mcap")
+    assert rec.peak_tension is not None and rec.peak_tension.shape == rec.tension.shape
+    assert np.all(rec.peak_tension >= rec.tension - 1e-9)
+    assert float(rec.peak_tension.max()) == pytest.approx(r.summary["max_cable_tension_n"], rel=1e-12)
+    assert float(rec.tension.max()) < 0.8 * r.summary["max_cable_tension_n"]  # what the samples miss

@@ -81,6 +81,9 @@ _SCHEMA: dict[str, list[tuple[str, int, int, str]]] = {
         ("taut", _F.TYPE_BOOL, _F.LABEL_REPEATED, ""),
         ("broken", _F.TYPE_BOOL, _F.LABEL_REPEATED, ""),
         ("rest_length", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),
+        # the largest tension of each cable over every physics step since the previous message, N:
+        # the snatch peaks that a sample at the log rate misses (the summary's maximum is their max)
+        ("peak_tension", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),
     ],
     "Control": [
         ("t", _F.TYPE_DOUBLE, _F.LABEL_OPTIONAL, ""),
@@ -330,8 +333,10 @@ class RunLog:
         taut: np.ndarray,
         broken: np.ndarray,
         rest_length: np.ndarray,
+        peak_tension: np.ndarray | None = None,
     ) -> None:
-        """`/uuvtransport/cables`: tension N, length m, per cable."""
+        """`/uuvtransport/cables`: tension N, length m, per cable; `peak_tension` (4,) N, the largest
+        tension over every physics step since the previous message."""
         m = self._template(("/uuvtransport/cables",), MESSAGES["Cables"])
         m.t = t
         m.tension[:] = tension.tolist()
@@ -339,6 +344,7 @@ class RunLog:
         m.taut[:] = taut.tolist()
         m.broken[:] = broken.tolist()
         m.rest_length[:] = rest_length.tolist()
+        m.peak_tension[:] = [] if peak_tension is None else peak_tension.tolist()
         self._write("/uuvtransport/cables", t, m)
 
     def control(
@@ -511,6 +517,8 @@ class RunRecord:
         pitch, heading, roll: (T, 4) rad. swing_deg: (T,). current: (T, 3) m/s.
         edges: (m, 2). desired, actual, error: (T, m) m. scale: (T,).
         tension, length, rest_length: (T, 4) N, m. taut, broken: (T, 4) bool.
+        peak_tension: (T, 4) N, the largest tension since the previous logged tick (every physics
+        step), or None for a log without it.
         tau_bar, tau_hand: (T, 4, 3). phi_hat: (T, 4, 12) or None. w_hat_norm: (T, 4) or None.
         disturbance_estimate, disturbance_true: (T, 4, 3) or None.
         obstacle_names: k names. obstacle_center, obstacle_velocity: (T, k, 3); obstacle_size,
@@ -544,6 +552,7 @@ class RunRecord:
     rest_length: np.ndarray
     taut: np.ndarray
     broken: np.ndarray
+    peak_tension: np.ndarray | None
     tau_bar: np.ndarray
     tau_hand: np.ndarray
     phi_hat: np.ndarray | None
@@ -674,6 +683,11 @@ def _record(topics: dict[str, list[Any]], meta: dict[str, dict[str, str]], path:
         rest_length=np.array([list(m.rest_length) for m in ca]),
         taut=np.array([list(m.taut) for m in ca], dtype=bool),
         broken=np.array([list(m.broken) for m in ca], dtype=bool),
+        peak_tension=(
+            np.array([list(m.peak_tension) for m in ca])
+            if ca and all(len(m.peak_tension) for m in ca)
+            else None
+        ),
         tau_bar=arr([_xyz(m.tau_bar) for m in co], (4, 3)),
         tau_hand=arr([_xyz(m.tau_hand) for m in co], (4, 3)),
         phi_hat=arr([[list(v.values) for v in m.phi_hat] for m in co], (4, 12)) if has_phi else None,

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import mujoco
+import numpy as np
 
 from uuvtransport import __version__
 from uuvtransport.config.schema import scenario_to_toml
@@ -142,6 +143,7 @@ class McapRecorder:
         self.log = RunLog(self._tmp, run_meta, scenario_to_toml(sc), Recorder.frames(sc))
         self.recorder = Recorder(self.log, sc, sim.scene, sim.measure)
         self.recorder.setup(0.0, sim.obstacle_state(0.0)[0])
+        self._peak = np.zeros_like(tick.tension)  # the largest tension since the last logged tick
         self.log.event(
             0.0, f"run started: scenario {sc.name}, seed {sim.seed}, controller {sim.controller_name}"
         )
@@ -152,6 +154,9 @@ class McapRecorder:
         assert log is not None and rec is not None and sim.data is not None
         for e in tick.events:
             log.event(e.t, e.text, e.level)
+        peak = self._peak
+        np.maximum(peak, tick.peak_tension, out=peak)
+        np.maximum(peak, tick.tension, out=peak)
         if tick.log:
             centers, vels = sim.obstacle_state(tick.t) if sim.scenario.obstacles else (None, None)
             rec.tick(
@@ -166,7 +171,9 @@ class McapRecorder:
                 sim.force,
                 centers,
                 vels,
+                peak,
             )
+            peak[:] = 0.0
 
     def on_close(self, sim: Simulation, result: SimResult) -> None:
         log = self.log

@@ -98,6 +98,7 @@ class Recorder:
         force: np.ndarray,
         centers: np.ndarray | None,
         vels: np.ndarray | None,
+        peak_tension: np.ndarray | None = None,
     ) -> None:
         log, scene = self.log, self.scene
         nb = len(self.tf_bodies)
@@ -150,7 +151,15 @@ class Recorder:
             current=np.asarray(scene.model.opt.wind),
         )
         log.formation(t, edges=ref.edges, desired=ref.d, actual=actual, scale=ref.scale)
-        log.cables(t, tension=tension, length=length, taut=taut, broken=broken, rest_length=rest_length)
+        log.cables(
+            t,
+            tension=tension,
+            length=length,
+            taut=taut,
+            broken=broken,
+            rest_length=rest_length,
+            peak_tension=peak_tension,
+        )
         log.control(
             t,
             tau_bar=cmd.tau_bar,
