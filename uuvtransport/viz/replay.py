@@ -308,7 +308,10 @@ def _log_plots(rec: Any, record: RunRecord) -> None:
     for i in range(names.N_VEHICLES):
         col = VEHICLE_COLORS[i]
         if len(record.tension):
-            _series(rec, f"plots/tension/cable_{i + 1}", t, record.tension[:, i], f"cable {i + 1}", col)
+            # the peak over every physics step since the previous logged tick, where the log has it
+            # (the snatch loads a sample at the log rate misses), else the sample
+            y = record.tension if record.peak_tension is None else record.peak_tension
+            _series(rec, f"plots/tension/cable_{i + 1}", t, y[:, i], f"cable {i + 1}", col)
         for c, a in enumerate(AXES):
             _series(rec, f"plots/tau_bar/{a}/uuv_{i + 1}", t, record.tau_bar[:, i, c], f"UUV {i + 1}", col)
         if record.w_hat_norm is not None:
