@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> dict[str, dict]:
     args = p.parse_args(argv)
     sc = load_scenario("single_lift", overrides={"duration_s": args.duration})
     out = {}
-    for name, ctrl in (("SlotPD", SlotPD()), ("paper", None)):
+    for name, ctrl in (("SlotPD", SlotPD()), ("paper_tuned", None)):
         s = Simulation(sc, controller=ctrl).run(seed=args.seed).summary
         out[name] = s.to_dict()
         print(

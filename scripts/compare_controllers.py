@@ -1,14 +1,15 @@
 """The comparison tables of docs/results.md: every paper scenario under every controller, from real runs.
 
     python scripts/compare_controllers.py [--jobs 2] [--out runs/compare] [--doc docs/results.md]
-    python scripts/compare_controllers.py --kinds paper --seeds 11 12 13 14 --out runs/seeds \
+    python scripts/compare_controllers.py --kinds paper paper_tuned --seeds 11 12 13 14 --out runs/seeds \
         --doc docs/results.md   # spread over seeds
 
-Runs each of the four paper scenarios with `controller.kind` = paper, baseline, paper_no_nn and
-paper_no_adapt (each with its scenario's seed), writes every run's log and summary under --out,
-the table as JSON (--out/table.json) and Markdown (--out/table.md), and, with --doc FILE, replaces
-the block between `<!-- compare:start -->` and `<!-- compare:end -->` in FILE (with --seeds, the
-`<!-- seeds:start -->` ... `<!-- seeds:end -->` block). --readme is the old name of --doc.
+Runs each of the four paper scenarios with `controller.kind` = paper, paper_tuned, baseline,
+paper_tuned_no_nn and paper_tuned_no_adapt (each with its scenario's seed), writes every run's log
+and summary under --out, the table as JSON (--out/table.json) and Markdown (--out/table.md), and,
+with --doc FILE, replaces the block between `<!-- compare:start -->` and `<!-- compare:end -->` in
+FILE (with --seeds, the `<!-- seeds:start -->` ... `<!-- seeds:end -->` block).
+--readme is the old name of --doc.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 SCENARIOS = ["single_lift", "double_lift", "dense_disturbance", "dynamic_obstacles"]
-KINDS = ["paper", "baseline", "paper_no_nn", "paper_no_adapt"]
+KINDS = ["paper", "paper_tuned", "baseline", "paper_tuned_no_nn", "paper_tuned_no_adapt"]
 COLUMNS = [
     ("status", "status", "{}"),
     ("formation_time_s", "formed (s)", "{:.1f}"),

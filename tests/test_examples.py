@@ -24,7 +24,7 @@ def test_every_example_is_tested():
 
 def test_custom_controller_example(capsys):
     out = _load("custom_controller").main(["--duration", "3"])
-    assert out["SlotPD"]["controller"] == "SlotPD" and out["paper"]["controller"] == "paper"
+    assert out["SlotPD"]["controller"] == "SlotPD" and out["paper_tuned"]["controller"] == "paper_tuned"
     assert out["SlotPD"]["status"] == "timeout" and out["SlotPD"]["sim_time_s"] == pytest.approx(3.0)
     assert "SlotPD: timeout" in capsys.readouterr().out
 

@@ -89,7 +89,7 @@ def test_cases_cover_every_event_type_with_both_payloads():
         assert not sc.obstacles, c
         assert 20.0 <= sc.duration_s <= 60.0, c
         assert all(e.time_s >= 15.0 for e in sc.events), f"{c}: an event before the formation has settled"
-        assert sc.controller.kind == "paper", c
+        assert sc.controller.kind == "paper_tuned", c
         assert sc.description, c
     assert {"snatch_single", "snatch_double", "cable_break_single", "cable_break_overload"} <= set(CASES)
 

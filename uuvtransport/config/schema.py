@@ -9,6 +9,7 @@ code (a test checks it).
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 import os
 import re
@@ -34,6 +35,9 @@ __all__ = [
     "FormationConfig",
     "PlannerConfig",
     "ControllerConfig",
+    "CONTROLLER_KINDS",
+    "CONTROLLER_KIND_DEFAULTS",
+    "controller_additions",
     "DisturbanceConfig",
     "ObstacleConfig",
     "EventConfig",
@@ -261,53 +265,189 @@ class PlannerConfig:
     )
 
 
+# The gains and additions each adaptive kind defaults to; a scenario's explicit key overrides its kind's.
+# `paper` is the paper's law and Sec. 5 gains with nothing added (Λ = 10 I on its L-scaled ϕ, S = I);
+# `paper_tuned` is the law retuned for the simulated vehicle, with the σ-modification on eq. 49 and the
+# orientation term on eq. 47 (README, "Controller"), adapting the unscaled ϕ. The ablations and the
+# baseline (which reads none of these) take `paper_tuned`'s.
+CONTROLLER_KIND_DEFAULTS: dict[str, dict[str, Any]] = {
+    "paper": {
+        "k_a": 5.0,
+        "k_v": 1.0,
+        "k_m": 0.5,
+        "k_c": 1.0,
+        "k_o": 0.0,
+        "adapt_gain": 10.0,
+        "adapt_coordinates": "paper",
+        "adapt_leak": 0.0,
+        "adapt_deadzone": 0.0,
+        "nn_gain": 1.0,
+    },
+    "paper_tuned": {
+        "k_a": 22.0,
+        "k_v": 2.0,
+        "k_m": 0.5,
+        "k_c": 0.3,
+        "k_o": 0.7,
+        "adapt_gain": 10.0,
+        "adapt_coordinates": "unscaled",
+        "adapt_leak": 0.3,
+        "adapt_deadzone": 0.0,
+        "nn_gain": 1.0,
+    },
+}
+for _kind in ("paper_tuned_no_nn", "paper_tuned_no_adapt", "baseline"):
+    CONTROLLER_KIND_DEFAULTS[_kind] = CONTROLLER_KIND_DEFAULTS["paper_tuned"]
+CONTROLLER_KINDS = ("paper", "paper_tuned", "baseline", "paper_tuned_no_nn", "paper_tuned_no_adapt")
+# kinds that were renamed: a file naming one gets an error that names the new one
+CONTROLLER_KINDS_RENAMED = {"paper_no_nn": "paper_tuned_no_nn", "paper_no_adapt": "paper_tuned_no_adapt"}
+
+
+class _KindFloat(float):
+    """A gain the controller table took from its kind's defaults (a plain float everywhere else).
+
+    The mark lets `dataclasses.replace(c, kind=...)` give the new kind's defaults for the gains the
+    scenario left out, while the gains it set (plain floats) stay.
+    """
+
+    __slots__ = ()
+
+
+class _KindStr(str):
+    """A choice taken from the kind's defaults (see `_KindFloat`)."""
+
+    __slots__ = ()
+
+
+def controller_additions(c: ControllerConfig) -> list[str]:
+    """What a controller table adds to, or changes in, the paper's law and gains (eq. 46-50, Sec. 5).
+
+    Empty for `kind = "paper"` with its defaults; ["baseline PD"] for the baseline. Each entry names the
+    key and its value against the paper's (`"k_a 22 (paper 5)"`, `"sigma-modification adapt_leak 0.3"`).
+    """
+    if c.kind == "baseline":
+        return ["baseline PD (not the paper's law)"]
+    paper = CONTROLLER_KIND_DEFAULTS["paper"]
+    out: list[str] = []
+    if c.kind.endswith("_no_nn"):
+        out.append("no NN term (eq. 50 off)")
+    if c.kind.endswith("_no_adapt"):
+        out.append("no adaptation (eq. 49 off)")
+    for key in ("k_a", "k_v", "k_m", "k_c", "adapt_gain", "nn_gain"):
+        if getattr(c, key) != paper[key]:
+            out.append(f"{key} {getattr(c, key):g} (paper {paper[key]:g})")
+    if c.adapt_coordinates != paper["adapt_coordinates"]:
+        out.append(f"adapt_coordinates {c.adapt_coordinates} (paper: the L-scaled phi)")
+    if c.adapt_leak > 0.0:
+        out.append(f"sigma-modification adapt_leak {c.adapt_leak:g} on eq. 49")
+    if c.k_o > 0.0:
+        out.append(f"orientation term k_o {c.k_o:g} on eq. 47")
+    if c.adapt_deadzone > 0.0:
+        out.append(f"adaptation dead zone adapt_deadzone {c.adapt_deadzone:g}")
+    return out
+
+
+def _by_kind(key: str) -> str:
+    return ", ".join(f"{k}: {CONTROLLER_KIND_DEFAULTS[k][key]:g}" for k in ("paper", "paper_tuned"))
+
+
 @dataclass(frozen=True)
 class ControllerConfig:
     """Formation controller selection and gains (method.md §3, §4; paper Sec. 5).
 
-    The defaults are tuned for the simulated vehicle (README, "Controller"); the paper's own values
-    are k_a = 5, k_v = 1, k_c = 1, k_o = 0, adapt_leak = 0.
+    `kind = "paper"` is the paper's law with its Sec. 5 gains and nothing added; `paper_tuned` is the
+    law retuned for the simulated vehicle, with a σ-modification on eq. 49 and an orientation term on
+    eq. 47 (README, "Controller"); `paper_tuned_no_nn` and `paper_tuned_no_adapt` are `paper_tuned`
+    without eq. 50 or eq. 49. A gain left out takes its kind's default (the default column: paper, then
+    paper_tuned and the ablations); a key the scenario gives overrides it. The safeguards
+    (`freeze_when_saturated`, `pitch_guard`, `cos_floor`) are the same for every kind; the paper has no
+    actuator limits, so it has none of them.
     """
 
     kind: str = _f(
         "baseline",
         "",
-        "'paper', 'baseline' (PD), 'paper_no_nn', 'paper_no_adapt'.",
-        choices=("paper", "baseline", "paper_no_nn", "paper_no_adapt"),
+        "'paper' (the paper's law and gains), 'paper_tuned', 'baseline' (PD), 'paper_tuned_no_nn', "
+        "'paper_tuned_no_adapt'. The old 'paper_no_nn' and 'paper_no_adapt' are errors naming these.",
+        choices=CONTROLLER_KINDS,
     )
-    k_a: float = _f(22.0, "N·s/m", "k_a of eq. 46 (the paper: 5).", lo=0.0, hi=1e4)
-    k_v: float = _f(2.0, "", "k_v of eq. 47 (the paper: 1).", lo=0.0, hi=1e4)
-    k_m: float = _f(0.5, "", "k_m of eq. 48.", lo=0.0, hi=1e4)
+    k_a: float = _f(None, "N·s/m", f"k_a of eq. 46 ({_by_kind('k_a')}).", lo=0.0, hi=1e4)
+    k_v: float = _f(None, "", f"k_v of eq. 47 ({_by_kind('k_v')}).", lo=0.0, hi=1e4)
+    k_m: float = _f(None, "", f"k_m of eq. 48 ({_by_kind('k_m')}).", lo=0.0, hi=1e4)
     k_c: float = _f(
-        0.3,
+        None,
         "s/m",
-        "k_c of eq. 50 (the paper: 1); it caps the NN's steady output near ‖ψ‖²/k_c (README, Controller).",
+        f"k_c of eq. 50 ({_by_kind('k_c')}); it caps the NN's steady output near ‖ψ‖²/k_c "
+        "(README, Controller).",
         lo=0.0,
         hi=1e4,
     )
     k_o: float = _f(
-        0.7,
+        None,
         "1/s",
-        "Orientation keeping, a trivial-motion addition to eq. 47 (the paper: 0); README, Controller.",
+        f"Orientation keeping, a trivial-motion addition to eq. 47 ({_by_kind('k_o')}); README, Controller.",
         lo=0.0,
         hi=100.0,
     )
-    adapt_gain: float = _f(10.0, "", "Λ = this × I (eq. 49).", lo=0.0, hi=1e6)
+    adapt_gain: float = _f(
+        None, "", f"Λ = this × I (eq. 49) in `adapt_coordinates` ({_by_kind('adapt_gain')}).", lo=0.0, hi=1e6
+    )
+    adapt_coordinates: str = _f(
+        None,
+        "",
+        "The ϕ that Λ acts on: 'paper' (the paper's L-scaled ϕ = (m, I1/L², I2/L², D̄11, D̄12/L, ...), "
+        "method.md §1) or 'unscaled' (ϕ in SI units: Λ 16× the paper's on six entries, 4× on four). "
+        "paper: paper, paper_tuned: unscaled.",
+        choices=("paper", "unscaled"),
+    )
     adapt_leak: float = _f(
-        0.3, "1/s", "σ-modification -σ ϕ̂ added to eq. 49 (the paper: 0).", lo=0.0, hi=100.0
+        None, "1/s", f"σ-modification -σ ϕ̂ added to eq. 49 ({_by_kind('adapt_leak')}).", lo=0.0, hi=100.0
     )
     adapt_deadzone: float = _f(
-        0.0,
+        None,
         "m/s",
-        "ϕ̂ is held (eq. 49 and its σ term off) while the vehicle's |ṽ| is below this (the paper: 0).",
+        "ϕ̂ is held (eq. 49 and its σ term off) while the vehicle's |ṽ| is below this "
+        f"({_by_kind('adapt_deadzone')}).",
         lo=0.0,
         hi=10.0,
     )
     nn_gain: float = _f(
-        1.0, "", "S⁻¹ = this × I, the NN learning rate (eq. 50).", lo=0.0, lo_open=True, hi=1e6
+        None,
+        "",
+        f"S⁻¹ = this × I, the NN learning rate (eq. 50) ({_by_kind('nn_gain')}).",
+        lo=0.0,
+        lo_open=True,
+        hi=1e6,
+    )
+    freeze_when_saturated: bool = _f(
+        True, "", "Safeguard: a vehicle whose command was clipped or pitch-guarded does not adapt that tick."
+    )
+    pitch_guard: bool = _f(
+        True,
+        "",
+        "Safeguard: past vehicle.max_pitch_deg the pitch torque pitches the vehicle back at least as "
+        "hard as a restoring PD (method.md §3).",
+    )
+    cos_floor: float | None = _f(
+        None,
+        "",
+        "Safeguard: floor on |cos θ| inside J (eq. 5); default cos(vehicle.max_pitch_deg).",
+        lo=0.0,
+        lo_open=True,
+        hi=1.0,
     )
     baseline_kp: float = _f(8.0, "N/m", "Baseline PD proportional gain.", lo=0.0, hi=1e4)
     baseline_kd: float = _f(12.0, "N·s/m", "Baseline PD derivative gain.", lo=0.0, hi=1e4)
+
+    def __post_init__(self) -> None:
+        # a gain left out takes its kind's default (a kind not in the table fails in the loader's check)
+        # (also one it took from another kind: `dataclasses.replace(c, kind=...)` passes those on)
+        defaults = CONTROLLER_KIND_DEFAULTS.get(self.kind, CONTROLLER_KIND_DEFAULTS["paper_tuned"])
+        for key, value in defaults.items():
+            if getattr(self, key) is None or isinstance(getattr(self, key), _KindFloat | _KindStr):
+                object.__setattr__(
+                    self, key, _KindStr(value) if isinstance(value, str) else _KindFloat(value)
+                )
 
 
 @dataclass(frozen=True)
@@ -557,6 +697,12 @@ def _convert(tp: Any, value: Any, file: str, key: str) -> Any:
 
 def _check_range(f: dataclasses.Field, value: Any, file: str, key: str) -> None:
     m = f.metadata
+    if m.get("choices") and value in CONTROLLER_KINDS_RENAMED and f.name == "kind":
+        raise ScenarioError(
+            file,
+            key,
+            f"{value!r} was renamed {CONTROLLER_KINDS_RENAMED[value]!r} (the tuned law without one part)",
+        )
     if m.get("choices") and value not in m["choices"]:
         raise ScenarioError(file, key, f"expected one of {', '.join(m['choices'])}; got {_short(value)}")
     if isinstance(value, tuple):  # a vector or a list of them: the range holds for every component
@@ -1017,7 +1163,7 @@ def reference_markdown() -> str:
             [
                 f"## {title}",
                 "",
-                (cls.__doc__ or "").strip(),
+                inspect.cleandoc(cls.__doc__ or ""),
                 "",
                 "| key | default | unit | range | meaning |",
                 "|---|---|---|---|---|",
@@ -1035,14 +1181,15 @@ def reference_markdown() -> str:
                 lo = "" if m.get("lo") is None else f"{'>' if m.get('lo_open') else '≥'} {m['lo']}"
                 hi = "" if m.get("hi") is None else f"≤ {m['hi']}"
                 rng = ", ".join(x for x in (lo, hi) if x)
-                if isinstance(default, tuple) or default is None:  # a vector: every component
+                scalar = cls is ControllerConfig  # its None defaults are scalars (by kind, or cos_floor)
+                if isinstance(default, tuple) or (default is None and not scalar):  # a vector
                     rng = f"each {rng}"
             # a bare | in a cell (choices, |ṡ|, "N | m") would split it
             unit, rng, doc = (str(x).replace("|", "\\|") for x in (m["unit"], rng, m["doc"]))
-            lines.append(
-                f"| `{f.name}` | `{_toml_value(default) if default is not None else '(see meaning)'}` "
-                f"| {unit} | {rng} | {doc} |"
-            )
+            shown = f"`{_toml_value(default)}`" if default is not None else "`(see meaning)`"
+            if cls is ControllerConfig and f.name in CONTROLLER_KIND_DEFAULTS["paper"]:
+                shown = "by kind"
+            lines.append(f"| `{f.name}` | {shown} | {unit} | {rng} | {doc} |")
         lines.append("")
 
     table(Scenario, "Top level")

@@ -25,6 +25,8 @@ from uuvtransport.kernels import bind
 from uuvtransport.kernels.law import LawBuffers, LawGains, LawInput, LawMemory, tick_kernel
 
 __all__ = [
+    "PHI_COORDINATES",
+    "phi_gain_diagonal",
     "PaperGains",
     "LawOutput",
     "AdaptiveNNLaw",
@@ -36,6 +38,25 @@ __all__ = [
 _NO_SHAPE = np.zeros((0, 3))
 
 
+PHI_COORDINATES = ("paper", "unscaled")
+# ϕ_j enters the regressor through L^-e_j (J's rows 2 and 3 carry 1/L), method.md §1
+_PHI_L_EXPONENTS = np.array([0.0, 2.0, 2.0, 0.0, 1.0, 1.0, 1.0, 2.0, 2.0, 1.0, 2.0, 2.0])
+
+
+def phi_gain_diagonal(lam: float, L: float, coordinates: str) -> np.ndarray:
+    """Λ's diagonal (12,) on ϕ = (m, I1, I2, D̄11, ..., D̄33) for eq. 49 run in `coordinates` (method.md §3).
+
+    'paper': Λ = lam·I on the paper's ϕ' = (m, I1/L², I2/L², D̄11, D̄12/L, D̄13/L, D̄21/L, D̄22/L², D̄23/L²,
+    D̄31/L, D̄32/L², D̄33/L²), i.e. lam·L^(2 e_j) on ϕ (lam/16 and lam/4 for L = 0.5 m). 'unscaled':
+    Λ = lam·I on ϕ itself. `reference.control.phi_gain_diagonal` writes the same.
+    """
+    if coordinates == "unscaled":
+        return np.full(12, float(lam))
+    if coordinates == "paper":
+        return float(lam) * float(L) ** (2.0 * _PHI_L_EXPONENTS)
+    raise ValueError(f"expected coordinates in {PHI_COORDINATES}, got {coordinates!r}")
+
+
 @dataclass(frozen=True)
 class PaperGains:
     """The gains of Theorem 1 (eq. 46-50), defaults from the paper's Sec. 5.
@@ -45,12 +66,14 @@ class PaperGains:
         k_v: distance-error gain k_v, 1/s per m² of z (eq. 47).
         k_m: waypoint gain k_m, 1/s (eq. 48).
         k_c: NN weight leakage k_c, s/m (eq. 50).
-        lam: Λ = lam·I, the parameter adaptation gain (eq. 49).
+        lam: Λ = lam·I, the parameter adaptation gain (eq. 49), in `coordinates`.
         s: S = s·I, the NN weight metric (eq. 50).
         phi_hat0: initial value of every entry of ϕ̂.
         w_hat0: initial value of every entry of Ŵ.
         k_o: orientation gain, 1/s: a trivial-motion addition to eq. 47, 0 in the paper
             (`reference.control.reference_velocity`).
+        coordinates: the ϕ that Λ = lam·I acts on: 'paper' (the paper's L-scaled ϕ', its eq. 9) or
+            'unscaled' (ϕ in SI units, as `reference.control.design_phi`); see `phi_gain_diagonal`.
     """
 
     k_a: float = 5.0
@@ -62,6 +85,7 @@ class PaperGains:
     phi_hat0: float = 0.0
     w_hat0: float = 0.0
     k_o: float = 0.0
+    coordinates: str = "paper"
 
 
 @dataclass(slots=True)
@@ -105,7 +129,7 @@ class AdaptiveNNLaw:
         v_f = R⁺(p)(-k_v z + dv) + 1_n ⊗ (v_v + k_m e_v)     (eq. 47, 48)
         ṽ   = v - v_f                                          (eq. 39)
         τ_i = -k_a ṽ_i + Y_i ϕ̂_i - (Rᵀz)_i - Ŵ_iᵀ ψ(V_iᵀ χ_i)   (eq. 46)
-        ϕ̂̇_i = -Λ Y_iᵀ ṽ_i                                     (eq. 49)
+        ϕ̂̇_i = -Λ Y_iᵀ ṽ_i                                     (eq. 49, Λ diagonal: `phi_gain_diagonal`)
         Ŵ̇_i = S⁻¹ (ψ_i ṽ_iᵀ - k_c |ṽ_i| Ŵ_i)                   (eq. 50)
 
     with Y_i = Y(p_i, ṗ_i, v_f,i, v̇_f,i) (eq. 9) and τ̄_i = A_iᵀ τ_i. The rows of τ,
@@ -226,7 +250,7 @@ class AdaptiveNNLaw:
             k_m=float(gains.k_m),
             k_o=float(gains.k_o),
             k_c=float(gains.k_c),
-            lam=float(gains.lam),
+            lam=phi_gain_diagonal(gains.lam, self.L, gains.coordinates),
             s=float(gains.s),
             phi_leak=self.phi_leak,
             phi_deadzone=self.phi_deadzone,

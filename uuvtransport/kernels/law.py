@@ -29,7 +29,7 @@ class LawGains(NamedTuple):
     k_m: float  # eq. 48, 1/s
     k_o: float  # orientation gain, 1/s (0: the paper's law)
     k_c: float  # eq. 50 leakage, s/m
-    lam: float  # Λ = lam·I (eq. 49)
+    lam: np.ndarray  # (12,) Λ's diagonal on ϕ (eq. 49; `reference.control.phi_gain_diagonal`)
     s: float  # S = s·I (eq. 50)
     phi_leak: float  # σ-modification of eq. 49, 1/s
     phi_deadzone: float  # |ṽ_i| below which ϕ̂_i is held, m/s
@@ -406,16 +406,16 @@ def _law_kernel(g: LawGains, inp: LawInput, mem: LawMemory, out: LawBuffers) -> 
         if adapt:
             hold = dz > 0.0 and not (vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2] > dz * dz)
             if not hold:
-                # ϕ̂̇ = -Λ Yᵀṽ with ṽᵀY = (u ⊙ a, u ⊗ b), minus the σ term
+                # ϕ̂̇ = -Λ Yᵀṽ (Λ diagonal) with ṽᵀY = (u ⊙ a, u ⊗ b), minus the σ term
                 for r_ in range(3):
-                    pd = -lam * (u[r_] * a[r_])
+                    pd = -lam[r_] * (u[r_] * a[r_])
                     if phi_leak != 0.0:
                         pd -= phi_leak * phi_hat[i, r_]
                     phi_hat[i, r_] += pd * step
                 for r_ in range(3):
                     for c in range(3):
                         q = 3 + 3 * r_ + c
-                        pd = -lam * (u[r_] * b[c])
+                        pd = -lam[q] * (u[r_] * b[c])
                         if phi_leak != 0.0:
                             pd -= phi_leak * phi_hat[i, q]
                         phi_hat[i, q] += pd * step

@@ -18,6 +18,8 @@ from uuvtransport.reference.geometry import rigidity_matrix
 
 __all__ = [
     "design_phi",
+    "PHI_L_EXPONENTS",
+    "phi_gain_diagonal",
     "frame",
     "hand_matrix",
     "hand_jacobians",
@@ -47,6 +49,26 @@ def design_phi(design: Any) -> np.ndarray:
     """
     d = np.asarray(design.damping, dtype=float).reshape(9)
     return np.concatenate([[design.mass_kg, design.inertia_pitch_kgm2, design.inertia_yaw_kgm2], d])
+
+
+# ϕ_j enters Y through L^-PHI_L_EXPONENTS[j] (J's rows 2 and 3 carry 1/L): the paper's parameter vector
+# (m, I1/L², I2/L², D̄11, D̄12/L, D̄13/L, D̄21/L, D̄22/L², ...) is ϕ_j / L^PHI_L_EXPONENTS[j] (method.md §1)
+PHI_L_EXPONENTS = np.array([0, 2, 2, 0, 1, 1, 1, 2, 2, 1, 2, 2])
+
+
+def phi_gain_diagonal(lam: float, L: float, coordinates: str) -> np.ndarray:
+    """The diagonal (12,) of the Λ that eq. 49 applies to this module's ϕ (method.md §1, §3).
+
+    'unscaled': Λ = lam·I on ϕ = (m, I1, I2, D̄11, ...). 'paper': Λ = lam·I on the paper's L-scaled
+    ϕ' = P ϕ, P = diag(L^-e) with e = `PHI_L_EXPONENTS`, whose regressor is Y' = Y P⁻¹; adapting ϕ' by
+    ϕ̂̇' = -lam Y'ᵀṽ is adapting ϕ by ϕ̂̇ = -lam P⁻² Yᵀṽ, a diagonal gain lam·L^(2e) (for L = 0.5:
+    lam/16 on I1, I2, D̄22, D̄23, D̄32, D̄33 and lam/4 on D̄12, D̄13, D̄21, D̄31).
+    """
+    if coordinates == "unscaled":
+        return np.full(12, float(lam))
+    if coordinates == "paper":
+        return float(lam) * float(L) ** (2.0 * PHI_L_EXPONENTS)
+    raise ValueError(f"expected coordinates 'paper' or 'unscaled', got {coordinates!r}")
 
 
 def frame(theta: np.ndarray, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -293,15 +315,16 @@ def nn_weight_rate(psi: np.ndarray, v_tilde: np.ndarray, W: np.ndarray, k_c: flo
 def lyapunov(
     z: np.ndarray, v_tilde: np.ndarray, M: np.ndarray, phi_tilde: np.ndarray, w_tilde: np.ndarray, gains: Any
 ) -> float:
-    """W_total of eq. 43: ¼ zᵀz + ½ ṽᵀ M ṽ + ½ ϕ̃ᵀ Λ⁻¹ ϕ̃ + ½ tr(W̃ᵀ S W̃), Λ = gains.lam·I, S = gains.s·I.
+    """W_total of eq. 43: ¼ zᵀz + ½ ṽᵀ M ṽ + ½ ϕ̃ᵀ Λ⁻¹ ϕ̃ + ½ tr(W̃ᵀ S W̃), S = gains.s·I.
 
     Args:
         z: (m,) m²; v_tilde: (k, 3) m/s; M: (k, 3, 3) kg; phi_tilde: (k, 12) ϕ - ϕ̂; w_tilde: (k, L, 3).
+        gains: `lam` (Λ's diagonal (12,), or a scalar for lam·I) and `s`.
     """
     return float(
         0.25 * z @ z
         + 0.5 * np.einsum("ki,kij,kj->", v_tilde, M, v_tilde)
-        + 0.5 * np.sum(phi_tilde**2) / gains.lam
+        + 0.5 * float(np.sum(phi_tilde**2 / np.asarray(gains.lam)))
         + 0.5 * gains.s * np.sum(w_tilde**2)
     )
 
@@ -360,7 +383,9 @@ def law_tick(g: Any, inp: Any, mem: Any) -> dict[str, Any]:
         frozen = (g.freeze_when_saturated and saturated[i]) or not inp.enabled[i]
         step = 0.0 if frozen else inp.dt
         if g.adapt and not (g.phi_deadzone > 0.0 and np.linalg.norm(vt) <= g.phi_deadzone):
-            phi_hat[i] += step * (-g.lam * (Y[i].T @ vt) - g.phi_leak * mem.phi_hat[i])  # eq. 49
+            phi_hat[i] += step * (
+                -g.lam * (Y[i].T @ vt) - g.phi_leak * mem.phi_hat[i]
+            )  # eq. 49, Λ = diag(g.lam)
         if g.use_nn:
             w_hat[i] += step * nn_weight_rate(psi, vt, mem.w_hat[i], g.k_c, g.s)  # eq. 50
     return {

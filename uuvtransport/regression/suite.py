@@ -627,7 +627,7 @@ def soak_scenario(duration_s: float = 3600.0) -> Scenario:
             "seed": 5,
             "duration_s": duration_s,
             "payload": {"variant": "single"},
-            "controller": {"kind": "paper"},
+            "controller": {"kind": "paper_tuned"},
             "disturbance": {"amplitude_n": 1.0, "period_s": 2.0},
             # far enough that the payload (0.45 m/s) never gets there
             "planner": {"goal_m": [0.7 * 0.45 * duration_s + 100.0, 0.7 * 0.45 * duration_s + 100.0, 0.0]},

@@ -49,17 +49,28 @@ def make_controller(sc: Scenario) -> Controller:
     from uuvtransport.control.adaptive_nn import AdaptiveNNController, PaperGains
 
     c = sc.controller
-    # Λ = adapt_gain · I (eq. 49); S⁻¹ = nn_gain · I (eq. 50), so S = I / nn_gain
+    # Λ = adapt_gain · I on the ϕ of adapt_coordinates (eq. 49); S⁻¹ = nn_gain · I (eq. 50): S = I / nn_gain
     gains = PaperGains(
-        k_a=c.k_a, k_v=c.k_v, k_m=c.k_m, k_c=c.k_c, lam=c.adapt_gain, s=1.0 / c.nn_gain, k_o=c.k_o
+        k_a=c.k_a,
+        k_v=c.k_v,
+        k_m=c.k_m,
+        k_c=c.k_c,
+        lam=c.adapt_gain,
+        s=1.0 / c.nn_gain,
+        k_o=c.k_o,
+        coordinates=c.adapt_coordinates,
     )
     return AdaptiveNNController(
         design,
         gains,
-        use_nn=kind != "paper_no_nn",
-        adapt=kind != "paper_no_adapt",
+        use_nn=kind != "paper_tuned_no_nn",
+        adapt=kind != "paper_tuned_no_adapt",
         phi_leak=c.adapt_leak,
         phi_deadzone_mps=c.adapt_deadzone,
+        freeze_when_saturated=c.freeze_when_saturated,
+        # no guard: |θ| never exceeds an infinite threshold
+        pitch_margin_rad=0.0 if c.pitch_guard else -math.inf,
+        cos_floor=c.cos_floor,
     )
 
 

@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 
 from uuvtransport.analysis import formation_time, reconfiguring, recovery_times, settling, tension_metrics
-from uuvtransport.config.schema import Scenario
+from uuvtransport.config.schema import Scenario, controller_additions
 from uuvtransport.control.interface import (
     N_VEHICLES,
     Command,
@@ -249,4 +249,5 @@ def summary_dict(
         "reconfiguration_time_s": float(reconfig.sum() * (times[1] - times[0])) if times.size > 1 else 0.0,
         "cables": cables,
         "events": events,
+        "controller_additions": controller_additions(sc.controller),
     }

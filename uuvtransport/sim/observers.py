@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 
 from uuvtransport import __version__
-from uuvtransport.config.schema import scenario_to_toml
+from uuvtransport.config.schema import controller_additions, scenario_to_toml
 from uuvtransport.errors import OutputError, WriteFailed
 from uuvtransport.io.log import RunLog
 from uuvtransport.sim.recorder import Recorder
@@ -136,6 +136,10 @@ class McapRecorder:
             "scenario": sc.name,
             "scenario_file": sc.source,
             "controller": sim.controller_name,
+            # what the scenario's controller adds to the paper's law (none for a controller passed in)
+            "controller_additions": json.dumps(
+                controller_additions(sc.controller) if sim.controller_name == sc.controller.kind else []
+            ),
             "duration_s": sc.duration_s,
         }
         assert sim.scene is not None

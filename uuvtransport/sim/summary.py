@@ -53,6 +53,9 @@ class Summary:
     reconfiguration_time_s: float
     cables: list[dict[str, Any]]
     events: list[dict[str, Any]]
+    # what the controller adds to or changes in the paper's law and gains (`schema.controller_additions`);
+    # [] for `kind = "paper"`; last, with a default, so that summaries written before it still load
+    controller_additions: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         """The summary.json dict (key order as the fields)."""
