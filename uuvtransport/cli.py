@@ -61,13 +61,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
     s = result.summary
     if args.video and observers[0].error:
         print(f"uuvtransport: warning: {observers[0].error}", file=sys.stderr)
+    adds = s.get("controller_additions") or []
     rows = [
         ("status", s["status"]),
         ("reason", s["reason"]),
         ("sim time", f"{s['sim_time_s']:.1f} s"),
         ("wall time", f"{s['wall_time_s']:.2f} s ({s['realtime_factor']:.0f}× real time)"),
-        ("settling time", _fmt(s["settling_time_s"], "s")),
-        ("max |e| after settling", _fmt(s["max_abs_edge_error_after_settling_m"], "m")),
+        ("controller", s["controller"] + (f" + {len(adds)} additions (summary.json)" if adds else "")),
+        # summary.json's names: the first pair over the whole run, the second outside planned
+        # reconfigurations (while the formation's scale changes and 5 s after)
+        ("settling_time_s", _fmt(s["settling_time_s"], "s")),
+        ("max_abs_edge_error_after_settling_m", _fmt(s["max_abs_edge_error_after_settling_m"], "m")),
+        (
+            "settling_time_outside_reconfig_s",
+            _fmt(s["settling_time_outside_reconfig_s"], "s") + " (outside planned reconfigurations)",
+        ),
+        (
+            "max_abs_edge_error_outside_reconfig_m",
+            _fmt(s["max_abs_edge_error_outside_reconfig_m"], "m") + " (outside planned reconfigurations)",
+        ),
         ("rms edge error", _fmt(s["rms_edge_error_m"], "m")),
         ("goal distance", _fmt(s["final_goal_distance_m"], "m")),
         ("min clearance", _fmt(s["min_obstacle_clearance_m"], "m")),

@@ -1,0 +1,150 @@
+"""The paper's law in the paper's coordinates, and whether the tuned law needs its σ term: docs/tuning.md.
+
+    python scripts/measure_paper_law.py [--jobs 2] [--out runs/paper_law] [--doc docs/tuning.md]
+
+Runs the four paper scenarios, each with its own seed and with seeds 11-14, under each of the
+configurations in `CONFIGS` (a controller kind plus dotted overrides), and reports per configuration
+and scenario the spread over the five seeds of: the share of the time out of tolerance after forming
+(outside planned reconfigurations), slack events, RMS edge error, the two settling times of
+summary.json, and how far ϕ̂ settles. The ϕ̂ measure is the one of the earlier note (docs/tuning.md,
+results.md): the standard deviation of each ϕ̂ entry over consecutive 20 s windows; the median over
+the windows after the first 40 s divided by the first window's (the learning transient), then the
+median over the 48 entries (4 vehicles × 12). Small is settled; 1 is no calmer than the transient.
+Writes --out/rows.json and --out/table.md and, with --doc FILE, replaces the block between
+`<!-- paper-law:start -->` and `<!-- paper-law:end -->` in FILE.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SCENARIOS = ["single_lift", "double_lift", "dense_disturbance", "dynamic_obstacles"]
+SEEDS: list[int | None] = [None, 11, 12, 13, 14]  # None: the scenario's own
+CONFIGS: dict[str, dict[str, Any]] = {
+    # the paper's law and gains, Λ = 10 I on its L-scaled ϕ, nothing added
+    "paper": {"controller.kind": "paper"},
+    # the shipped tuned law (unscaled ϕ, σ = 0.3/s, k_o = 0.7/s)
+    "paper_tuned": {"controller.kind": "paper_tuned"},
+    # the tuned law in the paper's coordinates, with and without its σ term
+    "paper_tuned, paper coords": {"controller.kind": "paper_tuned", "controller.adapt_coordinates": "paper"},
+    "paper_tuned, paper coords, no σ": {
+        "controller.kind": "paper_tuned",
+        "controller.adapt_coordinates": "paper",
+        "controller.adapt_leak": 0.0,
+    },
+    # the tuned law without σ in its own (unscaled) coordinates, for contrast
+    "paper_tuned, no σ": {"controller.kind": "paper_tuned", "controller.adapt_leak": 0.0},
+}
+
+
+def phi_settling(t: np.ndarray, phi_hat: np.ndarray, width_s: float = 20.0, skip_s: float = 40.0) -> float:
+    """Median over ϕ̂'s entries of (median 20 s-window std after skip_s) / (first window's std).
+
+    Args:
+        t: (T,) s; phi_hat: (T, k, 12).
+    """
+    x = phi_hat.reshape(phi_hat.shape[0], -1)
+    starts = np.arange(t[0], t[-1] - width_s + 1e-9, width_s)
+    std = np.array([x[(t >= a) & (t < a + width_s)].std(axis=0) for a in starts])  # (W, 48)
+    late = starts >= t[0] + skip_s
+    return float(np.median(np.median(std[late], axis=0) / np.maximum(std[0], 1e-12)))
+
+
+def _one(job: tuple[str, str, int | None, str]) -> dict[str, Any]:
+    name, config, seed, out = job
+    from uuvtransport.config.schema import load_scenario
+    from uuvtransport.io.log import read_run
+    from uuvtransport.sim.loop import run
+
+    sc = load_scenario(name, overrides=CONFIGS[config])
+    tag = f"{name}__{re.sub(r'[^a-z0-9]+', '_', config)}__seed{seed}"
+    r = run(sc, Path(out) / tag, seed=seed, progress=False)
+    s = dict(r.summary)
+    rec = read_run(r.mcap_path)
+    return {
+        "scenario": name,
+        "config": config,
+        "seed": s["seed"],
+        "status": s["status"],
+        "fraction_out_of_tolerance": s["fraction_out_of_tolerance"],
+        "slack_events": s["slack_events"],
+        "rms_edge_error_m": s["rms_edge_error_m"],
+        "settling_time_s": s["settling_time_s"],
+        "settling_time_outside_reconfig_s": s["settling_time_outside_reconfig_s"],
+        "min_obstacle_clearance_m": s["min_obstacle_clearance_m"],
+        "phi_settling": phi_settling(rec.t, rec.phi_hat),
+    }
+
+
+def _span(values: list[Any], fmt: str) -> str:
+    """'lo-hi' of the values ('n/a' for None: never settled), formatted."""
+    have = [v for v in values if v is not None]
+    missing = len(values) - len(have)
+    if not have:
+        return "n/a"
+    lo, hi = min(have), max(have)
+    text = fmt.format(lo) if lo == hi else f"{fmt.format(lo)}-{fmt.format(hi)}"
+    return text + (f" ({missing} n/a)" if missing else "")
+
+
+def table_markdown(rows: list[dict[str, Any]]) -> str:
+    head = (
+        "| configuration | scenario | reached goal | out of tol. (%) | slack events | RMS e (m) | "
+        "settling_time_s | settling_time_outside_reconfig_s | ϕ̂ late/transient |"
+    )
+    lines = [head, "|" + "---|" * 9]
+    for config in CONFIGS:
+        for name in SCENARIOS:
+            rs = [r for r in rows if r["config"] == config and r["scenario"] == name]
+            if not rs:
+                continue
+            goal = sum(r["status"] == "reached_goal" for r in rs)
+            lines.append(
+                f"| {config} | {name} | {goal}/{len(rs)} | "
+                f"{_span([100 * r['fraction_out_of_tolerance'] for r in rs], '{:.1f}')} | "
+                f"{_span([r['slack_events'] for r in rs], '{}')} | "
+                f"{_span([r['rms_edge_error_m'] for r in rs], '{:.3f}')} | "
+                f"{_span([r['settling_time_s'] for r in rs], '{:.1f}')} | "
+                f"{_span([r['settling_time_outside_reconfig_s'] for r in rs], '{:.1f}')} | "
+                f"{_span([r['phi_settling'] for r in rs], '{:.2f}')} |"
+            )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", default="runs/paper_law")
+    ap.add_argument("--doc", default=None, metavar="FILE", help="rewrite the paper-law block in FILE")
+    ap.add_argument("--configs", nargs="*", default=list(CONFIGS), choices=list(CONFIGS))
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [(n, c, sd, str(out)) for c in args.configs for n in SCENARIOS for sd in SEEDS]
+    with ProcessPoolExecutor(args.jobs) as ex:
+        rows = list(ex.map(_one, jobs))
+    (out / "rows.json").write_text(json.dumps(rows, indent=1, default=float) + "\n")
+    md = table_markdown(rows)
+    (out / "table.md").write_text(md + "\n")
+    print(md)
+    if args.doc:
+        doc = Path(args.doc)
+        block = f"<!-- paper-law:start -->\n{md}\n<!-- paper-law:end -->"
+        new, n = re.subn(
+            r"<!-- paper-law:start -->.*?<!-- paper-law:end -->", block, doc.read_text(), flags=re.S
+        )
+        if n != 1:
+            raise SystemExit(f"{doc}: expected one <!-- paper-law:start --> ... <!-- paper-law:end --> block")
+        doc.write_text(new)
+        print(f"updated {doc}")
+
+
+if __name__ == "__main__":
+    main()
