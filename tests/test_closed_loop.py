@@ -126,3 +126,32 @@ def test_phi_hat_settles_where_the_operating_point_holds(name, tmp_path):
     # Ŵ too
     w = np.array([rec.w_hat_norm[(t >= a) & (t < a + 20.0)].mean(axis=0) for a in starts])
     assert np.abs(w[-1] - w[-2]).max() < 0.05 * rec.w_hat_norm.max()
+
+
+def test_dynamic_obstacles_movers_cross_the_path_and_change_it(tmp_path):
+    """The two movers matter (scenarios/dynamic_obstacles.toml): each comes within a metre of where the
+    formation's payload is, at that time, on the run planned without them; with them the planned path
+    moves by metres (measured 4.4 m for the straight one's crossing, 10.6 m after the circling one's:
+    the detour takes the path round the other side of the last obstacles), and nothing touches."""
+    from uuvtransport.sim.build import obstacle_field
+
+    sc = load_scenario("dynamic_obstacles")
+    movers = [i for i, o in enumerate(sc.obstacles) if o.motion != "static"]
+    assert len(movers) == 2
+    # the paper's straight mover's velocity, signs as printed
+    assert sc.obstacles[movers[0]].velocity_m_s == (0.1, 0.2, 0.2)
+    alone = dataclasses.replace(sc, obstacles=tuple(o for o in sc.obstacles if o.motion == "static"))
+    without = read_run(run(alone, tmp_path / "without", progress=False).mcap_path)
+    field = obstacle_field(sc)
+    centres = np.array([field.centers(t)[movers] for t in without.t])  # (T, 2, 3)
+    gap = np.linalg.norm(centres - without.payload[:, None, :], axis=2).min(axis=0)
+    assert (gap < 1.0).all(), gap
+    r = run(sc, tmp_path / "with", progress=False)
+    s = r.summary
+    assert s["status"] == "reached_goal" and s["collisions"] == 0, s["reason"]
+    assert s["min_obstacle_clearance_m"] > 0.5
+    with_ = read_run(r.mcap_path)
+    # how far the planned path (the waypoint's) moved: each point's distance to the other path
+    d = np.sqrt(((with_.waypoint[:, None, :] - without.waypoint[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
+    first = (with_.t > 30.0) & (with_.t < 110.0)  # around the straight mover's crossing at 60 s
+    assert d[first].max() > 2.0 and d.max() > 5.0, (d[first].max(), d.max())
