@@ -87,6 +87,13 @@ def test_old_ablation_names_are_errors_naming_the_new_ones(old: str, new: str) -
         load_scenario("single_lift", overrides={"controller.kind": old})
 
 
+def test_a_renamed_kind_built_past_the_loader_is_refused() -> None:
+    sc = load_scenario("single_lift")
+    bad = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, kind="paper_no_nn"))
+    with pytest.raises(ValueError, match="'paper_no_nn' was renamed 'paper_tuned_no_nn'"):
+        make_controller(bad)
+
+
 def test_ablations_are_the_tuned_law_minus_one_part() -> None:
     for kind, nn, adapt in (("paper_tuned_no_nn", False, True), ("paper_tuned_no_adapt", True, False)):
         sc = load_scenario("single_lift", overrides={"controller.kind": kind})

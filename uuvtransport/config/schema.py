@@ -36,6 +36,7 @@ __all__ = [
     "PlannerConfig",
     "ControllerConfig",
     "CONTROLLER_KINDS",
+    "CONTROLLER_KINDS_RENAMED",
     "CONTROLLER_KIND_DEFAULTS",
     "controller_additions",
     "DisturbanceConfig",

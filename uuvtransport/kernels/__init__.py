@@ -92,8 +92,9 @@ def warm_up(notify: Callable[[str], None] | None = None) -> None:
     n, k, m, hidden = 5, 4, 9, 9
     z3, zk3 = np.zeros(3), np.zeros((k, 3))
     gains = LawGains(
-        L=0.5, cos_floor=0.5, k_a=1.0, k_v=1.0, k_m=0.5, k_o=1.0, k_c=1.0, lam=np.ones(12), s=1.0, phi_leak=0.0,
-        phi_deadzone=0.0, pitch_guard=1.0, pitch_kp=1.0, pitch_kd=1.0, inv_lp=0.5, inv_lv=1.0, rcond=1e-8,
+        L=0.5, cos_floor=0.5, k_a=1.0, k_v=1.0, k_m=0.5, k_o=1.0, k_c=1.0, lam=np.ones(12), s=1.0,
+        phi_leak=0.0, phi_deadzone=0.0, pitch_guard=1.0, pitch_kp=1.0, pitch_kd=1.0, inv_lp=0.5,
+        inv_lv=1.0, rcond=1e-8,
         use_nn=True, adapt=True, freeze_when_saturated=True, limits=np.ones(3),
         act=np.arange(k, dtype=np.int64), leader=4,
     )  # fmt: skip

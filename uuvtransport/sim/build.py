@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from uuvtransport.config.schema import Scenario
+from uuvtransport.config.schema import CONTROLLER_KINDS, CONTROLLER_KINDS_RENAMED, Scenario
 from uuvtransport.control.interface import (
     N_VEHICLES,
     BaselinePD,
@@ -44,6 +44,12 @@ def make_controller(sc: Scenario) -> Controller:
     """The controller that `controller.kind` names."""
     design = vehicle_design(sc)
     kind = sc.controller.kind
+    if kind not in CONTROLLER_KINDS:  # a config built past the loader (dataclasses.replace)
+        new = CONTROLLER_KINDS_RENAMED.get(kind)
+        raise ValueError(
+            f"controller kind {kind!r} "
+            + (f"was renamed {new!r}" if new else f"is not one of {CONTROLLER_KINDS}")
+        )
     if kind == "baseline":
         return BaselinePD(design, kp=sc.controller.baseline_kp, kd=sc.controller.baseline_kd)
     from uuvtransport.control.adaptive_nn import AdaptiveNNController, PaperGains
