@@ -322,7 +322,9 @@ def test_idealised_plant_settling_over_seeds() -> None:
     """The paper's law (paper coordinates, gains of Sec. 5) at a 1 kHz control rate on 20 seeds
     (initial hand points U[-0.5, 0.5]³ about the shape, random headings, θ(0) = 0): the median
     settling time (every |e_ij| < 0.1 m from then on) is under 4 s and the worst under 7 s
-    (measured 3.5 s and 6.3 s; 5 of the 20 take over 5 s)."""
+    (measured 3.5 s and 6.3 s; 5 of the 20 take over 5 s). The rate it needs: the same at 200 and
+    100 Hz (control held between ticks, plant at 1 ms); at 50 Hz 4 of the 20 never settle within
+    10 s, at 20 Hz none does."""
     settle = [_idealised_run(seed, duration=10.0)["settle"] for seed in range(20)]
     assert all(s is not None for s in settle), settle
     assert float(np.median(settle)) < 4.0, settle
