@@ -33,7 +33,7 @@ def runs(tmp_path_factory) -> dict[str, Path]:
     # the paper's law logs ϕ̂, ‖Ŵ‖ and its disturbance estimate; one scenario event to mark
     paper = dataclasses.replace(
         sc,
-        controller=dataclasses.replace(sc.controller, kind="paper"),
+        controller=dataclasses.replace(sc.controller, kind="paper_tuned"),
         events=(EventConfig(type="payload_mass_step", time_s=EVENT_AT_S, value=2.0),),
     )
     run(paper, base / "adaptive", duration=DURATION_S, progress=False)

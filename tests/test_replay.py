@@ -22,7 +22,7 @@ def mcap(single_lift, short_run) -> Path:
     # the paper's law, so that the ϕ̂, ‖Ŵ‖ and disturbance panels have data (single_lift's own: the run
     # is shared with tests/test_run.py)
     sc = dataclasses.replace(
-        single_lift, controller=dataclasses.replace(single_lift.controller, kind="paper")
+        single_lift, controller=dataclasses.replace(single_lift.controller, kind="paper_tuned")
     )
     return short_run(sc, duration=DURATION_S).mcap
 
