@@ -359,8 +359,10 @@ class ControllerConfig:
     `kind = "paper"` is the paper's law with its Sec. 5 gains and nothing added; `paper_tuned` is the
     law retuned for the simulated vehicle, with a σ-modification on eq. 49 and an orientation term on
     eq. 47 (README, "Controller"); `paper_tuned_no_nn` and `paper_tuned_no_adapt` are `paper_tuned`
-    without eq. 50 or eq. 49. A gain left out takes its kind's default (the default column: paper, then
-    paper_tuned and the ablations); a key the scenario gives overrides it. The safeguards
+    without eq. 50 or eq. 49. A gain left out takes its kind's default (each key's meaning gives
+    paper's and paper_tuned's; the ablations and the baseline take paper_tuned's); a key the scenario
+    gives overrides it, and `dataclasses.replace(c, kind=...)` gives the new kind's defaults for the
+    keys the scenario left out. The safeguards
     (`freeze_when_saturated`, `pitch_guard`, `cos_floor`) are the same for every kind; the paper has no
     actuator limits, so it has none of them.
     """
