@@ -102,7 +102,7 @@ def test_a_users_controller_runs_and_is_named_in_the_summary(short_sc):
     sim = Simulation(short_sc, controller=ctrl)
     assert sim.controller is ctrl
     res = sim.run(seed=1)
-    assert res.summary.controller == "_Hold"
+    assert res.summary.controller == "_Hold" and res.summary.controller_additions == []
     assert ctrl.calls == len(res.trace)
     np.testing.assert_array_equal(res.trace.tau_bar[:, :, 0], 5.0)
 

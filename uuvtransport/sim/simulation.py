@@ -598,6 +598,8 @@ class Simulation:
             self.scene,
         )
         d["controller"] = self.controller_name
+        if self.controller_name != self.scenario.controller.kind:
+            d["controller_additions"] = []  # a controller passed in: the scenario's kind did not run
         return SimResult(summary=Summary.from_dict(d), trace=self._trace.freeze())
 
     def _close(self) -> None:
