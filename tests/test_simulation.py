@@ -298,3 +298,13 @@ def test_a_reset_mid_run_closes_the_run_under_way(short_sc):
     assert c.closes == 1 and c.result.summary.status == "interrupted"
     assert "reset before the end" in c.result.summary.reason
     assert c.resets == 2 and not sim.done
+
+
+def test_without_a_trace_the_run_is_the_same(short_sc):
+    a = Simulation(short_sc).run(seed=4)
+    b = Simulation(short_sc, trace=False).run(seed=4)
+    assert len(b.trace) == 0 and len(a.trace) > 0
+    da, db = a.summary.to_dict(), b.summary.to_dict()
+    for d in (da, db):
+        d.pop("wall_time_s"), d.pop("realtime_factor")
+    assert da == db

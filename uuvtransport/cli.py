@@ -50,6 +50,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         sc,
         args.out,
         observers=observers,
+        trace=False,  # the command line writes the summary and the log; it needs no per-tick trace
         seed=args.seed,
         duration=args.duration,
         progress=True,

@@ -676,7 +676,12 @@ def soak(
     out = Path(tmp.name if tmp is not None else out_dir)  # type: ignore[arg-type]
     try:
         res = run(
-            sc, out, progress=False, on_tick=on_tick, command_line="uuvtransport.regression.suite --soak"
+            sc,
+            out,
+            progress=False,
+            on_tick=on_tick,
+            command_line="uuvtransport.regression.suite --soak",
+            trace=False,  # an hour of per-tick rows is expected memory, not a leak: the soak looks for leaks
         )
         t_read = time.perf_counter()
         rec = read_run(out / "run.mcap")

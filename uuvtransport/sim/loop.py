@@ -44,6 +44,7 @@ def run(
     planner: Planner | None = None,
     on_tick: Callable[[float, mujoco.MjModel, mujoco.MjData], None] | None = None,
     observers: Sequence[Observer] = (),
+    trace: bool = True,
 ) -> RunResult:
     """Run a scenario headless to its end.
 
@@ -58,6 +59,7 @@ def run(
         planner: overrides the scenario's IFF guidance.
         on_tick: called after every control tick's physics with (t, model, data).
         observers: more observers (e.g. a video writer).
+        trace: keep the per-tick trace in the result (see `Simulation`).
 
     Returns:
         The summary and the paths written.
@@ -65,7 +67,7 @@ def run(
     if duration is not None:
         sc = override(sc, {"duration_s": float(duration)})
     # the parts first: a scenario the planner refuses writes nothing
-    sim = Simulation(sc, controller=controller, planner=planner)
+    sim = Simulation(sc, controller=controller, planner=planner, trace=trace)
     recorder = McapRecorder(out_dir, command_line) if out_dir is not None else None
     if recorder is not None:
         sim.observers.append(recorder)

@@ -206,6 +206,8 @@ class Simulation:
         planner: makes each tick's `Reference` (`Planner`); None: IFF guidance from the scenario.
             A planner passed in is reset by `reset` if it has a `reset()` method.
         observers: see every tick (`Observer`): the MCAP recorder, a video writer, a progress bar.
+        trace: keep the per-tick `Trace` (~0.4 kB a tick: 30 MB for an hour at 20 Hz); False for
+            long runs that need only the summary and the log (the trace is then empty).
 
     Raises:
         uuvtransport.guidance.iff.PlanningError: the start or goal lies inside an obstacle.
@@ -218,8 +220,10 @@ class Simulation:
         controller: Controller | None = None,
         planner: Planner | None = None,
         observers: Sequence[Observer] = (),
+        trace: bool = True,
     ) -> None:
         self.scenario = sc = scenario
+        self.keep_trace = trace
         warm_up()  # every kernel loaded before the first tick (a run's wall time excludes compiling)
         self.controller: Controller = controller if controller is not None else make_controller(sc)
         self.controller_name = sc.controller.kind if controller is None else type(controller).__name__
@@ -385,7 +389,8 @@ class Simulation:
         m = self.metrics
         m.peaks[m.n_peaks] = peak
         m.n_peaks += 1
-        self._trace.peak_tension[self._trace.n - 1] = peak
+        if self.keep_trace:
+            self._trace.peak_tension[self._trace.n - 1] = peak
         # A bad acceleration, position, velocity or control makes MuJoCo reset the state silently;
         # NaN or runaway speeds mean the same.
         vmax = float(np.abs(data.qvel).max())
@@ -476,7 +481,8 @@ class Simulation:
         if k and check_breaks(m, sc, t, self._peak, broken, ev):
             self._any_broken = True
         update_metrics(m, meas, ref, cmd, tension, self.dt, ev)
-        self._record_trace(meas, ref, cmd, tension)
+        if self.keep_trace:
+            self._record_trace(meas, ref, cmd, tension)
         status, reason = RUNNING, ""
         log = k % sc.log_every == 0
         if self._has_obstacles:
