@@ -146,6 +146,14 @@ class WaterConfig:
         lo=-SPEED_LIMIT_M_S,
         hi=SPEED_LIMIT_M_S,
     )
+    added_mass: bool = _f(
+        False,
+        "",
+        "Put the potential-flow added mass of each hull's ellipsoid (vehicles and payload) into MuJoCo's "
+        "mass matrix every physics step: the −m_A·v̇ inertia that MuJoCo's ellipsoid fluid model leaves "
+        "out (docs/model.md, 'Added mass'). Off by default because the shipped results, tables and "
+        "regression bounds were measured without it; on, each physics step costs more (docs/model.md).",
+    )
 
 
 @dataclass(frozen=True)
@@ -186,6 +194,14 @@ class VehicleConfig:
     random_heading_deg: float = _f(
         30.0, "deg", "Initial headings: towards the goal plus U[-x, x] (paper: random).", lo=0.0, hi=180.0
     )
+    added_mass: tuple[float, ...] = _f(
+        (),
+        "kg, kg·m²",
+        "With water.added_mass: each vehicle's body-frame added mass [x, y, z, roll, pitch, yaw]; "
+        "empty: from the hull ellipsoid (Lamb §373).",
+        lo=0.0,
+        hi=1e4,
+    )
 
 
 @dataclass(frozen=True)
@@ -200,6 +216,14 @@ class PayloadConfig:
     )
     net_weight_n: float = _f(
         20.0, "N", "Weight minus buoyancy (positive: sinks); shared by the cables.", lo=-500.0, hi=500.0
+    )
+    added_mass: tuple[float, ...] = _f(
+        (),
+        "kg, kg·m²",
+        "With water.added_mass: the payload's body-frame added mass [x, y, z, roll, pitch, yaw]; "
+        "empty: from the hull ellipsoid (Lamb §373).",
+        lo=0.0,
+        hi=1e4,
     )
 
 
@@ -761,6 +785,16 @@ def _validate(sc: Scenario, file: str) -> Scenario:
             f"expected a rate whose period is a whole number of timesteps "
             f"({sc.sim.timestep_s} s), got {sc.sim.control_rate_hz} Hz ({steps:.4g} steps)",
         )
+    for key, override in (
+        ("vehicle.added_mass", sc.vehicle.added_mass),
+        ("payload.added_mass", sc.payload.added_mass),
+    ):
+        if len(override) not in (0, 6):
+            raise ScenarioError(
+                file,
+                key,
+                f"expected an empty array or 6 numbers [x, y, z, roll, pitch, yaw], got {len(override)}",
+            )
     ratio = sc.sim.control_rate_hz / sc.sim.log_rate_hz
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
         raise ScenarioError(

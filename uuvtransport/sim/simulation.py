@@ -33,6 +33,7 @@ from uuvtransport.guidance.formation import EDGES
 from uuvtransport.kernels import warm_up
 from uuvtransport.model import names
 from uuvtransport.model.scene import CHILD_MASS, GRAVITY, Scene, build_scene
+from uuvtransport.sim import added_mass
 from uuvtransport.sim.build import initial_state, make_controller, make_planner, obstacle_field
 from uuvtransport.sim.faults import Schedule, describe
 from uuvtransport.sim.live import (
@@ -285,6 +286,9 @@ class Simulation:
         # the cable sensors are contiguous, so a basic slice is a view that tracks every physics step
         self._sens_view = data.sensordata[sens[0] : sens[-1] + 1] if np.all(np.diff(sens) == 1) else None
         self._peak = np.zeros(N_VEHICLES)
+        # water.added_mass: the -m_A·v̇ inertia in the mass matrix, stage by stage (sim/added_mass.py);
+        # None keeps the plain mj_step path (bit-identical to a run without the option)
+        self._added_mass = added_mass.for_scene(scene, sc) if sc.water.added_mass else None
         # the warnings after which MuJoCo has reset the state (or it holds NaN): the run has diverged
         self._fatal_warnings = tuple(
             int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -373,7 +377,13 @@ class Simulation:
             centers = self.obstacles.centers(tick.t + self.dt)
             data.mocap_pos[self.scene.obstacle_mocap[self._moving]] = centers[self._moving]
         peak = self._peak
-        if self._sens_view is not None:
+        if self._added_mass is not None:
+            peak[:] = 0.0
+            step = self._added_mass.step
+            for _ in range(sc.substeps):
+                step(model, data)
+                np.maximum(peak, data.sensordata[self._sens], out=peak)
+        elif self._sens_view is not None:
             # step by step so that tension peaks (snatch loads) between control ticks are seen
             peak[:] = 0.0
             for _ in range(sc.substeps):
