@@ -298,6 +298,12 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from uuvtransport.sim.validate import main as validate_main
+
+    return validate_main(fast=args.fast, json_path=args.json, md_path=args.md)
+
+
 def _log_path(value: str) -> str:
     """An existing run log (checked before any output is made)."""
     if not Path(value).is_file():
@@ -412,6 +418,14 @@ def _main(argv: list[str] | None = None) -> int:
         help="file format (default: the output's suffix)",
     )
     p.set_defaults(func=_cmd_plan)
+
+    p = sub.add_parser(
+        "validate", help="physics cases against analytic values (added mass, buoyancy, tensions, drag)"
+    )
+    p.add_argument("--fast", action="store_true", help="the shipped timestep only, shorter settling")
+    p.add_argument("--json", metavar="FILE", help="write the cases and the added mass as JSON")
+    p.add_argument("--md", metavar="FILE", help="write the table as Markdown")
+    p.set_defaults(func=_cmd_validate)
 
     args = parser.parse_args(argv)
     args.argv = argv  # the run records its own command line, called in-process or not

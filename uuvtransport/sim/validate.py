@@ -1,0 +1,335 @@
+"""Physics checks against analytic values: `uuvtransport validate [--fast] [--json FILE] [--md FILE]`.
+
+Each case simulates one quantity with MuJoCo and the project's own models (models/*.xml, the scene
+builder) and compares it with a value computed independently, at the shipped timestep and at a
+quarter of it. A case passes when its relative error is within its band; where the expected value
+is 0 the error is absolute (in the quantity's unit). Rows marked "option off: must miss" repeat an
+added-mass case without `water.added_mass` and pass when the error is OUTSIDE the band: they show that
+the check can tell the difference.
+
+Cases (docs/validation.md holds the full table):
+- added_mass_formula: Lamb's ellipsoid added mass (`reference.hydro`) against MuJoCo's own
+  compiled virtual mass (ρ · geom_fluid[6:12]), an independent implementation of the same theory.
+- added_mass_step: a free hull / payload in the scene's water, weight balanced, at rest; a step
+  force (torque) along one body axis; the acceleration over the first step against
+  F / (M_kk + m_A,k) (M_kk the rigid-body mass matrix element, from `mj_fullM`).
+- buoyancy: the shipped scene at rest with the cables slack (limits off): the net vertical force
+  (M·qacc) on each vehicle against vehicle.net_buoyancy_n, on the payload against −payload.net_weight_n.
+- static_tension: the payload hanging at rest on four cables from fixed points at the formation's
+  corners: the sum of the tensions' vertical components against payload.net_weight_n.
+- terminal_speed: a constant surge force on a free hull: the simulated steady speed against the
+  root of F = D(v), D the ellipsoid model's drag for axial motion as MuJoCo documents and implements
+  it (engine_passive.c, mj_viscousForces): μ·3π·d_eq·v + ρ·v²·(C_b·A_p + C_s·(A_max − A_p)),
+  A_p = π b c, A_max = π a b, d_eq = 2(a + b + c)/3, coefficients from `geom_fluid`; plus the
+  inertia-box drag MuJoCo gives the jointless buoyancy child (it has no fluid-flagged geom):
+  ½ρ·b_y·b_z·v² + 3πμ·d·v from its box (~1 % of the hull's axial drag, in the shipped scenes too).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from uuvtransport.config.schema import Scenario, load_scenario
+from uuvtransport.model import names
+from uuvtransport.model.scene import CHILD_MASS, GRAVITY, build_scene
+from uuvtransport.paths import resource_path
+from uuvtransport.reference.hydro import added_mass
+from uuvtransport.sim.added_mass import AddedMass
+from uuvtransport.sim.build import initial_state
+
+__all__ = ["Case", "run_cases", "to_json", "to_markdown", "main"]
+
+_AXES = ("x", "y", "z", "roll", "pitch", "yaw")
+_BODIES = {"hull": (names.VEHICLE_FILE, "uuv"), "payload": (names.PAYLOAD_FILES["single"], "payload")}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One row of the table: a simulated quantity against its expected value."""
+
+    case: str
+    quantity: str
+    simulated: float
+    expected: float
+    rel_error: float  # |sim − exp| / |exp|; absolute where exp is 0
+    band: float
+    timestep_s: float
+    passed: bool
+
+
+def _row(
+    case: str, quantity: str, sim: float, exp: float, band: float, dt: float, miss: bool = False
+) -> Case:
+    err = abs(sim - exp) / abs(exp) if exp != 0.0 else abs(sim - exp)
+    ok = err > band if miss else err <= band
+    return Case(case, quantity, float(sim), float(exp), float(err), band, dt, bool(ok))
+
+
+def _free_body(kind: str, sc: Scenario, dt: float, net_up_n: float = 0.0) -> tuple[mujoco.MjModel, int, int]:
+    """A model with one hull (`kind`: hull, payload) on a free joint in the scenario's water.
+
+    Its weight is cancelled and `net_up_n` added, as the scene builder does (the buoyancy child body).
+    Returns (model, body id, hull geom id).
+    """
+    file, body_name = _BODIES[kind]
+    spec = mujoco.MjSpec()
+    spec.option.timestep = dt
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.density = sc.water.density_kg_m3
+    spec.option.viscosity = sc.water.viscosity_pa_s
+    spec.option.gravity = [0.0, 0.0, -GRAVITY]
+    child = mujoco.MjSpec.from_file(str(resource_path("models", file)))
+    hull = child.body(body_name)
+    mass = hull.mass
+    hull.gravcomp = 0.0
+    child.body("buoyancy").gravcomp = ((mass + CHILD_MASS) * GRAVITY + net_up_n) / (CHILD_MASS * GRAVITY)
+    body = spec.worldbody.add_frame().attach_body(hull, "b/", "")
+    body.add_freejoint(name="free")
+    model = spec.compile()
+    bid = model.body("b/" + body_name).id
+    gid = model.geom("b/hull").id
+    return model, bid, gid
+
+
+def _step_response(kind: str, sc: Scenario, dt: float, on: bool, n_steps: int = 1) -> list[Case]:
+    """The first step's acceleration under a step force or torque per body axis.
+
+    One step: from rest the drag is nil and the body upright, so the righting moment of the buoyancy
+    (the child body 0.05 m above the centre: ~5 N·m/rad on the hull) has not yet acted.
+    """
+    rows = []
+    model, bid, gid = _free_body(kind, sc, dt)
+    terms = added_mass(model.geom_size[gid], sc.water.density_kg_m3)
+    force = 10.0 if kind == "hull" else 30.0
+    torque = 0.01 if kind == "hull" else 0.1  # small: the quadratic angular drag stays < 0.3 %
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    step = AddedMass(model, [bid], terms[None, :], geoms=[gid]).step if on else mujoco.mj_step
+    for k in range(6):
+        mujoco.mj_resetData(model, data)
+        load = np.zeros(6)
+        load[k] = force if k < 3 else torque
+        data.xfrc_applied[bid, :3] = load[:3]  # world frame; the body starts aligned with it
+        data.xfrc_applied[bid, 3:] = load[3:]
+        for _ in range(n_steps):
+            step(model, data)
+        acc = data.qvel[k] / (n_steps * dt)  # the free joint: linear dofs world, angular dofs body
+        exp = load[k] / (full[k, k] + terms[k])
+        unit = "m/s²" if k < 3 else "rad/s²"
+        if on:
+            rows.append(
+                _row(f"added_mass_step {kind} {_AXES[k]}", f"acceleration, {unit}", acc, exp, 0.01, dt)
+            )
+        elif terms[k] > 0.02 * full[k, k]:  # the control rows: only where the added mass is visible
+            rows.append(
+                _row(
+                    f"added_mass_step {kind} {_AXES[k]} (option off: must miss)",
+                    f"acceleration, {unit}",
+                    acc,
+                    exp,
+                    0.01,
+                    dt,
+                    miss=True,
+                )
+            )
+    return rows
+
+
+def _formula(sc: Scenario) -> list[Case]:
+    rows = []
+    for kind in _BODIES:
+        model, _, gid = _free_body(kind, sc, sc.sim.timestep_s)
+        ours = added_mass(model.geom_size[gid], sc.water.density_kg_m3)
+        theirs = sc.water.density_kg_m3 * model.geom_fluid[gid, 6:12]
+        for k in range(6):
+            unit = "kg" if k < 3 else "kg·m²"
+            rows.append(
+                _row(
+                    f"added_mass_formula {kind} {_AXES[k]}",
+                    f"added mass, {unit}",
+                    ours[k],
+                    theirs[k],
+                    1e-6,
+                    0.0,
+                )
+            )
+    return rows
+
+
+def _buoyancy(sc: Scenario, dt: float) -> list[Case]:
+    sc = _with_dt(sc, dt)
+    scene = build_scene(sc, initial_state(sc, np.random.default_rng(sc.seed)))
+    model = scene.model
+    model.tendon_limited[:] = 0  # the cables slack: each body alone
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("start").id)
+    data.qvel[:] = 0.0
+    mujoco.mj_forward(model, data)
+    f = np.zeros(model.nv)
+    mujoco.mj_mulM(model, data, f, data.qacc)  # the net generalised force M·qacc
+    rows = [
+        _row(
+            f"buoyancy vehicle {i + 1}",
+            "net vertical force at rest, N",
+            f[int(scene.vehicle_dof[i]) + 2],
+            sc.vehicle.net_buoyancy_n,
+            1e-6,
+            dt,
+        )
+        for i in range(names.N_VEHICLES)
+    ]
+    rows.append(
+        _row(
+            "buoyancy payload",
+            "net vertical force at rest, N",
+            f[int(scene.payload_dof) + 2],
+            -sc.payload.net_weight_n,
+            1e-6,
+            dt,
+        )
+    )
+    return rows
+
+
+def _static_tension(sc: Scenario, dt: float, seconds: float) -> list[Case]:
+    """The payload hanging on four cables from fixed points at the square's corners."""
+    file, body_name = _BODIES["payload"]
+    spec = mujoco.MjSpec()
+    spec.option.timestep = dt
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.density = sc.water.density_kg_m3
+    spec.option.viscosity = sc.water.viscosity_pa_s
+    spec.option.gravity = [0.0, 0.0, -GRAVITY]
+    child = mujoco.MjSpec.from_file(str(resource_path("models", file)))
+    hull = child.body(body_name)
+    mass = hull.mass
+    hull.gravcomp = 0.0
+    w = sc.payload.net_weight_n
+    child.body("buoyancy").gravcomp = ((mass + CHILD_MASS) * GRAVITY - w) / (CHILD_MASS * GRAVITY)
+    h = sc.formation.side_m / 2.0
+    length = sc.cable.length_m
+    drop = math.sqrt(length**2 - 2 * h * h)  # hook below the anchors when the cables are just taut
+    for i, (sx, sy) in enumerate(((1, 1), (-1, 1), (-1, -1), (1, -1))):
+        spec.worldbody.add_site(name=f"anchor{i}", pos=[sx * h, sy * h, 0.0])
+    body = spec.worldbody.add_frame().attach_body(hull, "b/", "")
+    body.pos = [0.0, 0.0, -drop - 0.2]  # the hook 0.2 m above the centre
+    body.add_freejoint(name="free")
+    for i in range(4):
+        ten = spec.add_tendon(name=f"cable{i}", limited=True, range=[0.0, length])
+        ten.solref_limit = [sc.sim.cable_timeconst_s, 1.0]
+        ten.wrap_site(f"anchor{i}")
+        ten.wrap_site("b/hook")
+        spec.add_sensor(
+            name=f"t{i}",
+            type=mujoco.mjtSensor.mjSENS_TENDONLIMITFRC,
+            objtype=mujoco.mjtObj.mjOBJ_TENDON,
+            objname=f"cable{i}",
+        )
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    for _ in range(int(round(seconds / dt))):
+        mujoco.mj_step(model, data)
+    hook = data.site_xpos[model.site("b/hook").id]
+    vertical = 0.0
+    for i in range(4):
+        anchor = data.site_xpos[model.site(f"anchor{i}").id]
+        u = (anchor - hook) / np.linalg.norm(anchor - hook)
+        vertical += data.sensordata[i] * u[2]
+    return [_row("static_tension payload", "sum of cable tensions (vertical), N", vertical, w, 0.005, dt)]
+
+
+def _terminal_speed(sc: Scenario, dt: float, seconds: float) -> list[Case]:
+    model, bid, gid = _free_body("hull", sc, dt)
+    force = 10.0
+    a, b, c = (float(v) for v in model.geom_size[gid])
+    cb, cs = float(model.geom_fluid[gid, 1]), float(model.geom_fluid[gid, 2])
+    area_p, area_max = math.pi * b * c, math.pi * a * b  # a > b = c: axial motion
+    quad = sc.water.density_kg_m3 * (cb * area_p + cs * (area_max - area_p))
+    lin = sc.water.viscosity_pa_s * 3.0 * math.pi * 2.0 / 3.0 * (a + b + c)
+    # the jointless buoyancy child carries no fluid-flagged geom, so MuJoCo gives it the inertia-box
+    # model (engine_passive.c, mj_inertiaBoxFluidModel): a box from its mass and inertia, ~1 % of the drag
+    kid = model.body("b/buoyancy").id
+    ix, iy, iz = (float(v) for v in model.body_inertia[kid])
+    box = np.sqrt(
+        np.maximum(1e-15, np.array([iy + iz - ix, ix + iz - iy, ix + iy - iz])) / model.body_mass[kid] * 6
+    )
+    quad += 0.5 * sc.water.density_kg_m3 * box[1] * box[2]
+    lin += sc.water.viscosity_pa_s * 3.0 * math.pi * float(box.mean())
+    exp = (-lin + math.sqrt(lin * lin + 4.0 * quad * force)) / (2.0 * quad)
+    data = mujoco.MjData(model)
+    data.xfrc_applied[bid, 0] = force
+    for _ in range(int(round(seconds / dt))):
+        mujoco.mj_step(model, data)
+    return [_row("terminal_speed hull", f"surge speed at {force:g} N, m/s", data.qvel[0], exp, 0.005, dt)]
+
+
+def _with_dt(sc: Scenario, dt: float) -> Scenario:
+    import dataclasses
+
+    return dataclasses.replace(sc, sim=dataclasses.replace(sc.sim, timestep_s=dt))
+
+
+def run_cases(fast: bool = False, scenario: str = "single_lift") -> tuple[list[Case], dict[str, list[float]]]:
+    """Every case at the shipped timestep and at a quarter of it (fast: the shipped timestep only,
+    shorter settling). Returns (rows, {"hull": (6,), "payload": (6,)} added mass)."""
+    sc = load_scenario(scenario)
+    dt0 = sc.sim.timestep_s
+    rows = _formula(sc)
+    for dt in (dt0,) if fast else (dt0, dt0 / 4.0):
+        for kind in _BODIES:
+            rows += _step_response(kind, sc, dt, on=True)
+            rows += _step_response(kind, sc, dt, on=False)
+        rows += _buoyancy(sc, dt)
+        rows += _static_tension(sc, dt, 10.0 if fast else 20.0)
+        rows += _terminal_speed(sc, dt, 5.0 if fast else 10.0)
+    terms = {}
+    for kind in _BODIES:
+        model, _, gid = _free_body(kind, sc, dt0)
+        terms[kind] = added_mass(model.geom_size[gid], sc.water.density_kg_m3).tolist()
+    return rows, terms
+
+
+def to_json(rows: Sequence[Case], terms: dict[str, list[float]]) -> str:
+    """The JSON report: {"cases": [...], "added_mass": {"hull": [6], "payload": [6]}}."""
+    return json.dumps({"cases": [asdict(r) for r in rows], "added_mass": terms}, indent=1)
+
+
+def to_markdown(rows: Sequence[Case]) -> str:
+    """The table in Markdown."""
+    out = [
+        "| case | quantity | dt, s | simulated | expected | rel. error | band | passed |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        dt = f"{r.timestep_s:.6g}" if r.timestep_s else "-"
+        out.append(
+            f"| {r.case} | {r.quantity} | {dt} | {r.simulated:.6g} | {r.expected:.6g} | "
+            f"{r.rel_error:.2e} | {r.band:g} | {'yes' if r.passed else 'NO'} |"
+        )
+    return "\n".join(out) + "\n"
+
+
+def main(fast: bool = False, json_path: str | None = None, md_path: str | None = None) -> int:
+    """Run, print the table, write the reports; 0 when every case passes, else 1."""
+    rows, terms = run_cases(fast=fast)
+    table = to_markdown(rows)
+    print(table, end="")
+    np.set_printoptions(precision=4, suppress=True)
+    print(f"added mass [x, y, z kg; roll, pitch, yaw kg·m²]: hull {np.array(terms['hull'])}, "
+          f"payload {np.array(terms['payload'])}")  # fmt: skip
+    if json_path:
+        Path(json_path).write_text(to_json(rows, terms))
+    if md_path:
+        Path(md_path).write_text(table)
+    failed = [r for r in rows if not r.passed]
+    print(f"{len(rows) - len(failed)}/{len(rows)} cases passed")
+    return 0 if not failed else 1
