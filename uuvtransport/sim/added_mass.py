@@ -48,7 +48,9 @@ def m_index(model: mujoco.MjModel, i: int, j: int) -> int:
     cols = model.M_colind[adr : adr + nnz]
     k = int(np.searchsorted(cols, j))
     if k >= nnz or cols[k] != j:
-        raise ValueError(f"M({i}, {j}) is structurally zero")
+        # MuJoCo keeps a "simple" body's free-joint block diagonal (a free body without children whose
+        # inertial frame is its own): give it a child body, as the scene's hulls have
+        raise ValueError(f"M({i}, {j}) is structurally zero (a simple body: give it a child body)")
     return adr + k
 
 
