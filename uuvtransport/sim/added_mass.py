@@ -29,6 +29,7 @@ from collections.abc import Sequence
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from uuvtransport.config.schema import Scenario
 from uuvtransport.fleet import N_VEHICLES
@@ -38,6 +39,8 @@ from uuvtransport.reference.hydro import added_mass
 __all__ = ["AddedMass", "m_index", "scene_terms", "for_scene"]
 
 _LOWER = ((0, 0), (1, 0), (1, 1), (2, 0), (2, 1), (2, 2))  # the translational block's lower triangle
+_ROWS = np.array([r for r, _ in _LOWER])
+_COLS = np.array([c for _, c in _LOWER])
 
 
 def m_index(model: mujoco.MjModel, i: int, j: int) -> int:
@@ -52,6 +55,45 @@ def m_index(model: mujoco.MjModel, i: int, j: int) -> int:
         # inertial frame is its own): give it a child body, as the scene's hulls have
         raise ValueError(f"M({i}, {j}) is structurally zero (a simple body: give it a child body)")
     return adr + k
+
+
+@njit(cache=True)
+def _add_terms(
+    xmat: np.ndarray,
+    qvel: np.ndarray,
+    wind: np.ndarray,
+    mass: np.ndarray,
+    qfrc_passive: np.ndarray,
+    bodies: np.ndarray,
+    dof: np.ndarray,
+    lin_adr: np.ndarray,
+    rot_adr: np.ndarray,
+    terms: np.ndarray,
+) -> None:
+    """In place: M += R diag(m_t) Rᵀ (lower triangle, at lin_adr) and diag(m_r) (at rot_adr);
+    qfrc_passive += R (m_t ∘ (ω × Rᵀ(v − wind))) for each body (the module's docstring)."""
+    for k in range(bodies.shape[0]):
+        r = xmat[bodies[k]].reshape(3, 3)
+        mt = terms[k, :3]
+        for n in range(6):
+            i, j = _ROWS[n], _COLS[n]
+            mass[lin_adr[k, n]] += (
+                r[i, 0] * mt[0] * r[j, 0] + r[i, 1] * mt[1] * r[j, 1] + r[i, 2] * mt[2] * r[j, 2]
+            )
+        for n in range(3):
+            mass[rot_adr[k, n]] += terms[k, 3 + n]
+        d = dof[k]
+        w = qvel[d + 3 : d + 6]
+        vb = np.zeros(3)  # Rᵀ (v − wind)
+        for i in range(3):
+            for j in range(3):
+                vb[i] += r[j, i] * (qvel[d + j] - wind[j])
+        c = np.empty(3)
+        c[0] = mt[0] * (w[1] * vb[2] - w[2] * vb[1])
+        c[1] = mt[1] * (w[2] * vb[0] - w[0] * vb[2])
+        c[2] = mt[2] * (w[0] * vb[1] - w[1] * vb[0])
+        for i in range(3):
+            qfrc_passive[d + i] += r[i, 0] * c[0] + r[i, 1] * c[1] + r[i, 2] * c[2]
 
 
 class AddedMass:
@@ -91,28 +133,22 @@ class AddedMass:
         self.lin_adr = np.array(
             [[m_index(model, d + r, d + c) for r, c in _LOWER] for d in self.dof], dtype=int
         ).reshape(n, 6)
-        self.rot_adr = np.array([[m_index(model, d + 3 + r, d + 3 + r) for r in range(3)] for d in self.dof])
-        self.lin_dof = (self.dof[:, None] + np.arange(3)[None, :]).ravel()
-        self.ang_dof = self.lin_dof + 3
-        self._rows = np.array([r for r, _ in _LOWER])
-        self._cols = np.array([c for _, c in _LOWER])
-        self._mt = self.terms[:, :3]
-        self._mr = self.terms[:, 3:].ravel()
-        self._lin_flat = self.lin_adr.ravel()
-        self._rot_flat = self.rot_adr.ravel()
+        self.rot_adr = np.array(
+            [[m_index(model, d + 3 + r, d + 3 + r) for r in range(3)] for d in self.dof], dtype=int
+        ).reshape(n, 3)
+
+        # load (or compile) the kernel now, on scratch arrays: a run's first tick does not pay for it
+        _add_terms(
+            np.zeros((model.nbody, 9)), np.zeros(model.nv), np.zeros(3), np.zeros(model.nC),
+            np.zeros(model.nv), self.bodies, self.dof, self.lin_adr, self.rot_adr, self.terms,
+        )  # fmt: skip
 
     def add(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Add the terms to `data.M` and the frame correction to `data.qfrc_passive` (after mj_step1)."""
-        n = len(self.bodies)
-        rot = data.xmat[self.bodies].reshape(n, 3, 3)  # body to world
-        ma = np.einsum("nik,nk,njk->nij", rot, self._mt, rot)  # R diag(m_t) Rᵀ, (n, 3, 3)
-        data.M[self._lin_flat] += ma[:, self._rows, self._cols].ravel()
-        data.M[self._rot_flat] += self._mr
-        v_w = data.qvel[self.lin_dof].reshape(n, 3) - model.opt.wind
-        w_b = data.qvel[self.ang_dof].reshape(n, 3)
-        v_b = np.einsum("nji,nj->ni", rot, v_w)  # Rᵀ v
-        corr_b = self._mt * np.cross(w_b, v_b)
-        data.qfrc_passive[self.lin_dof] += np.einsum("nij,nj->ni", rot, corr_b).ravel()
+        _add_terms(
+            data.xmat, data.qvel, model.opt.wind, data.M, data.qfrc_passive,
+            self.bodies, self.dof, self.lin_adr, self.rot_adr, self.terms,
+        )  # fmt: skip
 
     def step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """One physics step (`mj_step`'s stages) with the added mass in the dynamics."""
