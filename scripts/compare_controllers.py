@@ -6,7 +6,7 @@
 
 Runs each of the four paper scenarios with `controller.kind` = paper, paper_tuned, baseline,
 paper_tuned_no_nn and paper_tuned_no_adapt (each with its scenario's seed), writes every run's log
-and summary under --out, the table as JSON (--out/table.json) and Markdown (--out/table.md), and,
+and summary under --out, the table as JSON (--out/results.json) and Markdown (--out/results.md), and,
 with --doc FILE, replaces the block between `<!-- compare:start -->` and `<!-- compare:end -->` in
 FILE (with --seeds, the `<!-- seeds:start -->` ... `<!-- seeds:end -->` block).
 --readme is the old name of --doc.
@@ -98,9 +98,9 @@ def main() -> None:
     seeds: list[int | None] = list(args.seeds) if args.seeds else [None]
     jobs = [(n, k, sd) for n in args.scenarios for k in args.kinds for sd in seeds]
     rows = _rows(jobs, out, args.jobs)
-    (out / "table.json").write_text(json.dumps(rows, indent=1, default=float) + "\n")
+    (out / "results.json").write_text(json.dumps(rows, indent=1, default=float) + "\n")
     md = table_markdown(rows)
-    (out / "table.md").write_text(md + "\n")
+    (out / "results.md").write_text(md + "\n")
     print(md)
     if args.doc:
         doc = Path(args.doc)

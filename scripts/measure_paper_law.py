@@ -10,7 +10,7 @@ summary.json, and how far ϕ̂ settles. The ϕ̂ measure is the one of the earli
 results.md): the standard deviation of each ϕ̂ entry over consecutive 20 s windows; the median over
 the windows after the first 40 s divided by the first window's (the learning transient), then the
 median over the 48 entries (4 vehicles × 12). Small is settled; 1 is no calmer than the transient.
-Writes --out/rows.json and --out/table.md and, with --doc FILE, replaces the block between
+Writes --out/rows.json and --out/tuning.md and, with --doc FILE, replaces the block between
 `<!-- paper-law:start -->` and `<!-- paper-law:end -->` in FILE.
 """
 
@@ -132,7 +132,7 @@ def main() -> None:
         rows = list(ex.map(_one, jobs))
     (out / "rows.json").write_text(json.dumps(rows, indent=1, default=float) + "\n")
     md = table_markdown(rows)
-    (out / "table.md").write_text(md + "\n")
+    (out / "tuning.md").write_text(md + "\n")
     print(md)
     if args.doc:
         doc = Path(args.doc)

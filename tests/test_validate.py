@@ -15,8 +15,8 @@ KEYS = {"case", "quantity", "simulated", "expected", "rel_error", "band", "times
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("validate")
-    rc = main(["validate", "--fast", "--json", str(out / "v.json"), "--md", str(out / "v.md")])
-    return rc, json.loads((out / "v.json").read_text()), (out / "v.md").read_text()
+    rc = main(["validate", "--fast", "--json", str(out / "v.json"), "--md", str(out / "validation.md")])
+    return rc, json.loads((out / "v.json").read_text()), (out / "validation.md").read_text()
 
 
 def test_fast_validation_passes_and_writes_its_reports(report):

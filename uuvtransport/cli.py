@@ -302,7 +302,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def _cmd_validate(args: argparse.Namespace) -> int:
     from uuvtransport.sim.validate import main as validate_main
 
-    return validate_main(fast=args.fast, json_path=args.json, md_path=args.md)
+    return validate_main(fast=args.fast, json_path=args.json, md_path=args.md_file)
 
 
 def _log_path(value: str) -> str:
@@ -425,7 +425,7 @@ def _main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--fast", action="store_true", help="the shipped timestep only, shorter settling")
     p.add_argument("--json", metavar="FILE", help="write the cases and the added mass as JSON")
-    p.add_argument("--md", metavar="FILE", help="write the table as Markdown")
+    p.add_argument("--md", dest="md_file", metavar="FILE", help="write the table as Markdown")
     p.set_defaults(func=_cmd_validate)
 
     args = parser.parse_args(argv)
