@@ -16,9 +16,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 from pathlib import Path
 from typing import Any
+
+from doc_block import replace_block
 
 SCENARIOS = ["single_lift", "double_lift", "dense_disturbance", "dynamic_obstacles"]
 KINDS = ["paper", "paper_tuned", "baseline", "paper_tuned_no_nn", "paper_tuned_no_adapt"]
@@ -103,15 +104,7 @@ def main() -> None:
     (out / "results.md").write_text(md + "\n")
     print(md)
     if args.doc:
-        doc = Path(args.doc)
-        text = doc.read_text()
-        marker = "compare" if not args.seeds else "seeds"
-        block = f"<!-- {marker}:start -->\n{md}\n<!-- {marker}:end -->"
-        new, n = re.subn(rf"<!-- {marker}:start -->.*?<!-- {marker}:end -->", block, text, flags=re.S)
-        if n != 1:
-            raise SystemExit(f"{doc}: expected one <!-- {marker}:start --> ... <!-- {marker}:end --> block")
-        doc.write_text(new)
-        print(f"updated {doc}")
+        replace_block(Path(args.doc), "compare" if not args.seeds else "seeds", md)
 
 
 if __name__ == "__main__":

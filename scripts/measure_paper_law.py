@@ -19,11 +19,13 @@ from __future__ import annotations
 import argparse
 import json
 import re
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from doc_block import replace_block
+
+from uuvtransport.sweep.engine import imap_unordered
 
 SCENARIOS = ["single_lift", "double_lift", "dense_disturbance", "dynamic_obstacles"]
 SEEDS: list[int | None] = [None, 11, 12, 13, 14]  # None: the scenario's own
@@ -128,22 +130,15 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(n, c, sd, str(out)) for c in args.configs for n in SCENARIOS for sd in SEEDS]
-    with ProcessPoolExecutor(args.jobs) as ex:
-        rows = list(ex.map(_one, jobs))
+    rows: list[dict[str, Any]] = [{}] * len(jobs)
+    for i, row in imap_unordered(_one, jobs, workers=args.jobs):  # the project's one pool
+        rows[i] = row
     (out / "rows.json").write_text(json.dumps(rows, indent=1, default=float) + "\n")
     md = table_markdown(rows)
     (out / "tuning.md").write_text(md + "\n")
     print(md)
     if args.doc:
-        doc = Path(args.doc)
-        block = f"<!-- paper-law:start -->\n{md}\n<!-- paper-law:end -->"
-        new, n = re.subn(
-            r"<!-- paper-law:start -->.*?<!-- paper-law:end -->", block, doc.read_text(), flags=re.S
-        )
-        if n != 1:
-            raise SystemExit(f"{doc}: expected one <!-- paper-law:start --> ... <!-- paper-law:end --> block")
-        doc.write_text(new)
-        print(f"updated {doc}")
+        replace_block(Path(args.doc), "paper-law", md)
 
 
 if __name__ == "__main__":

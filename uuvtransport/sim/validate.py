@@ -72,25 +72,37 @@ def _row(
     return Case(case, quantity, float(sim), float(exp), float(err), band, dt, bool(ok))
 
 
-def _free_body(kind: str, sc: Scenario, dt: float, net_up_n: float = 0.0) -> tuple[mujoco.MjModel, int, int]:
-    """A model with one hull (`kind`: hull, payload) on a free joint in the scenario's water.
-
-    Its weight is cancelled and `net_up_n` added, as the scene builder does (the buoyancy child body).
-    Returns (model, body id, hull geom id).
-    """
-    file, body_name = _BODIES[kind]
+def _water_spec(sc: Scenario, dt: float) -> mujoco.MjSpec:
+    """An empty world with the scenario's water, gravity and the shipped integrator at step dt."""
     spec = mujoco.MjSpec()
     spec.option.timestep = dt
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.density = sc.water.density_kg_m3
     spec.option.viscosity = sc.water.viscosity_pa_s
     spec.option.gravity = [0.0, 0.0, -GRAVITY]
+    return spec
+
+
+def _trimmed_hull(kind: str, net_up_n: float) -> mujoco.MjsBody:
+    """The shipped model's body (`kind`: hull, payload), its weight cancelled and `net_up_n` N added
+    through the buoyancy child body, as the scene builder trims it."""
+    file, body_name = _BODIES[kind]
     child = mujoco.MjSpec.from_file(str(resource_path("models", file)))
     hull = child.body(body_name)
-    mass = hull.mass
     hull.gravcomp = 0.0
-    child.body("buoyancy").gravcomp = ((mass + CHILD_MASS) * GRAVITY + net_up_n) / (CHILD_MASS * GRAVITY)
-    body = spec.worldbody.add_frame().attach_body(hull, "b/", "")
+    child.body("buoyancy").gravcomp = ((hull.mass + CHILD_MASS) * GRAVITY + net_up_n) / (CHILD_MASS * GRAVITY)
+    return hull
+
+
+def _free_body(kind: str, sc: Scenario, dt: float, net_up_n: float = 0.0) -> tuple[mujoco.MjModel, int, int]:
+    """A model with one hull (`kind`: hull, payload) on a free joint in the scenario's water.
+
+    Its weight is cancelled and `net_up_n` added, as the scene builder does (the buoyancy child body).
+    Returns (model, body id, hull geom id).
+    """
+    body_name = _BODIES[kind][1]
+    spec = _water_spec(sc, dt)
+    body = spec.worldbody.add_frame().attach_body(_trimmed_hull(kind, net_up_n), "b/", "")
     body.add_freejoint(name="free")
     model = spec.compile()
     bid = model.body("b/" + body_name).id
@@ -202,19 +214,8 @@ def _buoyancy(sc: Scenario, dt: float) -> list[Case]:
 
 def _static_tension(sc: Scenario, dt: float, seconds: float) -> list[Case]:
     """The payload hanging on four cables from fixed points at the square's corners."""
-    file, body_name = _BODIES["payload"]
-    spec = mujoco.MjSpec()
-    spec.option.timestep = dt
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    spec.option.density = sc.water.density_kg_m3
-    spec.option.viscosity = sc.water.viscosity_pa_s
-    spec.option.gravity = [0.0, 0.0, -GRAVITY]
-    child = mujoco.MjSpec.from_file(str(resource_path("models", file)))
-    hull = child.body(body_name)
-    mass = hull.mass
-    hull.gravcomp = 0.0
-    w = sc.payload.net_weight_n
-    child.body("buoyancy").gravcomp = ((mass + CHILD_MASS) * GRAVITY - w) / (CHILD_MASS * GRAVITY)
+    spec = _water_spec(sc, dt)
+    hull = _trimmed_hull("payload", -sc.payload.net_weight_n)
     h = sc.formation.side_m / 2.0
     length = sc.cable.length_m
     drop = math.sqrt(length**2 - 2 * h * h)  # hook below the anchors when the cables are just taut
@@ -244,6 +245,7 @@ def _static_tension(sc: Scenario, dt: float, seconds: float) -> list[Case]:
         anchor = data.site_xpos[model.site(f"anchor{i}").id]
         u = (anchor - hook) / np.linalg.norm(anchor - hook)
         vertical += data.sensordata[i] * u[2]
+    w = sc.payload.net_weight_n
     return [_row("static_tension payload", "sum of cable tensions (vertical), N", vertical, w, 0.005, dt)]
 
 
