@@ -60,7 +60,7 @@ def test_obstacle_defaults_come_from_shape_and_planner():
     [
         ({"seed": True}, "seed"),
         ({"sim": {"log_rate_hz": 7.0}}, "sim.log_rate_hz"),
-        ({"sim": {"cable_timeconst_s": 0.005}}, "sim.cable_timeconst_s"),
+        ({"cable": {"axial_stiffness_n": 5e6}}, "sim.timestep_s"),
         ({"cable": {"length_m": 1.0}}, "cable.length_m"),
         ({"obstacles": [{"name": "a"}, {"name": "a"}]}, "obstacles[1].name"),
         (

@@ -104,7 +104,7 @@ def test_guidance_stays_finite_anywhere_within_the_limits(e, a, corner, moving):
     data = {
         "duration_s": 1e6,
         "formation": {"side_m": 0.2, "scale_min": 0.05},
-        "cable": {"length_m": 0.5},
+        "cable": {"length_m": 0.5, "axial_stiffness_n": 5e3},  # a short cable: softer, for the shipped dt
         "planner": {
             "margin_m": 0.0,
             "start_m": start,

@@ -29,8 +29,8 @@ def _scene(overrides: dict | None = None, seed: int = 0):
 
 
 def _slacken(scene) -> None:
-    """Lengthen every cable so none can go taut: the vehicles move free of the payload."""
-    scene.model.tendon_range[scene.cables, 1] = 1e3
+    """Switch the cable law off: the vehicles move free of the payload."""
+    scene.model.actuator_biasprm[scene.cable_actuators] = 0.0
 
 
 def _vehicle_dofs(scene, i: int) -> slice:

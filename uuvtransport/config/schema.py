@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from uuvtransport.fleet import DOUBLE_HOOK_HALF_SPACING_M
+from uuvtransport.fleet import DOUBLE_HOOK_HALF_SPACING_M, N_VEHICLES, PAYLOAD_MASS_KG, VEHICLE_MASS_KG
 
 __all__ = [
     "ScenarioError",
@@ -124,13 +124,6 @@ class SimConfig:
         lo=0.1,
         hi=1000.0,
     )
-    cable_timeconst_s: float = _f(
-        0.02,
-        "s",
-        "Time constant of the cables' limit constraint (solreflimit); ≥ 2 timesteps.",
-        lo=1e-3,
-        hi=1.0,
-    )
 
 
 @dataclass(frozen=True)
@@ -229,9 +222,50 @@ class PayloadConfig:
 
 @dataclass(frozen=True)
 class CableConfig:
-    """The four cables: straight, massless, one-sided tendons (slack or taut)."""
+    """The four cables, in a rope maker's units: tension-only Kelvin–Voigt lines (docs/model.md, "Cables").
 
-    length_m: float = _f(2.5, "m", "Cable length from tow point to hook.", lo=0.1, hi=50.0)
+    Tension T = max(0, EA·ε + C·ε̇), ε = (ℓ − L)/L the strain of the line between tow point and hook.
+    With `segments` = 0 a cable is a straight massless tendon; with segments > 0 it is a chain of that
+    many capsules carrying the cable's mass, buoyancy and drag. The defaults are representative of a
+    4 mm braided polyamide (nylon) line; take your own from the rope's datasheet.
+    """
+
+    length_m: float = _f(2.5, "m", "Unstretched cable length from tow point to hook.", lo=0.1, hi=50.0)
+    axial_stiffness_n: float = _f(
+        2.5e4,
+        "N",
+        "Axial stiffness EA (Young's modulus × cross-section): tension per unit strain; "
+        "the spring rate is EA / length_m.",
+        lo=0.0,
+        lo_open=True,
+        hi=1e9,
+    )
+    axial_damping_ns: float = _f(
+        150.0,
+        "N·s",
+        "Axial damping C: tension per unit strain rate (Kelvin–Voigt); the dashpot rate is C / length_m.",
+        lo=0.0,
+        hi=1e7,
+    )
+    diameter_m: float = _f(
+        0.004,
+        "m",
+        "Cable diameter (buoyancy and drag of a cable with segments).",
+        lo=0.0,
+        lo_open=True,
+        hi=0.2,
+    )
+    mass_per_m_kg: float = _f(
+        0.011, "kg/m", "Mass per metre in air (a cable with segments).", lo=0.0, lo_open=True, hi=100.0
+    )
+    segments: int = _f(
+        0,
+        "",
+        "0: a straight massless tendon; n > 0: a chain of n capsules with the cable's mass, "
+        "buoyancy and fluid drag.",
+        lo=0,
+        hi=100,
+    )
     breaking_strength_n: float = _f(
         2000.0, "N", "Tension above which a cable is overloaded.", lo=0.0, lo_open=True, hi=1e7
     )
@@ -775,6 +809,34 @@ def _build(cls: type, table: Any, file: str, prefix: str) -> Any:
     return cls(**kwargs)
 
 
+CABLE_OMEGA_DT_MAX = 0.5  # ω·dt of the cables' fastest axial mode: snatch peaks within ~2 % (docs/model.md)
+
+
+def cable_axial_omega(sc: Scenario) -> float:
+    """The cables' fastest axial mode, rad/s: a vehicle against the payload on all four cables,
+    ω² = (EA/L_min)·(1/m_vehicle + 4/m_payload), rigid-body masses (added mass only slows it), L_min the
+    shortest length the scenario's cable events leave."""
+    shortest = sc.cable.length_m + sum(
+        min(0.0, e.value) for e in sc.events if e.type == "cable_length_change"
+    )
+    k = sc.cable.axial_stiffness_n / max(shortest, 0.1)
+    return math.sqrt(k * (1.0 / VEHICLE_MASS_KG + N_VEHICLES / PAYLOAD_MASS_KG))
+
+
+def _check_cable_timestep(file: str, sc: Scenario) -> None:
+    """The explicit part of the cable law (its stiffness) must resolve the cables' axial mode."""
+    omega = cable_axial_omega(sc)
+    dt = sc.sim.timestep_s
+    if omega * dt > CABLE_OMEGA_DT_MAX:
+        raise ScenarioError(
+            file,
+            "sim.timestep_s",
+            f"expected at most {CABLE_OMEGA_DT_MAX / omega:.3g} s for cables with "
+            f"axial_stiffness_n = {sc.cable.axial_stiffness_n:g} N on {sc.cable.length_m:g} m "
+            f"(axial mode {omega:.0f} rad/s, ω·dt ≤ {CABLE_OMEGA_DT_MAX}), got {dt:g} s",
+        )
+
+
 def _validate(sc: Scenario, file: str) -> Scenario:
     """Checks that span several fields."""
     steps = 1.0 / (sc.sim.timestep_s * sc.sim.control_rate_hz)
@@ -803,12 +865,6 @@ def _validate(sc: Scenario, file: str) -> Scenario:
             f"expected a rate dividing control_rate_hz "
             f"({sc.sim.control_rate_hz} Hz), got {sc.sim.log_rate_hz} Hz",
         )
-    if sc.sim.cable_timeconst_s < 2 * sc.sim.timestep_s:
-        raise ScenarioError(
-            file,
-            "sim.cable_timeconst_s",
-            f"expected at least 2 timesteps ({2 * sc.sim.timestep_s} s), got {sc.sim.cable_timeconst_s}",
-        )
     half = sc.formation.side_m * 2**-0.5
     hook = DOUBLE_HOOK_HALF_SPACING_M if sc.payload.variant == "double" else 0.0
     if sc.cable.length_m <= half + hook + 0.05:
@@ -818,6 +874,7 @@ def _validate(sc: Scenario, file: str) -> Scenario:
             f"expected a cable longer than the distance from a vehicle to "
             f"its hook in plan view ({half + hook:.3f} m), got {sc.cable.length_m}",
         )
+    _check_cable_timestep(file, sc)
     names: set[str] = set()
     obstacles = []
     for i, o in enumerate(sc.obstacles):

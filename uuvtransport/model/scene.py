@@ -12,8 +12,9 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
-from uuvtransport.config.schema import ObstacleConfig, Scenario
+from uuvtransport.config.schema import CableConfig, ObstacleConfig, Scenario
 from uuvtransport.model import names
 from uuvtransport.paths import resource_path
 from uuvtransport.reference.geometry import superquadric_mesh  # the one Γ = 1 mesh: scene, plots, replay
@@ -22,6 +23,8 @@ __all__ = [
     "GRAVITY",
     "CHILD_MASS",
     "InitialState",
+    "add_cable",
+    "cable_bias",
     "Scene",
     "build_spec",
     "build_scene",
@@ -31,6 +34,7 @@ __all__ = [
 
 GRAVITY = 9.81
 CHILD_MASS = 0.001  # kg; the jointless buoyancy body of models/*.xml
+_MAX_TENSION_N = 1e12  # the cable actuators' upper force limit: only the lower one (0, no pushing) acts
 
 
 @dataclass(frozen=True)
@@ -68,7 +72,8 @@ class Scene:
     node_site: int
     hook_sites: np.ndarray  # (4,) the hook each cable holds
     cables: np.ndarray  # (4,) tendon ids
-    cable_sensors: np.ndarray  # (4,) sensordata addresses
+    cable_sensors: np.ndarray  # (4,) sensordata addresses of their tensions
+    cable_actuators: np.ndarray  # (4,) the actuators whose bias is the cable law
     obstacle_bodies: np.ndarray  # (k,) body ids (mocap bodies for moving obstacles, else -1)
     obstacle_mocap: np.ndarray  # (k,) mocap ids, -1 for static obstacles
     obstacle_geoms: np.ndarray  # (k,)
@@ -97,6 +102,59 @@ def _add_obstacle(spec: mujoco.MjSpec, o: ObstacleConfig) -> None:
     mesh_name = f"obstacle/{o.name}/mesh"
     spec.add_mesh(name=mesh_name, uservert=verts.ravel().tolist(), userface=faces.ravel().tolist())
     body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh_name, **common)
+
+
+def cable_bias(axial_stiffness_n: float, axial_damping_ns: float, rest_length_m: ArrayLike) -> np.ndarray:
+    """(..., 3) `actuator_biasprm[:3]` of cable actuators of rest length(s) L, m: the tension law
+    T = EA·ε + C·ε̇, ε = (ℓ − L)/L (docs/model.md, "Cables").
+
+    The actuator acts on its tendon with gear −1, so its length is −ℓ and its force T (clamped to
+    [0, ∞) by its forcerange: a cable cannot push) pulls the tendon's ends together:
+    T = b0 + b1·(−ℓ) + b2·(−ℓ̇) with b0 = −EA, b1 = −EA/L, b2 = −C/L. A broken cable: EA = C = 0.
+    """
+    L = np.maximum(np.asarray(rest_length_m, dtype=float), 1e-9)
+    return np.stack([np.full_like(L, -axial_stiffness_n), -axial_stiffness_n / L, -axial_damping_ns / L], -1)
+
+
+def add_cable(
+    spec: mujoco.MjSpec,
+    name: str,
+    sensor: str,
+    sites: tuple[str, ...],
+    cable: CableConfig,
+    rest_length_m: float | None = None,
+) -> None:
+    """A tension-only Kelvin–Voigt cable through `sites`: a spatial tendon, the actuator whose affine
+    bias is the cable law (`cable_bias`), and an `actuatorfrc` sensor that reads its tension in N.
+
+    The law is MuJoCo's own actuator bias, so the exported scene carries it, the implicitfast integrator
+    takes its damping implicitly, and no Python runs inside the physics step. Where the cable is slack
+    by less than C/EA·ℓ̇ (a fraction of a millimetre at the defaults) the clamp lets the dashpot start
+    pulling a moment early; the tension rises from zero continuously instead of jumping to C·ε̇.
+    """
+    L = cable.length_m if rest_length_m is None else rest_length_m
+    ten = spec.add_tendon(name=name, width=0.01, rgba=[0.1, 0.1, 0.1, 1.0])
+    for s in sites:
+        ten.wrap_site(s)
+    spec.add_actuator(
+        name=name,
+        target=name,
+        trntype=mujoco.mjtTrn.mjTRN_TENDON,
+        gear=[-1.0, 0, 0, 0, 0, 0],
+        gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+        gainprm=[0.0] * 10,
+        biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+        biasprm=[*cable_bias(cable.axial_stiffness_n, cable.axial_damping_ns, L), 0, 0, 0, 0, 0, 0, 0],
+        ctrllimited=mujoco.mjtLimited.mjLIMITED_FALSE,
+        forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE,
+        forcerange=[0.0, _MAX_TENSION_N],
+    )
+    spec.add_sensor(
+        name=sensor,
+        type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+        objtype=mujoco.mjtObj.mjOBJ_ACTUATOR,
+        objname=name,
+    )
 
 
 def build_spec(sc: Scenario, initial: InitialState | None = None) -> mujoco.MjSpec:
@@ -164,21 +222,12 @@ def build_spec(sc: Scenario, initial: InitialState | None = None) -> mujoco.MjSp
 
     hooks = names.HOOKS[sc.payload.variant]
     for i in range(names.N_VEHICLES):
-        ten = spec.add_tendon(
-            name=names.cable_tendon(i),
-            limited=True,
-            range=[0.0, sc.cable.length_m],
-            width=0.01,
-            rgba=[0.1, 0.1, 0.1, 1.0],
-        )
-        ten.solref_limit = [sc.sim.cable_timeconst_s, 1.0]
-        ten.wrap_site(names.vehicle_site(i, "tow"))
-        ten.wrap_site(names.hook_site(hooks[i]))
-        spec.add_sensor(
-            name=names.cable_sensor(i),
-            type=mujoco.mjtSensor.mjSENS_TENDONLIMITFRC,
-            objtype=mujoco.mjtObj.mjOBJ_TENDON,
-            objname=names.cable_tendon(i),
+        add_cable(
+            spec,
+            names.cable_tendon(i),
+            names.cable_sensor(i),
+            (names.vehicle_site(i, "tow"), names.hook_site(hooks[i])),
+            sc.cable,
         )
 
     for o in sc.obstacles:
@@ -251,6 +300,7 @@ def build_scene(sc: Scenario, initial: InitialState | None = None) -> Scene:
         hook_sites=np.array([model.site(names.hook_site(h)).id for h in hooks]),
         cables=np.array([model.tendon(names.cable_tendon(i)).id for i in range(n)]),
         cable_sensors=np.array([model.sensor(names.cable_sensor(i)).adr[0] for i in range(n)]),
+        cable_actuators=np.array([model.actuator(names.cable_tendon(i)).id for i in range(n)]),
         obstacle_bodies=np.array([b.id for b in obs_b], dtype=int),
         obstacle_mocap=np.array([b.mocapid[0] for b in obs_b], dtype=int),
         obstacle_geoms=np.array(

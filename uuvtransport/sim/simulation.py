@@ -32,7 +32,7 @@ from uuvtransport.control.interface import N_VEHICLES, Command, Controller, Meas
 from uuvtransport.guidance.formation import EDGES
 from uuvtransport.kernels import warm_up
 from uuvtransport.model import names
-from uuvtransport.model.scene import CHILD_MASS, GRAVITY, Scene, build_scene
+from uuvtransport.model.scene import CHILD_MASS, GRAVITY, Scene, build_scene, cable_bias
 from uuvtransport.sim import added_mass
 from uuvtransport.sim.build import initial_state, make_controller, make_planner, obstacle_field
 from uuvtransport.sim.faults import Schedule, describe
@@ -55,7 +55,6 @@ __all__ = ["Simulation", "Tick", "LogEvent", "Observer", "Planner", "RUNNING", "
 RUNNING = "running"
 # SIGINT, SIGTERM and SIGHUP end a run between ticks; a second one while it closes changes nothing
 _STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-_BROKEN_LENGTH = 1e6  # m; a tendon limit that is never reached
 _RUNAWAY_SPEED = 50.0  # m/s; no body of this system moves near this unless the physics has blown up
 
 
@@ -474,8 +473,11 @@ class Simulation:
             )
             data.xfrc_applied[scene.vehicle_bodies, :3] = self.force
         if self._any_broken or self.schedule.active:
-            # a broken cable is a tendon that can never go taut again
-            model.tendon_range[scene.cables, 1] = np.where(broken, _BROKEN_LENGTH, self.rest_length)
+            # paid out or taken up: the law's rest length (and with it EA/L, C/L); a broken cable: no law
+            cab = sc.cable
+            bias = cable_bias(cab.axial_stiffness_n, cab.axial_damping_ns, self.rest_length)
+            bias[broken] = 0.0
+            model.actuator_biasprm[scene.cable_actuators, :3] = bias
         if self._degraded:
             # a degraded or failed thruster: what is logged and applied is what it gives
             cmd = dataclasses.replace(cmd, tau_bar=cmd.tau_bar * self._gain[:, None])

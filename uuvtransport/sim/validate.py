@@ -38,7 +38,7 @@ import numpy as np
 
 from uuvtransport.config.schema import Scenario, load_scenario
 from uuvtransport.model import names
-from uuvtransport.model.scene import CHILD_MASS, GRAVITY, build_scene
+from uuvtransport.model.scene import CHILD_MASS, GRAVITY, add_cable, build_scene
 from uuvtransport.paths import resource_path
 from uuvtransport.reference.hydro import added_mass
 from uuvtransport.sim.added_mass import AddedMass
@@ -181,7 +181,7 @@ def _buoyancy(sc: Scenario, dt: float) -> list[Case]:
     sc = _with_dt(sc, dt)
     scene = build_scene(sc, initial_state(sc, np.random.default_rng(sc.seed)))
     model = scene.model
-    model.tendon_limited[:] = 0  # the cables slack: each body alone
+    model.actuator_biasprm[scene.cable_actuators] = 0.0  # no cable law: each body alone
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("start").id)
     data.qvel[:] = 0.0
@@ -225,16 +225,7 @@ def _static_tension(sc: Scenario, dt: float, seconds: float) -> list[Case]:
     body.pos = [0.0, 0.0, -drop - 0.2]  # the hook 0.2 m above the centre
     body.add_freejoint(name="free")
     for i in range(4):
-        ten = spec.add_tendon(name=f"cable{i}", limited=True, range=[0.0, length])
-        ten.solref_limit = [sc.sim.cable_timeconst_s, 1.0]
-        ten.wrap_site(f"anchor{i}")
-        ten.wrap_site("b/hook")
-        spec.add_sensor(
-            name=f"t{i}",
-            type=mujoco.mjtSensor.mjSENS_TENDONLIMITFRC,
-            objtype=mujoco.mjtObj.mjOBJ_TENDON,
-            objname=f"cable{i}",
-        )
+        add_cable(spec, f"cable{i}", f"t{i}", (f"anchor{i}", "b/hook"), sc.cable)
     model = spec.compile()
     data = mujoco.MjData(model)
     for _ in range(int(round(seconds / dt))):
