@@ -23,7 +23,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from uuvtransport.fleet import DOUBLE_HOOK_HALF_SPACING_M, N_VEHICLES, PAYLOAD_MASS_KG, VEHICLE_MASS_KG
+from uuvtransport.fleet import (
+    DOUBLE_HOOK_HALF_SPACING_M,
+    N_VEHICLES,
+    PAYLOAD_HOOK_HEIGHT_M,
+    PAYLOAD_INERTIA_KGM2,
+    PAYLOAD_MASS_KG,
+    VEHICLE_INERTIA_KGM2,
+    VEHICLE_MASS_KG,
+)
 
 __all__ = [
     "ScenarioError",
@@ -809,18 +817,25 @@ def _build(cls: type, table: Any, file: str, prefix: str) -> Any:
     return cls(**kwargs)
 
 
-CABLE_OMEGA_DT_MAX = 0.5  # ω·dt of the cables' fastest axial mode: snatch peaks within ~2 % (docs/model.md)
+CABLE_OMEGA_DT_MAX = 1.0  # ω·dt of the cables' fastest axial mode: snatch peaks within ~5 % (docs/model.md)
 
 
 def cable_axial_omega(sc: Scenario) -> float:
-    """The cables' fastest axial mode, rad/s: a vehicle against the payload on all four cables,
-    ω² = (EA/L_min)·(1/m_vehicle + 4/m_payload), rigid-body masses (added mass only slows it), L_min the
-    shortest length the scenario's cable events leave."""
-    shortest = sc.cable.length_m + sum(
-        min(0.0, e.value) for e in sc.events if e.type == "cable_length_change"
-    )
+    """The cables' fastest axial mode, rad/s (an upper estimate).
+
+    ω² = (EA/L_min)·(1/m_v + N/m_p), L_min the shortest length the scenario's cable events leave and
+    m_v, m_p the effective masses a cable meets at the tow point and at the hook: a pull across the
+    vehicle's boom (lever r = hand_offset_m) also turns the hull, 1/m_v = 1/m + r²/I_pitch (~1.2 kg
+    for the shipped vehicle), and likewise at the payload's hook. Rigid-body values: added mass only
+    slows the mode.
+    """
+    taken_up = sum(min(0.0, e.value) for e in sc.events if e.type == "cable_length_change")
+    shortest = sc.cable.length_m + taken_up
     k = sc.cable.axial_stiffness_n / max(shortest, 0.1)
-    return math.sqrt(k * (1.0 / VEHICLE_MASS_KG + N_VEHICLES / PAYLOAD_MASS_KG))
+    r = sc.vehicle.hand_offset_m
+    inv_v = 1.0 / VEHICLE_MASS_KG + r * r / min(VEHICLE_INERTIA_KGM2[1:])
+    inv_p = 1.0 / PAYLOAD_MASS_KG + PAYLOAD_HOOK_HEIGHT_M**2 / min(PAYLOAD_INERTIA_KGM2[:2])
+    return math.sqrt(k * (inv_v + N_VEHICLES * inv_p))
 
 
 def _check_cable_timestep(file: str, sc: Scenario) -> None:

@@ -37,9 +37,11 @@ import mujoco
 import numpy as np
 
 from uuvtransport.config.schema import Scenario, load_scenario
+from uuvtransport.fleet import PAYLOAD_MASS_KG, VEHICLE_MASS_KG
 from uuvtransport.model import names
 from uuvtransport.model.scene import CHILD_MASS, GRAVITY, add_cable, build_scene
 from uuvtransport.paths import resource_path
+from uuvtransport.reference.cable import snatch_peak
 from uuvtransport.reference.hydro import added_mass
 from uuvtransport.sim.added_mass import AddedMass
 from uuvtransport.sim.build import initial_state
@@ -265,6 +267,74 @@ def _terminal_speed(sc: Scenario, dt: float, seconds: float) -> list[Case]:
     return [_row("terminal_speed hull", f"surge speed at {force:g} N, m/s", data.qvel[0], exp, 0.005, dt)]
 
 
+def _snatch(sc: Scenario, dt: float) -> list[Case]:
+    """A vehicle's mass and the payload's on one slack cable, parting at 1 m/s: no water, no gravity."""
+    spec = _water_spec(sc, dt)
+    spec.option.density = spec.option.viscosity = 0.0
+    spec.option.gravity = [0.0, 0.0, 0.0]
+    masses, v0, slack = (VEHICLE_MASS_KG, PAYLOAD_MASS_KG), 1.0, 0.05
+    x = (0.0, sc.cable.length_m - slack)
+    for name, m, xi in zip("ab", masses, x, strict=True):
+        body = spec.worldbody.add_body(name=name, pos=[xi, 0.0, 0.0], mass=m, inertia=[m * 0.01] * 3)
+        body.add_freejoint(name=name)
+        body.add_site(name=name)
+    add_cable(spec, "cable", "tension", ("a", "b"), sc.cable)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    # equal and opposite momenta: the centre of mass stays put and the parting speed is v0
+    data.qvel[0] = -v0 * masses[1] / sum(masses)
+    data.qvel[6] = v0 * masses[0] / sum(masses)
+    peak = 0.0
+    for _ in range(int(round((slack / v0 + 0.5) / dt))):
+        mujoco.mj_step(model, data)
+        peak = max(peak, float(data.sensordata[0]))
+    c = sc.cable
+    exp = snatch_peak(*masses, c.axial_stiffness_n, c.axial_damping_ns, c.length_m, v0)
+    return [_row("snatch_peak two bodies", f"peak tension at {v0:g} m/s, N", peak, exp, 0.05, dt)]
+
+
+def _pendulum(sc: Scenario, dt: float, on: bool) -> list[Case]:
+    """The payload swinging on two cables from anchors at (0, ±h, 0), cables at its centre of mass.
+
+    Small swings across the anchor line: a pendulum of length ℓ (the hook's depth below the anchors,
+    cables stretched by the static tension) under the net weight W, mass m + m_A,x:
+    P = 2π·√((m + m_A,x)·ℓ / W). No drag (density 0 in the fluid model): the added mass comes from
+    `water.added_mass`'s terms, the buoyancy from gravcomp, so the period isolates the inertia.
+    """
+    spec = _water_spec(sc, dt)
+    spec.option.density = spec.option.viscosity = 0.0
+    w = sc.payload.net_weight_n
+    hull = _trimmed_hull("payload", -w)
+    hull.add_site(name="centre", pos=[0.0, 0.0, 0.0])
+    h, length = sc.formation.side_m / 2.0, sc.cable.length_m
+    cos = math.sqrt(length**2 - h * h) / length
+    stretch = w / (2.0 * cos) * length / sc.cable.axial_stiffness_n  # T·L/EA per cable
+    depth = math.sqrt((length + stretch) ** 2 - h * h)
+    for i, y in enumerate((h, -h)):
+        spec.worldbody.add_site(name=f"anchor{i}", pos=[0.0, y, 0.0])
+    body = spec.worldbody.add_frame().attach_body(hull, "b/", "")
+    body.pos = [0.0, 0.0, -depth]
+    body.add_freejoint(name="free")
+    for i in range(2):
+        add_cable(spec, f"cable{i}", f"t{i}", (f"anchor{i}", "b/centre"), sc.cable)
+    model = spec.compile()
+    bid, gid = model.body("b/payload").id, model.geom("b/hull").id
+    terms = added_mass(model.geom_size[gid], sc.water.density_kg_m3)
+    step = AddedMass(model, [bid], terms[None, :], geoms=[gid]).step if on else mujoco.mj_step
+    data = mujoco.MjData(model)
+    data.qvel[0] = 0.02  # m/s: a swing of a few centimetres, θ ~ 1°
+    exp = 2.0 * math.pi * math.sqrt((float(model.body_subtreemass[bid]) + terms[0]) * depth / w)
+    xs = np.empty(int(round(3.2 * exp / dt)))
+    for k in range(xs.size):
+        step(model, data)
+        xs[k] = data.qpos[0]
+    up = np.nonzero((xs[:-1] < 0.0) & (xs[1:] >= 0.0))[0]  # upward zero crossings, interpolated
+    tc = (up + xs[up] / (xs[up] - xs[up + 1])) * dt
+    period = float(np.mean(np.diff(tc))) if tc.size > 1 else math.nan
+    label = "pendulum payload on two cables" + ("" if on else " (option off: must miss)")
+    return [_row(label, "swing period, s", period, exp, 0.01, dt, miss=not on)]
+
+
 def _with_dt(sc: Scenario, dt: float) -> Scenario:
     import dataclasses
 
@@ -284,6 +354,8 @@ def run_cases(fast: bool = False, scenario: str = "single_lift") -> tuple[list[C
         rows += _buoyancy(sc, dt)
         rows += _static_tension(sc, dt, 10.0 if fast else 20.0)
         rows += _terminal_speed(sc, dt, 5.0 if fast else 10.0)
+        rows += _snatch(sc, dt)
+        rows += _pendulum(sc, dt, on=True) + _pendulum(sc, dt, on=False)
     terms = {}
     for kind in _BODIES:
         model, _, gid = _free_body(kind, sc, dt0)

@@ -1,0 +1,37 @@
+"""The cable law, readably: a tension-only Kelvin–Voigt line (docs/model.md, "Cables").
+
+The scene gives this law to MuJoCo as each cable actuator's affine bias (`model.scene.cable_bias`);
+tests hold the compiled actuator to `tension`, and `uuvtransport validate` holds the simulated snatch
+to `snatch_peak`.
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["tension", "snatch_peak"]
+
+
+def tension(length_m: float, rate_m_s: float, ea_n: float, c_ns: float, rest_m: float) -> float:
+    """T = max(0, EA·ε + C·ε̇), N, with ε = (ℓ − L)/L the strain and ε̇ = ℓ̇/L its rate."""
+    return max(0.0, (ea_n * (length_m - rest_m) + c_ns * rate_m_s) / rest_m)
+
+
+def snatch_peak(mass_a: float, mass_b: float, ea_n: float, c_ns: float, rest_m: float, v0: float) -> float:
+    """The peak tension, N, when two free bodies (kg) part at v0 m/s on a slack cable of this law.
+
+    With T = max(0, k·δ + c·δ̇) (k = EA/L, c = C/L, δ the stretch) the tension itself obeys
+    μT̈ + cṪ + kT = 0 from T = 0, Ṫ = k·v0 (μ the reduced mass), so
+    T(t) = (k·v0/ω_d)·e^(−ζω₀t)·sin(ω_d·t) and its first maximum is
+    T_peak = v0·√(kμ)·exp(−ζ/√(1−ζ²)·atan(√(1−ζ²)/ζ)), ζ = c/(2√(kμ)) < 1.
+
+    Raises:
+        ValueError: an overdamped cable (ζ ≥ 1), which has no oscillating snatch.
+    """
+    mu = mass_a * mass_b / (mass_a + mass_b)
+    k, c = ea_n / rest_m, c_ns / rest_m
+    zeta = c / (2.0 * math.sqrt(k * mu))
+    if zeta >= 1.0:
+        raise ValueError(f"an overdamped cable (ζ = {zeta:.3g}) has no oscillating snatch")
+    root = math.sqrt(1.0 - zeta * zeta)
+    return v0 * math.sqrt(k * mu) * math.exp(-zeta / root * math.atan2(root, zeta))
