@@ -15,6 +15,8 @@ Cases (docs/validation.md holds the full table):
   F / (M_kk + m_A,k) (M_kk the rigid-body mass matrix element, from `mj_fullM`).
 - buoyancy: the shipped scene at rest with the cables slack (limits off): the net vertical force
   (M·qacc) on each vehicle against vehicle.net_buoyancy_n, on the payload against −payload.net_weight_n.
+- righting_moment: a hull / the payload at rest tilted 10° in roll or pitch: the moment about its
+  centre of mass against −B·h·sin θ, B the buoyancy at the child body h above the centre.
 - static_tension: the payload hanging at rest on four cables from fixed points at the formation's
   corners: the sum of the tensions' vertical components against payload.net_weight_n.
 - terminal_speed: a constant surge force on a free hull: the simulated steady speed against the
@@ -23,6 +25,13 @@ Cases (docs/validation.md holds the full table):
   A_p = π b c, A_max = π a b, d_eq = 2(a + b + c)/3, coefficients from `geom_fluid`; plus the
   inertia-box drag MuJoCo gives the jointless buoyancy child (it has no fluid-flagged geom):
   ½ρ·b_y·b_z·v² + 3πμ·d·v from its box (~1 % of the hull's axial drag, in the shipped scenes too).
+- snatch_peak: a vehicle's and the payload's masses parting at 1 m/s on a slack cable (no water, no
+  gravity): the peak tension against `reference.cable.snatch_peak`, the closed form for the clamped
+  Kelvin–Voigt law. The cable's stiffness is explicit in the integrator, so the error is first order
+  in the step (~3.6 % at the shipped step, ~0.8 % at a quarter): the band is 5 %.
+- pendulum: the payload swinging on two cables attached at its centre of mass, no drag: the period
+  against 2π·√((m + m_A,x)·ℓ/W) with the cables' static stretch in ℓ; repeated with added mass off
+  (must miss: 13 % short).
 """
 
 from __future__ import annotations
@@ -214,6 +223,38 @@ def _buoyancy(sc: Scenario, dt: float) -> list[Case]:
     return rows
 
 
+def _righting(sc: Scenario, dt: float) -> list[Case]:
+    """A hull (payload) at rest, tilted 10° about one axis: the restoring moment about its centre of
+    mass (M·q̈ on the rotational dof) against the buoyancy B = mg + net up-force acting h above it,
+    −B·h·sin θ (the buoyancy child's position and the trim of `_trimmed_hull`)."""
+    rows = []
+    tilt = math.radians(10.0)
+    for kind, net_up, axes in (
+        ("hull", sc.vehicle.net_buoyancy_n, (3, 4)),
+        ("payload", -sc.payload.net_weight_n, (3, 4)),
+    ):
+        model, bid, _ = _free_body(kind, sc, dt, net_up)
+        kid = model.body("b/buoyancy").id
+        h = float(model.body_pos[kid][2])
+        # the child's gravcomp lifts the whole weight plus net_up; its own weight acts there too
+        lift = float(model.body_subtreemass[bid]) * GRAVITY + net_up - CHILD_MASS * GRAVITY
+        for k in (3, 4):  # roll, pitch (yaw has no restoring moment)
+            data = mujoco.MjData(model)
+            axis = np.zeros(3)
+            axis[k - 3] = 1.0
+            mujoco.mju_axisAngle2Quat(data.qpos[3:7], axis, tilt)
+            mujoco.mj_forward(model, data)
+            f = np.zeros(model.nv)
+            mujoco.mj_mulM(model, data, f, data.qacc)
+            exp = -lift * h * math.sin(tilt)
+            rows.append(
+                _row(
+                    f"righting_moment {kind} {_AXES[k]}", "restoring moment at 10°, N·m", f[k], exp, 1e-3, dt
+                )
+            )
+    return rows
+
+
 def _static_tension(sc: Scenario, dt: float, seconds: float) -> list[Case]:
     """The payload hanging on four cables from fixed points at the square's corners."""
     spec = _water_spec(sc, dt)
@@ -352,6 +393,7 @@ def run_cases(fast: bool = False, scenario: str = "single_lift") -> tuple[list[C
             rows += _step_response(kind, sc, dt, on=True)
             rows += _step_response(kind, sc, dt, on=False)
         rows += _buoyancy(sc, dt)
+        rows += _righting(sc, dt)
         rows += _static_tension(sc, dt, 10.0 if fast else 20.0)
         rows += _terminal_speed(sc, dt, 5.0 if fast else 10.0)
         rows += _snatch(sc, dt)
