@@ -148,12 +148,12 @@ class WaterConfig:
         hi=SPEED_LIMIT_M_S,
     )
     added_mass: bool = _f(
-        False,
+        True,
         "",
         "Put the potential-flow added mass of each hull's ellipsoid (vehicles and payload) into MuJoCo's "
         "mass matrix every physics step: the −m_A·v̇ inertia that MuJoCo's ellipsoid fluid model leaves "
-        "out (docs/model.md, 'Added mass'). Off by default because the shipped results, tables and "
-        "regression bounds were measured without it; on, each physics step costs more (docs/model.md).",
+        "out (docs/model.md, 'Added mass'). On by default: without it every hull accelerates up to ~2× "
+        "too fast; off only to compare with a run that lacks it (each step costs ~5 µs less).",
     )
 
 
