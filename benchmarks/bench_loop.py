@@ -1,10 +1,13 @@
-"""Speed of the closed loop with logging against bare mj_step on the same scene.
+"""Speed of the closed loop with logging against the bare physics of the same scene.
 
     python benchmarks/bench_loop.py [SCENARIO] [--duration S] [--controller KIND] [--repeat N] [--cpu]
 
-Prints steps per second of bare `mj_step` (stepping the scene's exported physics with zero
-controls, `nstep` = the loop's substeps, so the comparison isolates what the loop adds) and of
-`uuvtransport.sim.loop.run` writing run.mcap, for the same simulated time, and the ratio.
+Prints steps per second of the bare physics with zero controls (the scene's physics step alone:
+with `water.added_mass`, the default, MuJoCo's stages with the added mass put into the mass matrix,
+`sim.added_mass`; also plain `mj_step` on the exported scene, which lacks the added mass MJCF cannot
+express) and of `uuvtransport.sim.loop.run` writing run.mcap, for the same simulated time, and the
+ratio of the loop to the bare physics (the bar: ≥ 0.5), so the comparison isolates what the loop
+adds.
 `--cpu` times both by this process's CPU time instead of the wall clock (a busy machine moves the
 wall clock, not the CPU time; the loop's is its whole `run` less that of a one-tick run, i.e. less
 the scene build and the log's opening and closing). Run on demand; never inside the test suite.
@@ -21,19 +24,29 @@ import numpy as np
 
 from uuvtransport.config.schema import load_scenario
 from uuvtransport.model.scene import build_scene
+from uuvtransport.sim import added_mass
 from uuvtransport.sim.build import initial_state
 from uuvtransport.sim.loop import run
 
 
-def bare(sc, duration: float, clock=time.perf_counter) -> float:
+def bare(sc, duration: float, clock=time.perf_counter, plain: bool = False) -> float:
+    """Seconds to step the scene's physics for `duration` (plain: `mj_step` even with added mass)."""
     scene = build_scene(sc, initial_state(sc, np.random.default_rng(sc.seed)))
     m = scene.model
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, m.key("start").id)
     n = int(round(duration / (m.opt.timestep * sc.substeps)))
+    if plain or not sc.water.added_mass:
+        t0 = clock()
+        for _ in range(n):
+            mujoco.mj_step(m, d, nstep=sc.substeps)
+        return clock() - t0
+    step = added_mass.for_scene(scene, sc).stepper(m, d)
+    k = sc.substeps
     t0 = clock()
     for _ in range(n):
-        mujoco.mj_step(m, d, nstep=sc.substeps)
+        for _ in range(k):
+            step()
     return clock() - t0
 
 
@@ -64,6 +77,7 @@ def main() -> None:
     run(sc, None, duration=1.0, progress=False)  # kernels loaded, files cached
     # the loop must not stop early at the goal or a collision for a fair comparison
     b = min(bare(sc, args.duration, clock) for _ in range(args.repeat))
+    bp = min(bare(sc, args.duration, clock, plain=True) for _ in range(args.repeat))
     results = [loop(sc, args.duration, args.cpu) for _ in range(args.repeat)]
     w, summary = min(results, key=lambda x: x[0])
     steps = summary["steps"]
@@ -74,12 +88,16 @@ def main() -> None:
         f"control {sc.sim.control_rate_hz} Hz, log {sc.sim.log_rate_hz} Hz, {sim_t:.1f} s simulated, "
         f"{'CPU time' if args.cpu else 'wall clock'}"
     )
-    print(f"bare mj_step : {bsteps / b:10.0f} steps/s  ({args.duration / b:6.0f}x real time)")
+    print(f"bare mj_step : {bsteps / bp:10.0f} steps/s  ({args.duration / bp:6.0f}x real time)")
+    if sc.water.added_mass:
+        print(f"bare physics : {bsteps / b:10.0f} steps/s  ({args.duration / b:6.0f}x real time), added mass")
     print(
         f"run loop     : {steps / w:10.0f} steps/s  ({sim_t / w:6.0f}x real time), status {summary['status']}"
     )
     ratio = (steps / w) / (bsteps / b)
     print(f"loop/bare speed ratio: {ratio:.2f}  (overhead {100 * (1 / ratio - 1):.0f} %)")
+    if sc.water.added_mass:
+        print(f"loop/mj_step ratio   : {(steps / w) / (bsteps / bp):.2f}  (against plain mj_step)")
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ against `mj_fullM`). The ellipsoid's centre and axes must be the body frame's (c
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
@@ -33,6 +33,7 @@ from numba import njit
 
 from uuvtransport.config.schema import Scenario
 from uuvtransport.fleet import N_VEHICLES
+from uuvtransport.kernels import bind
 from uuvtransport.model.scene import Scene
 from uuvtransport.reference.hydro import added_mass
 
@@ -157,6 +158,30 @@ class AddedMass:
         mujoco.mj_factorM(model, data)
         mujoco.mj_projectConstraint(model, data)
         mujoco.mj_step2(model, data)
+
+    def stepper(self, model: mujoco.MjModel, data: mujoco.MjData) -> Callable[[], None]:
+        """`step` for this one (model, data), with MuJoCo's arrays and the kernel's compiled entry looked
+        up once: ~2 µs less per physics step, for loops that step the same data many times."""
+        args = (
+            data.xmat, data.qvel, model.opt.wind, data.M, data.qfrc_passive,
+            self.bodies, self.dof, self.lin_adr, self.rot_adr, self.terms,
+        )  # fmt: skip
+        add = bind(_add_terms, *args)
+        step1, factor, project, step2 = (
+            mujoco.mj_step1,
+            mujoco.mj_factorM,
+            mujoco.mj_projectConstraint,
+            mujoco.mj_step2,
+        )
+
+        def step() -> None:
+            step1(model, data)
+            add(*args)
+            factor(model, data)
+            project(model, data)
+            step2(model, data)
+
+        return step
 
 
 def scene_terms(scene: Scene, sc: Scenario) -> tuple[np.ndarray, np.ndarray]:

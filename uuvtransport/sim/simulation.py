@@ -286,12 +286,15 @@ class Simulation:
         self._base_gravcomp = float(model.body_gravcomp[self._payload_buoy])
         sens = scene.cable_sensors
         self._sens = sens
-        # the cable sensors are contiguous, so a basic slice is a view that tracks every physics step
-        self._sens_view = data.sensordata[sens[0] : sens[-1] + 1] if np.all(np.diff(sens) == 1) else None
+        if not np.all(np.diff(sens) == 1):
+            raise ValueError("the scene's cable sensors must be contiguous")  # build_spec adds them in a row
+        # a basic slice: a view that tracks every physics step
+        self._sens_view = data.sensordata[sens[0] : sens[-1] + 1]
         self._peak = np.zeros(N_VEHICLES)
         # water.added_mass: the -m_A·v̇ inertia in the mass matrix, stage by stage (sim/added_mass.py);
         # None keeps the plain mj_step path (bit-identical to a run without the option)
         self._added_mass = added_mass.for_scene(scene, sc) if sc.water.added_mass else None
+        self._step = None if self._added_mass is None else self._added_mass.stepper(model, data)
         # the warnings after which MuJoCo has reset the state (or it holds NaN): the run has diverged
         self._fatal_warnings = tuple(
             int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -379,22 +382,18 @@ class Simulation:
         if self._any_moving:
             centers = self.obstacles.centers(tick.t + self.dt)
             data.mocap_pos[self.scene.obstacle_mocap[self._moving]] = centers[self._moving]
-        peak = self._peak
-        if self._added_mass is not None:
-            peak[:] = 0.0
-            step = self._added_mass.step
-            for _ in range(sc.substeps):
-                step(model, data)
-                np.maximum(peak, data.sensordata[self._sens], out=peak)
-        elif self._sens_view is not None:
-            # step by step so that tension peaks (snatch loads) between control ticks are seen
-            peak[:] = 0.0
+        # step by step so that tension peaks (snatch loads) between control ticks are seen
+        peak, tension = self._peak, self._sens_view
+        peak[:] = 0.0
+        step = self._step
+        if step is None:
             for _ in range(sc.substeps):
                 mujoco.mj_step(model, data)
-                np.maximum(peak, self._sens_view, out=peak)
+                np.maximum(peak, tension, out=peak)
         else:
-            mujoco.mj_step(model, data, nstep=sc.substeps)
-            peak[:] = data.sensordata[self._sens]
+            for _ in range(sc.substeps):
+                step()
+                np.maximum(peak, tension, out=peak)
         m = self.metrics
         m.peaks[m.n_peaks] = peak
         m.n_peaks += 1

@@ -229,10 +229,7 @@ def _righting(sc: Scenario, dt: float) -> list[Case]:
     −B·h·sin θ (the buoyancy child's position and the trim of `_trimmed_hull`)."""
     rows = []
     tilt = math.radians(10.0)
-    for kind, net_up, axes in (
-        ("hull", sc.vehicle.net_buoyancy_n, (3, 4)),
-        ("payload", -sc.payload.net_weight_n, (3, 4)),
-    ):
+    for kind, net_up in (("hull", sc.vehicle.net_buoyancy_n), ("payload", -sc.payload.net_weight_n)):
         model, bid, _ = _free_body(kind, sc, dt, net_up)
         kid = model.body("b/buoyancy").id
         h = float(model.body_pos[kid][2])
