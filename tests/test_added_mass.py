@@ -144,7 +144,7 @@ def test_m_addresses_agree_with_mj_fullM(name):
     assert np.all(diff[~mask] == 0.0)
 
 
-def test_off_is_the_default_path_and_on_changes_the_run():
+def test_on_is_the_default_path_and_off_changes_the_run():
     short = {"duration_s": 3.0}
     default = Simulation(load_scenario("single_lift", overrides=short))
     off = Simulation(load_scenario("single_lift", overrides={**short, "water.added_mass": False}))
@@ -153,15 +153,15 @@ def test_off_is_the_default_path_and_on_changes_the_run():
     for sim in (default, off, on):
         sim.reset()
         results.append(sim.run(handle_signals=False))
-    assert default._added_mass is None and off._added_mass is None and on._added_mass is not None
+    assert default._added_mass is not None and off._added_mass is None and on._added_mass is not None
     d0, d1, d2 = (r.summary.to_dict() for r in results)
     for d in (d0, d1, d2):
         for k in ("wall_time_s", "realtime_factor"):
             d.pop(k, None)
-    assert d0 == d1
-    np.testing.assert_array_equal(results[0].trace.edge_error, results[1].trace.edge_error)
-    assert d2["status"] == "timeout"  # on: stable in the coupled system with taut cables
-    assert not np.array_equal(results[0].trace.edge_error, results[2].trace.edge_error)
+    assert d0 == d2
+    np.testing.assert_array_equal(results[0].trace.edge_error, results[2].trace.edge_error)
+    assert d0["status"] == "timeout"  # on: stable in the coupled system with taut cables
+    assert not np.array_equal(results[0].trace.edge_error, results[1].trace.edge_error)
 
 
 def test_overrides_need_six_values_and_replace_the_geometry():

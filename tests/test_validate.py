@@ -32,7 +32,16 @@ def test_fast_validation_passes_and_writes_its_reports(report):
 
 def test_every_family_of_cases_is_there(report):
     names = {c["case"].split()[0] for c in report[1]["cases"]}
-    assert names == {"added_mass_formula", "added_mass_step", "buoyancy", "static_tension", "terminal_speed"}
+    assert names == {
+        "added_mass_formula",
+        "added_mass_step",
+        "buoyancy",
+        "righting_moment",
+        "static_tension",
+        "terminal_speed",
+        "snatch_peak",
+        "pendulum",
+    }
 
 
 def test_without_the_option_the_step_response_misses_by_the_added_mass(report):
