@@ -24,6 +24,10 @@ __all__ = [
     "hook_site",
     "cable_tendon",
     "cable_sensor",
+    "cable_link",
+    "cable_ball",
+    "cable_node",
+    "cable_tip",
     "obstacle_body",
     "obstacle_geom",
     "ACTUATORS",
@@ -89,6 +93,26 @@ def cable_tendon(i: int) -> str:
 
 def cable_sensor(i: int) -> str:
     return f"cable_{i + 1}_tension"
+
+
+def cable_link(cable: str, k: int) -> str:
+    """Link k (1-based, from the tow end) of a cable with segments: 'cable_1/link_1' .."""
+    return f"{cable}/link_{k}"
+
+
+def cable_ball(cable: str, k: int) -> str:
+    """The ball joint at the upper end of link k."""
+    return f"{cable}/ball_{k}"
+
+
+def cable_node(cable: str, k: int) -> str:
+    """The site at the upper end of link k (on the link, at its joint)."""
+    return f"{cable}/node_{k}"
+
+
+def cable_tip(cable: str) -> str:
+    """The site at the lower end of the last rigid link, where the elastic end link starts."""
+    return f"{cable}/tip"
 
 
 def obstacle_body(name: str) -> str:

@@ -24,6 +24,8 @@ __all__ = [
     "CHILD_MASS",
     "InitialState",
     "add_cable",
+    "add_segmented_cable",
+    "place_cable",
     "cable_bias",
     "Scene",
     "build_spec",
@@ -35,6 +37,10 @@ __all__ = [
 GRAVITY = 9.81
 CHILD_MASS = 0.001  # kg; the jointless buoyancy body of models/*.xml
 _MAX_TENSION_N = 1e12  # the cable actuators' upper force limit: only the lower one (0, no pushing) acts
+# N·m·s/rad per N of tension scale and m of link: the ball joints' bending damping of a cable with segments
+# is LINK_DAMPING · ℓ (ℓ the link length). Implicit in implicitfast, it keeps the chain's fastest bending
+# (zig-zag) modes stable at the shipped step; it sets no static force (docs/model.md, "Cables with mass").
+LINK_DAMPING = 0.2
 
 
 @dataclass(frozen=True)
@@ -157,6 +163,138 @@ def add_cable(
     )
 
 
+def add_segmented_cable(
+    spec: mujoco.MjSpec,
+    name: str,
+    sensor: str,
+    parent: mujoco.MjsBody,
+    root_site: str,
+    root_pos: ArrayLike,
+    hook_site: str,
+    cable: CableConfig,
+    water_density: float,
+) -> None:
+    """A cable with mass: n − 1 rigid capsule links on ball joints hanging from `parent` at `root_pos`
+    (in its frame, where `root_site` is), and an elastic end link from the last capsule's tip to
+    `hook_site` (n = cable.segments ≥ 2; docs/model.md, "Cables with mass").
+
+    Each link is ℓ = L/n long with mass μ·ℓ, buoyancy ρ·(π d²/4)·ℓ·g (gravcomp) and the ellipsoid fluid
+    model; the end link's mass μ·ℓ sits as a point at the tip. The links collide with nothing.
+
+    The axial law is `add_cable`'s with the whole cable's L, EA and C: its tendon runs through the
+    root, every link's joint and the tip to the hook, so its length is (n − 1)·ℓ (rigid, constant) +
+    the end link's, and T = EA·ε + C·ε̇ with ε = (ℓ_tendon − L)/L gives the end link a rest length ℓ
+    and the whole cable's spring rate EA/L. A rest length R written later with `cable_bias(EA, C, R)`
+    (the Simulation's cable events) makes the end link's rest length R − (n − 1)·ℓ.
+    """
+    n = cable.segments
+    seg = cable.length_m / n
+    r = cable.diameter_m / 2.0
+    m = cable.mass_per_m_kg * seg
+    gc = water_density * np.pi * r * r / cable.mass_per_m_kg  # the displaced water's share of the weight
+    sites = [root_site]
+    body = parent
+    pos = list(np.asarray(root_pos, dtype=float))
+    for k in range(1, n):
+        body = body.add_body(name=names.cable_link(name, k), pos=pos, gravcomp=gc)
+        body.add_joint(
+            name=names.cable_ball(name, k),
+            type=mujoco.mjtJoint.mjJNT_BALL,
+            damping=LINK_DAMPING * seg,
+        )
+        if k > 1:
+            body.add_site(name=names.cable_node(name, k), pos=[0, 0, 0])
+            sites.append(names.cable_node(name, k))
+        body.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            size=[r, seg / 2.0 - r, 0],
+            pos=[0, 0, seg / 2.0],
+            mass=m,
+            contype=0,
+            conaffinity=0,
+            rgba=[0.15, 0.15, 0.15, 1.0],
+            fluid_ellipsoid=1,
+        )
+        pos = [0.0, 0.0, seg]
+    # the end link's mass, at its upper end (the hook end belongs to the payload)
+    body.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0], pos=pos, mass=m, contype=0, conaffinity=0, group=3
+    )
+    body.add_site(name=names.cable_tip(name), pos=pos)
+    sites += [names.cable_tip(name), hook_site]
+    add_cable(spec, name, sensor, tuple(sites), cable)
+
+
+def _quat_z_to(v: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_quatZ2Vec(q, np.asarray(v, dtype=float))
+    return q
+
+
+def _chain_nodes(root: np.ndarray, end: np.ndarray, length: float, n: int) -> np.ndarray:
+    """(n, 3) joint positions of n − 1 links of length/n from `root` towards `end`: along the straight
+    line if it is at least `length` long, else along a V of total length `length` sagging down from
+    the line in its vertical plane, each joint on the V (the links cut its corner)."""
+    seg = length / n
+    d = float(np.linalg.norm(end - root))
+    u = (end - root) / d if d > 1e-9 else np.array([0.0, 0.0, -1.0])
+    if d >= length:
+        path = [root, root + length * u]
+    else:
+        down = np.array([0.0, 0.0, -1.0]) + u[2] * u  # −z less its component along u
+        if np.linalg.norm(down) < 1e-6:  # a vertical line: sag sideways
+            down = np.array([1.0, 0.0, 0.0]) - u[0] * u
+        down /= np.linalg.norm(down)
+        mid = (root + end) / 2.0 + np.sqrt(max((length / 2) ** 2 - (d / 2) ** 2, 0.0)) * down
+        path = [root, mid, end]
+    nodes = [root]
+    j, p = 0, root  # the current path piece and the last joint
+    for _ in range(1, n):
+        while True:
+            a, b = path[j], path[j + 1]
+            e = b - a
+            ee = float(e @ e)
+            w = a - p
+            # the far root of |a + t·e − p| = seg on this piece
+            bq, cq = float(w @ e), float(w @ w) - seg * seg
+            disc = bq * bq - ee * cq
+            t = (-bq + np.sqrt(disc)) / ee if disc >= 0 and ee > 0 else -1.0
+            if 0.0 <= t <= 1.0 or j == len(path) - 2:
+                if t < 0:  # past the end of the path: carry on along its last direction
+                    t = 1.0 + seg / np.sqrt(ee)
+                p = a + t * e
+                break
+            j += 1
+        nodes.append(p)
+    return np.array(nodes)
+
+
+def place_cable(model: mujoco.MjModel, data: mujoco.MjData, name: str, n: int, length: float) -> None:
+    """Set the ball joints of cable `name` (n segments, `length` m) so that its links run from their
+    root towards the cable's hook (`_chain_nodes`), at rest relative to their root. Needs the kinematics
+    of the bodies the cable hangs from and ends at (mj_kinematics) and leaves it stale."""
+    first = model.body(names.cable_link(name, 1))
+    root = data.xpos[first.id].copy()
+    parent_q = data.xquat[first.parentid[0]].copy()
+    ten = model.tendon(name).id
+    end_site = model.wrap_objid[model.tendon_adr[ten] + model.tendon_num[ten] - 1]  # the hook
+    end = data.site_xpos[end_site].copy()
+    nodes = _chain_nodes(root, end, length, n)
+    prev = parent_q
+    for k in range(1, n):
+        jnt = model.joint(names.cable_ball(name, k))
+        target = nodes[k] - nodes[k - 1] if k < len(nodes) else end - nodes[k - 1]
+        q = _quat_z_to(target)
+        rel = np.zeros(4)
+        inv = np.zeros(4)
+        mujoco.mju_negQuat(inv, prev)
+        mujoco.mju_mulQuat(rel, inv, q)
+        adr, dof = jnt.qposadr[0], jnt.dofadr[0]
+        data.qpos[adr : adr + 4] = rel
+        data.qvel[dof : dof + 3] = 0.0
+        prev = q
+
+
 def build_spec(sc: Scenario, initial: InitialState | None = None) -> mujoco.MjSpec:
     """Assemble the scene's MjSpec from a scenario.
 
@@ -222,13 +360,21 @@ def build_spec(sc: Scenario, initial: InitialState | None = None) -> mujoco.MjSp
 
     hooks = names.HOOKS[sc.payload.variant]
     for i in range(names.N_VEHICLES):
-        add_cable(
-            spec,
-            names.cable_tendon(i),
-            names.cable_sensor(i),
-            (names.vehicle_site(i, "tow"), names.hook_site(hooks[i])),
-            sc.cable,
-        )
+        tow, hook = names.vehicle_site(i, "tow"), names.hook_site(hooks[i])
+        if sc.cable.segments:
+            add_segmented_cable(
+                spec,
+                names.cable_tendon(i),
+                names.cable_sensor(i),
+                spec.body(names.vehicle_body(i)),
+                tow,
+                spec.site(tow).pos,
+                hook,
+                sc.cable,
+                sc.water.density_kg_m3,
+            )
+        else:
+            add_cable(spec, names.cable_tendon(i), names.cable_sensor(i), (tow, hook), sc.cable)
 
     for o in sc.obstacles:
         _add_obstacle(spec, o)
@@ -270,6 +416,10 @@ def set_initial_state(model: mujoco.MjModel, data: mujoco.MjData, sc: Scenario, 
         b = model.body(names.obstacle_body(o.name))
         if b.mocapid[0] >= 0:
             data.mocap_pos[b.mocapid[0]] = o.center_m
+    if sc.cable.segments:
+        mujoco.mj_kinematics(model, data)
+        for i in range(names.N_VEHICLES):
+            place_cable(model, data, names.cable_tendon(i), sc.cable.segments, sc.cable.length_m)
     mujoco.mj_forward(model, data)
 
 
