@@ -40,7 +40,7 @@ _MAX_TENSION_N = 1e12  # the cable actuators' upper force limit: only the lower 
 # N·m·s/rad per N of tension scale and m of link: the ball joints' bending damping of a cable with segments
 # is LINK_DAMPING · ℓ (ℓ the link length). Implicit in implicitfast, it keeps the chain's fastest bending
 # (zig-zag) modes stable at the shipped step; it sets no static force (docs/model.md, "Cables with mass").
-LINK_DAMPING = 0.2
+LINK_DAMPING = 2.0
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,163 @@
+"""Validation cases of the cables with mass (`cable.segments` > 0; docs/model.md, "Cables with mass").
+
+`cases(sc, dt, fast)` returns rows of `validate`'s table (`Case`), for `validate.run_cases` to add:
+
+- catenary_sag: one segmented cable hanging in the scenario's water between two fixed anchors at equal
+  height, span S = 0.8 L, settled: its mid-span sag against the analytic catenary of its wet weight per
+  metre w = (μ − ρπd²/4)·g (L = 2a·sinh(S/2a), sag = a·(cosh(S/2a) − 1)), and the tension at an
+  anchor against H·cosh(S/2a), H = w·a. The line is heavier than the shipped one (which floats) so
+  that it settles in seconds; the end link's stretch T·L/EA is added to L (the catenary of the
+  stretched length: EA's strain is ~1e-4 here).
+- cable_massless_limit: the payload hanging at rest on four segmented cables from fixed points at the
+  formation's corners (validate's static_tension with cables with mass), the line's mass per metre
+  scaled by 1e-2 and its diameter by √1e-2 (the same buoyancy ratio, a hundredth of the wet weight):
+  the sum of the hook tensions' vertical components along the anchor-hook chords against
+  payload.net_weight_n (the massless tendon's value), and the mean hook tension against the massless
+  tendons' in the same geometry (simulated).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+
+from uuvtransport.config.schema import CableConfig, Scenario
+from uuvtransport.model import names
+from uuvtransport.model.scene import GRAVITY, add_cable, add_segmented_cable, place_cable
+from uuvtransport.sim.validate import Case, _row, _trimmed_hull, _water_spec
+
+__all__ = ["cases", "catenary", "CATENARY_SEGMENTS", "CATENARY_MASS_PER_M_KG"]
+
+CATENARY_SEGMENTS = 20
+CATENARY_MASS_PER_M_KG = 0.1  # a wire-cored line (~8 kg/dm³ at 4 mm): 0.86 N/m wet
+CATENARY_SPAN = 0.8  # S / L
+MASSLESS_SCALE = 1e-2  # 1e-3 at the shipped dt: a period-2 wobble of the links (docs/model.md)
+
+
+def catenary(length_m: float, span_m: float, w_n_m: float) -> tuple[float, float, float]:
+    """(a, sag, support tension) of an inextensible catenary of `length_m` between supports at equal
+    height `span_m` apart, weight `w_n_m` per metre: L = 2a·sinh(S/2a), sag = a·(cosh(S/2a) − 1),
+    T = w·a·cosh(S/2a)."""
+    # x = S/2a solves sinh(x)/x = L/S (> 1): Newton from above, where the function is convex
+    r = length_m / span_m
+    x = math.sqrt(6.0 * (r - 1.0)) + 1.0
+    for _ in range(60):
+        f = math.sinh(x) / x - r
+        df = (x * math.cosh(x) - math.sinh(x)) / (x * x)
+        step = f / df
+        x -= step
+        if abs(step) < 1e-15:
+            break
+    a = span_m / (2.0 * x)
+    return a, a * (math.cosh(x) - 1.0), w_n_m * a * math.cosh(x)
+
+
+def _catenary_sag(sc: Scenario, dt: float, seconds: float) -> list[Case]:
+    cab = dataclasses.replace(
+        sc.cable, segments=CATENARY_SEGMENTS, mass_per_m_kg=CATENARY_MASS_PER_M_KG, breaks_on_overload=False
+    )
+    L, S = cab.length_m, CATENARY_SPAN * cab.length_m
+    spec = _water_spec(sc, dt)
+    spec.worldbody.add_site(name="a", pos=[-S / 2, 0.0, 0.0])
+    spec.worldbody.add_site(name="b", pos=[S / 2, 0.0, 0.0])
+    add_segmented_cable(
+        spec, "line", "line_tension", spec.worldbody, "a", [-S / 2, 0, 0], "b", cab, sc.water.density_kg_m3
+    )
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    place_cable(model, data, "line", cab.segments, L)
+    mujoco.mj_forward(model, data)
+    for _ in range(int(round(seconds / dt))):
+        mujoco.mj_step(model, data)
+    # the cable's polyline: the joints, the tip, the far anchor; its height at mid-span
+    pts = [data.xpos[model.body(names.cable_link("line", k)).id] for k in range(1, cab.segments)]
+    pts += [data.site_xpos[model.site(names.cable_tip("line")).id], data.site_xpos[model.site("b").id]]
+    pts = np.array(pts)
+    k = int(np.searchsorted(pts[:, 0], 0.0))
+    f = (0.0 - pts[k - 1, 0]) / (pts[k, 0] - pts[k - 1, 0])
+    sag = -(pts[k - 1, 2] + f * (pts[k, 2] - pts[k - 1, 2]))
+    tension = float(data.sensordata[0])
+    w = (cab.mass_per_m_kg - sc.water.density_kg_m3 * math.pi * cab.diameter_m**2 / 4.0) * GRAVITY
+    stretched = L * (1.0 + tension / cab.axial_stiffness_n)  # the end link's strain, T/EA of the whole
+    _, sag_exp, t_exp = catenary(stretched, S, w)
+    return [
+        _row("catenary_sag", f"mid-span sag, m ({cab.segments} segments)", sag, sag_exp, 0.01, dt),
+        _row("catenary_sag", "tension at an anchor, N", tension, t_exp, 0.01, dt),
+    ]
+
+
+def _hang(sc: Scenario, dt: float, seconds: float, cab: CableConfig) -> tuple[float, float]:
+    """The payload hanging at rest on four cables `cab` (segments 0: tendons) from fixed points at the
+    formation square's corners. Returns (sum of the hook tensions' components along the anchor-hook
+    chords, vertical, N; mean hook tension, N)."""
+    spec = _water_spec(sc, dt)
+    hull = _trimmed_hull("payload", -sc.payload.net_weight_n)
+    h = sc.formation.side_m / 2.0
+    length = cab.length_m
+    drop = math.sqrt(length**2 - 2 * h * h)  # hook below the anchors when the cables are just taut
+    corners = [(sx * h, sy * h, 0.0) for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+    for i, c in enumerate(corners):
+        spec.worldbody.add_site(name=f"anchor{i}", pos=list(c))
+    body = spec.worldbody.add_frame().attach_body(hull, "b/", "")
+    body.pos = [0.0, 0.0, -drop - 0.2]  # the hook 0.2 m above the centre
+    body.add_freejoint(name="free")
+    for i, c in enumerate(corners):
+        if cab.segments:
+            add_segmented_cable(
+                spec, f"c{i}", f"t{i}", spec.worldbody, f"anchor{i}", c, "b/hook", cab, sc.water.density_kg_m3
+            )
+        else:
+            add_cable(spec, f"c{i}", f"t{i}", (f"anchor{i}", "b/hook"), cab)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    if cab.segments:
+        mujoco.mj_kinematics(model, data)
+        for i in range(4):
+            place_cable(model, data, f"c{i}", cab.segments, length)
+    mujoco.mj_forward(model, data)
+    for _ in range(int(round(seconds / dt))):
+        mujoco.mj_step(model, data)
+    hook = data.site_xpos[model.site("b/hook").id]
+    vertical = 0.0
+    for i in range(4):
+        anchor = data.site_xpos[model.site(f"anchor{i}").id]
+        vertical += data.sensordata[i] * (anchor - hook)[2] / np.linalg.norm(anchor - hook)
+    return float(vertical), float(np.mean(data.sensordata[:4]))
+
+
+def _massless_limit(sc: Scenario, dt: float, seconds: float, segments: int) -> list[Case]:
+    """Validate's static_tension with cables with mass, their mass per metre scaled by MASSLESS_SCALE and
+    their diameter by its root (a line of the same material, its weight and buoyancy scaled alike):
+    the tensions' vertical sum along the anchor-hook chords against payload.net_weight_n (what the
+    massless tendon gives; a line with weight pulls the hook along its own sag, off the chord) and the
+    mean hook tension against the massless tendons' in the same geometry, simulated."""
+    light = dataclasses.replace(
+        sc.cable,
+        segments=segments,
+        mass_per_m_kg=sc.cable.mass_per_m_kg * MASSLESS_SCALE,
+        diameter_m=sc.cable.diameter_m * math.sqrt(MASSLESS_SCALE),
+        breaks_on_overload=False,
+    )
+    vertical, tension = _hang(sc, dt, seconds, light)
+    _, massless = _hang(sc, dt, seconds, dataclasses.replace(light, segments=0))
+    what = f"({segments} segments, μ × {MASSLESS_SCALE:g})"
+    return [
+        _row(
+            "cable_massless_limit",
+            f"sum of hook tensions along the chords (vertical), N {what}",
+            vertical,
+            sc.payload.net_weight_n,
+            0.01,
+            dt,
+        ),
+        _row("cable_massless_limit", f"mean hook tension, N {what}", tension, massless, 0.01, dt),
+    ]
+
+
+def cases(sc: Scenario, dt: float, fast: bool) -> list[Case]:
+    """The rows at timestep `dt` (fast: shorter settling)."""
+    return _catenary_sag(sc, dt, 30.0 if fast else 60.0) + _massless_limit(sc, dt, 6.0 if fast else 12.0, 8)
