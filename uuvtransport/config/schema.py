@@ -837,6 +837,33 @@ def _check_cable_timestep(file: str, sc: Scenario) -> None:
         )
 
 
+def _check_cable_segments(file: str, sc: Scenario) -> None:
+    """A cable with segments (docs/model.md, "Cables with mass"): n − 1 rigid links of L/n and an elastic
+    end link, so n ≥ 2, each link longer than the line is thick, and no length event may take the cable
+    in past its rigid part. The chain needs no smaller timestep than `_check_cable_timestep` allows."""
+    n, cab = sc.cable.segments, sc.cable
+    if n == 0:
+        return
+    if n == 1:
+        raise ScenarioError(file, "cable.segments", "expected 0 (a massless tendon) or at least 2, got 1")
+    if cab.diameter_m >= cab.length_m / n:
+        raise ScenarioError(
+            file,
+            "cable.segments",
+            f"expected links longer than the cable's diameter ({cab.diameter_m:g} m): at most "
+            f"{int(cab.length_m / cab.diameter_m) - 1} segments on {cab.length_m:g} m, got {n}",
+        )
+    rigid = cab.length_m * (n - 1) / n
+    shortest = cab.length_m + sum(min(0.0, e.value) for e in sc.events if e.type == "cable_length_change")
+    if shortest <= rigid:
+        raise ScenarioError(
+            file,
+            "events",
+            f"expected cable_length_change events leaving more than the {rigid:.3g} m of rigid links of a "
+            f"cable with {n} segments, got {shortest:.3g} m",
+        )
+
+
 def _validate(sc: Scenario, file: str) -> Scenario:
     """Checks that span several fields."""
     steps = 1.0 / (sc.sim.timestep_s * sc.sim.control_rate_hz)
@@ -875,6 +902,7 @@ def _validate(sc: Scenario, file: str) -> Scenario:
             f"its hook in plan view ({half + hook:.3f} m), got {sc.cable.length_m}",
         )
     _check_cable_timestep(file, sc)
+    _check_cable_segments(file, sc)
     names: set[str] = set()
     obstacles = []
     for i, o in enumerate(sc.obstacles):
