@@ -14,6 +14,7 @@ from uuvtransport import Simulation
 from uuvtransport.config.schema import ScenarioError, load_scenario
 from uuvtransport.model import names
 from uuvtransport.model.scene import add_segmented_cable, build_scene, place_cable
+from uuvtransport.reference.cable import catenary
 from uuvtransport.sim import cable_cases
 from uuvtransport.sim.build import initial_state
 from uuvtransport.sim.validate import _water_spec
@@ -66,7 +67,7 @@ def test_fast_cases_pass(sc):
 
 
 def test_catenary_formula():
-    a, sag, t = cable_cases.catenary(2.5, 2.0, 1.0)
+    a, sag, t = catenary(2.5, 2.0, 1.0)
     assert 2 * a * math.sinh(1.0 / a) == pytest.approx(2.5, rel=1e-12)
     assert sag == pytest.approx(a * (math.cosh(1.0 / a) - 1.0)) and t == pytest.approx(a * math.cosh(1.0 / a))
 
@@ -109,6 +110,6 @@ def test_segments_are_checked():
         load_scenario("single_lift", overrides={"cable.segments": 1})
     with pytest.raises(ScenarioError, match="cable.segments"):
         load_scenario("single_lift", overrides={"cable.segments": 100, "cable.diameter_m": 0.03})
-    ev = [{"type": "cable_length_change", "time_s": 1.0, "vehicle": 1, "value": -1.0, "ramp_s": 1.0}]
+    ev = [{"type": "cable_length_change", "time_s": 1.0, "vehicle": 1, "value": -0.7, "ramp_s": 1.0}]
     with pytest.raises(ScenarioError, match="rigid links"):
         load_scenario("single_lift", overrides={"cable.segments": 4, "events": ev})

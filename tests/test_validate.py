@@ -41,6 +41,8 @@ def test_every_family_of_cases_is_there(report):
         "terminal_speed",
         "snatch_peak",
         "pendulum",
+        "catenary_sag",
+        "cable_massless_limit",
     }
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["tension", "snatch_peak"]
+__all__ = ["tension", "snatch_peak", "catenary"]
 
 
 def tension(length_m: float, rate_m_s: float, ea_n: float, c_ns: float, rest_m: float) -> float:
@@ -35,3 +35,21 @@ def snatch_peak(mass_a: float, mass_b: float, ea_n: float, c_ns: float, rest_m: 
         raise ValueError(f"an overdamped cable (ζ = {zeta:.3g}) has no oscillating snatch")
     root = math.sqrt(1.0 - zeta * zeta)
     return v0 * math.sqrt(k * mu) * math.exp(-zeta / root * math.atan2(root, zeta))
+
+
+def catenary(length_m: float, span_m: float, w_n_m: float) -> tuple[float, float, float]:
+    """(a, sag, support tension) of an inextensible catenary of `length_m` between supports at equal
+    height `span_m` apart, weight `w_n_m` per metre: L = 2a·sinh(S/2a), sag = a·(cosh(S/2a) − 1),
+    T = w·a·cosh(S/2a)."""
+    # x = S/2a solves sinh(x)/x = L/S (> 1): Newton from above, where the function is convex
+    r = length_m / span_m
+    x = math.sqrt(6.0 * (r - 1.0)) + 1.0
+    for _ in range(60):
+        f = math.sinh(x) / x - r
+        df = (x * math.cosh(x) - math.sinh(x)) / (x * x)
+        step = f / df
+        x -= step
+        if abs(step) < 1e-15:
+            break
+    a = span_m / (2.0 * x)
+    return a, a * (math.cosh(x) - 1.0), w_n_m * a * math.cosh(x)

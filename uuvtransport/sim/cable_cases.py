@@ -27,32 +27,15 @@ import numpy as np
 from uuvtransport.config.schema import CableConfig, Scenario
 from uuvtransport.model import names
 from uuvtransport.model.scene import GRAVITY, add_cable, add_segmented_cable, place_cable
+from uuvtransport.reference.cable import catenary
 from uuvtransport.sim.validate import Case, _row, _trimmed_hull, _water_spec
 
-__all__ = ["cases", "catenary", "CATENARY_SEGMENTS", "CATENARY_MASS_PER_M_KG"]
+__all__ = ["cases", "CATENARY_SEGMENTS", "CATENARY_MASS_PER_M_KG"]
 
 CATENARY_SEGMENTS = 20
 CATENARY_MASS_PER_M_KG = 0.1  # a wire-cored line (~8 kg/dm³ at 4 mm): 0.86 N/m wet
 CATENARY_SPAN = 0.8  # S / L
 MASSLESS_SCALE = 1e-2  # 1e-3 at the shipped dt: a period-2 wobble of the links (docs/model.md)
-
-
-def catenary(length_m: float, span_m: float, w_n_m: float) -> tuple[float, float, float]:
-    """(a, sag, support tension) of an inextensible catenary of `length_m` between supports at equal
-    height `span_m` apart, weight `w_n_m` per metre: L = 2a·sinh(S/2a), sag = a·(cosh(S/2a) − 1),
-    T = w·a·cosh(S/2a)."""
-    # x = S/2a solves sinh(x)/x = L/S (> 1): Newton from above, where the function is convex
-    r = length_m / span_m
-    x = math.sqrt(6.0 * (r - 1.0)) + 1.0
-    for _ in range(60):
-        f = math.sinh(x) / x - r
-        df = (x * math.cosh(x) - math.sinh(x)) / (x * x)
-        step = f / df
-        x -= step
-        if abs(step) < 1e-15:
-            break
-    a = span_m / (2.0 * x)
-    return a, a * (math.cosh(x) - 1.0), w_n_m * a * math.cosh(x)
 
 
 def _catenary_sag(sc: Scenario, dt: float, seconds: float) -> list[Case]:

@@ -395,6 +395,10 @@ def run_cases(fast: bool = False, scenario: str = "single_lift") -> tuple[list[C
         rows += _terminal_speed(sc, dt, 5.0 if fast else 10.0)
         rows += _snatch(sc, dt)
         rows += _pendulum(sc, dt, on=True) + _pendulum(sc, dt, on=False)
+    from uuvtransport.sim import cable_cases  # it builds on this module's helpers
+
+    for dt in (dt0,) if fast else (dt0, dt0 / 4.0):
+        rows += cable_cases.cases(sc, dt, fast)
     terms = {}
     for kind in _BODIES:
         model, _, gid = _free_body(kind, sc, dt0)
