@@ -174,3 +174,17 @@ def test_overrides_need_six_values_and_replace_the_geometry():
     am = for_scene(scene, sc)
     np.testing.assert_array_equal(am.terms[-1], [1, 2, 3, 4, 5, 6])
     np.testing.assert_allclose(am.terms[0], added_mass(HULL, 1000.0))
+
+
+def test_the_exported_scene_carries_the_terms_and_says_mujoco_cannot_apply_them(tmp_path):
+    from uuvtransport.cli import main
+
+    out = tmp_path / "scene.xml"
+    assert main(["export-model", "single_lift", "-o", str(out)]) == 0
+    text = out.read_text()
+    assert text.startswith("<!-- uuvtransport: MuJoCo's dynamics has no anisotropic added mass")
+    model = mujoco.MjModel.from_xml_path(str(out))
+    assert model.nnumeric == 5
+    # MJCF writes six significant digits
+    np.testing.assert_allclose(model.numeric("added_mass:uuv_1/uuv").data, added_mass(HULL, 1000.0), rtol=1e-5)
+    assert model.numeric("added_mass:payload/payload").data[2] == pytest.approx(32.66, abs=0.01)

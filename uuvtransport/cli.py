@@ -196,15 +196,21 @@ def _cmd_export(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
     import numpy as np
 
-    from uuvtransport.model.scene import build_spec
+    from uuvtransport.model.scene import build_scene, build_spec
+    from uuvtransport.sim import added_mass
     from uuvtransport.sim.build import initial_state
 
-    spec = build_spec(sc, initial_state(sc, np.random.default_rng(sc.seed)))
+    init = initial_state(sc, np.random.default_rng(sc.seed))
+    spec = build_spec(sc, init)
+    text = ""
+    if sc.water.added_mass:
+        added_mass.export_terms(spec, build_scene(sc, init), sc)
+        text = f"<!-- {added_mass.EXPORT_NOTE} -->\n"
     spec.compile()
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text(spec.to_xml())
+    tmp.write_text(text + spec.to_xml())
     tmp.replace(out)
     print(f"wrote {out}")
     return 0

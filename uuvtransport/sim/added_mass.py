@@ -37,7 +37,7 @@ from uuvtransport.kernels import bind
 from uuvtransport.model.scene import Scene
 from uuvtransport.reference.hydro import added_mass
 
-__all__ = ["AddedMass", "m_index", "scene_terms", "for_scene"]
+__all__ = ["AddedMass", "m_index", "scene_terms", "for_scene", "export_terms", "EXPORT_NOTE"]
 
 _LOWER = ((0, 0), (1, 0), (1, 1), (2, 0), (2, 1), (2, 2))  # the translational block's lower triangle
 _ROWS = np.array([r for r, _ in _LOWER])
@@ -208,3 +208,21 @@ def for_scene(scene: Scene, sc: Scenario) -> AddedMass:
     veh, pay = scene_terms(scene, sc)
     bodies = [*scene.vehicle_bodies.tolist(), int(scene.payload_body)]
     return AddedMass(model, bodies, np.vstack([veh, pay[None, :]]), geoms=hulls.tolist())
+
+
+EXPORT_NOTE = (
+    "uuvtransport: MuJoCo's dynamics has no anisotropic added mass (a body's mass is one scalar, a free "
+    "joint's linear dofs are world-aligned, and joint armature is one value per joint), so this file "
+    "cannot make MuJoCo apply it. Each hull's six body-frame terms [x, y, z kg; roll, pitch, yaw kg m^2] "
+    "are carried as <custom> numeric 'added_mass:BODY'; uuvtransport puts them into the mass matrix every "
+    "step (uuvtransport/sim/added_mass.py). Plain MuJoCo stepping this file runs without added mass."
+)
+
+
+def export_terms(spec: mujoco.MjSpec, scene: Scene, sc: Scenario) -> None:
+    """Add each hull's six added-mass terms to `spec` as custom numeric data `added_mass:BODY` (the
+    form MJCF can carry; see EXPORT_NOTE for what MuJoCo itself cannot express)."""
+    veh, pay = scene_terms(scene, sc)
+    bodies = [*scene.vehicle_bodies.tolist(), int(scene.payload_body)]
+    for b, terms in zip(bodies, [*veh, pay], strict=True):
+        spec.add_numeric(name=f"added_mass:{scene.model.body(b).name}", data=[float(v) for v in terms])
