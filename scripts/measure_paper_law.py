@@ -32,17 +32,17 @@ SEEDS: list[int | None] = [None, 11, 12, 13, 14]  # None: the scenario's own
 CONFIGS: dict[str, dict[str, Any]] = {
     # the paper's law and gains, Λ = 10 I on its L-scaled ϕ, nothing added
     "paper": {"controller.kind": "paper"},
-    # the shipped tuned law (unscaled ϕ, σ = 0.3/s, k_o = 0.7/s)
+    # the shipped tuned law (the paper's L-scaled ϕ, σ = 0.3/s, k_o = 0.7/s)
     "paper_tuned": {"controller.kind": "paper_tuned"},
-    # the tuned law in the paper's coordinates, with and without its σ term
-    "paper_tuned, paper coords": {"controller.kind": "paper_tuned", "controller.adapt_coordinates": "paper"},
-    "paper_tuned, paper coords, no σ": {
+    # the tuned law without its σ term
+    "paper_tuned, no σ": {"controller.kind": "paper_tuned", "controller.adapt_leak": 0.0},
+    # the tuned law in the unscaled coordinates it used before issue 13, with and without σ
+    "paper_tuned, unscaled ϕ": {"controller.kind": "paper_tuned", "controller.adapt_coordinates": "unscaled"},
+    "paper_tuned, unscaled ϕ, no σ": {
         "controller.kind": "paper_tuned",
-        "controller.adapt_coordinates": "paper",
+        "controller.adapt_coordinates": "unscaled",
         "controller.adapt_leak": 0.0,
     },
-    # the tuned law without σ in its own (unscaled) coordinates, for contrast
-    "paper_tuned, no σ": {"controller.kind": "paper_tuned", "controller.adapt_leak": 0.0},
 }
 
 

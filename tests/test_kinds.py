@@ -49,13 +49,14 @@ def test_shipped_scenarios_run_the_tuned_kind_with_its_additions() -> None:
         c = load_scenario(name).controller
         assert c.kind == "paper_tuned", name
         assert (c.k_a, c.k_v, c.k_c, c.k_o, c.adapt_leak, c.adapt_coordinates) == (
-            22.0, 2.0, 0.3, 0.7, 0.3, "unscaled",
+            22.0, 2.0, 0.3, 0.7, 0.3, "paper",
         ), name  # fmt: skip
         adds = controller_additions(c)
         assert any("adapt_leak 0.3" in a for a in adds) and any("k_o 0.7" in a for a in adds), adds
-        assert any(a.startswith("k_a 22") for a in adds) and any("unscaled" in a for a in adds), adds
+        assert any(a.startswith("k_a 22") for a in adds) and not any("unscaled" in a for a in adds), adds
         g = make_controller(load_scenario(name)).law.kernel_gains
-        assert np.array_equal(g.lam, np.full(12, 10.0))
+        paper = make_controller(load_scenario(name, overrides={"controller.kind": "paper"})).law.kernel_gains
+        assert np.array_equal(g.lam, paper.lam)  # Λ = 10 I in the paper's coordinates, as the paper's law
 
 
 def test_a_scenarios_explicit_gains_override_its_kinds() -> None:

@@ -335,7 +335,8 @@ class PlannerConfig:
 # The gains and additions each adaptive kind defaults to; a scenario's explicit key overrides its kind's.
 # `paper` is the paper's law and Sec. 5 gains with nothing added (Λ = 10 I on its L-scaled ϕ, S = I);
 # `paper_tuned` is the law retuned for the simulated vehicle, with the σ-modification on eq. 49 and the
-# orientation term on eq. 47 (README, "Controller"), adapting the unscaled ϕ. The ablations and the
+# orientation term on eq. 47 (README, "Controller"), adapting ϕ in the paper's L-scaled coordinates
+# (since the physics of issue 13; docs/tuning.md, "The paper's law in the paper's coordinates"). The ablations and the
 # baseline (which reads none of these) take `paper_tuned`'s.
 CONTROLLER_KIND_DEFAULTS: dict[str, dict[str, Any]] = {
     "paper": {
@@ -357,7 +358,7 @@ CONTROLLER_KIND_DEFAULTS: dict[str, dict[str, Any]] = {
         "k_c": 0.3,
         "k_o": 0.7,
         "adapt_gain": 10.0,
-        "adapt_coordinates": "unscaled",
+        "adapt_coordinates": "paper",
         "adapt_leak": 0.3,
         "adapt_deadzone": 0.0,
         "nn_gain": 1.0,
