@@ -467,7 +467,7 @@ class ControllerConfig:
         "",
         "The ϕ that Λ acts on: 'paper' (the paper's L-scaled ϕ = (m, I1/L², I2/L², D̄11, D̄12/L, ...), "
         "method.md §1) or 'unscaled' (ϕ in SI units: Λ 16× the paper's on six entries, 4× on four). "
-        "paper: paper, paper_tuned: unscaled.",
+        "paper: paper, paper_tuned: paper (unscaled until the added mass and physical cables).",
         choices=("paper", "unscaled"),
     )
     adapt_leak: float = _f(
