@@ -186,5 +186,7 @@ def test_the_exported_scene_carries_the_terms_and_says_mujoco_cannot_apply_them(
     model = mujoco.MjModel.from_xml_path(str(out))
     assert model.nnumeric == 5
     # MJCF writes six significant digits
-    np.testing.assert_allclose(model.numeric("added_mass:uuv_1/uuv").data, added_mass(HULL, 1000.0), rtol=1e-5)
+    np.testing.assert_allclose(
+        model.numeric("added_mass:uuv_1/uuv").data, added_mass(HULL, 1000.0), rtol=1e-5
+    )
     assert model.numeric("added_mass:payload/payload").data[2] == pytest.approx(32.66, abs=0.01)

@@ -233,8 +233,9 @@ class CableConfig:
     """The four cables, in a rope maker's units: tension-only Kelvin–Voigt lines (docs/model.md, "Cables").
 
     Tension T = max(0, EA·ε + C·ε̇), ε = (ℓ − L)/L the strain of the line between tow point and hook.
-    With `segments` = 0 a cable is a straight massless tendon; with segments > 0 it is a chain of that
-    many capsules carrying the cable's mass, buoyancy and drag. The defaults are representative of a
+    With `segments` = 0 a cable is a straight massless tendon; with segments = n ≥ 2 it is n links:
+    n − 1 capsules on ball joints carrying the cable's mass, buoyancy and drag, and an elastic end
+    link to the hook (docs/model.md, "Cables with mass"). The defaults are representative of a
     4 mm braided polyamide (nylon) line; take your own from the rope's datasheet.
     """
 
@@ -269,8 +270,8 @@ class CableConfig:
     segments: int = _f(
         0,
         "",
-        "0: a straight massless tendon; n > 0: a chain of n capsules with the cable's mass, "
-        "buoyancy and fluid drag.",
+        "0: a straight massless tendon; n ≥ 2: n links, n − 1 capsules with the cable's mass, "
+        "buoyancy and fluid drag and an elastic end link (about n² times the cost per step).",
         lo=0,
         hi=100,
     )
@@ -336,8 +337,8 @@ class PlannerConfig:
 # `paper` is the paper's law and Sec. 5 gains with nothing added (Λ = 10 I on its L-scaled ϕ, S = I);
 # `paper_tuned` is the law retuned for the simulated vehicle, with the σ-modification on eq. 49 and the
 # orientation term on eq. 47 (README, "Controller"), adapting ϕ in the paper's L-scaled coordinates
-# (since the physics of issue 13; docs/tuning.md, "The paper's law in the paper's coordinates"). The ablations and the
-# baseline (which reads none of these) take `paper_tuned`'s.
+# (since the physics of issue 13; docs/tuning.md, "The paper's law in the paper's coordinates").
+# The ablations and the baseline (which reads none of these) take `paper_tuned`'s.
 CONTROLLER_KIND_DEFAULTS: dict[str, dict[str, Any]] = {
     "paper": {
         "k_a": 5.0,
