@@ -57,9 +57,9 @@ def _catenary_sag(sc: Scenario, dt: float, seconds: float) -> list[Case]:
     for _ in range(int(round(seconds / dt))):
         mujoco.mj_step(model, data)
     # the cable's polyline: the joints, the tip, the far anchor; its height at mid-span
-    pts = [data.xpos[model.body(names.cable_link("line", k)).id] for k in range(1, cab.segments)]
-    pts += [data.site_xpos[model.site(names.cable_tip("line")).id], data.site_xpos[model.site("b").id]]
-    pts = np.array(pts)
+    joints = [data.xpos[model.body(names.cable_link("line", k)).id] for k in range(1, cab.segments)]
+    ends = [data.site_xpos[model.site(names.cable_tip("line")).id], data.site_xpos[model.site("b").id]]
+    pts = np.array(joints + ends)
     k = int(np.searchsorted(pts[:, 0], 0.0))
     f = (0.0 - pts[k - 1, 0]) / (pts[k, 0] - pts[k - 1, 0])
     sag = -(pts[k - 1, 2] + f * (pts[k, 2] - pts[k - 1, 2]))
