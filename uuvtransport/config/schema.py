@@ -153,7 +153,7 @@ class WaterConfig:
         "Put the potential-flow added mass of each hull's ellipsoid (vehicles and payload) into MuJoCo's "
         "mass matrix every physics step: the −m_A·v̇ inertia that MuJoCo's ellipsoid fluid model leaves "
         "out (docs/model.md, 'Added mass'). On by default: without it every hull accelerates up to ~2× "
-        "too fast; off only to compare with a run that lacks it (each step costs ~5 µs less).",
+        "too fast; off only to compare with a run that lacks it (each step costs ~1.5 µs less).",
     )
 
 
