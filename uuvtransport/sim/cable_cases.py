@@ -24,11 +24,11 @@ import math
 import mujoco
 import numpy as np
 
-from uuvtransport.config.schema import CableConfig, Scenario
+from uuvtransport.config.schema import Scenario
 from uuvtransport.model import names
-from uuvtransport.model.scene import GRAVITY, add_cable, add_segmented_cable, place_cable
+from uuvtransport.model.scene import GRAVITY, add_segmented_cable, place_cable
 from uuvtransport.reference.cable import catenary
-from uuvtransport.sim.validate import Case, _row, _trimmed_hull, _water_spec
+from uuvtransport.sim.validate import Case, _hang_payload, _row, _water_spec
 
 __all__ = ["cases", "CATENARY_SEGMENTS", "CATENARY_MASS_PER_M_KG"]
 
@@ -73,45 +73,6 @@ def _catenary_sag(sc: Scenario, dt: float, seconds: float) -> list[Case]:
     ]
 
 
-def _hang(sc: Scenario, dt: float, seconds: float, cab: CableConfig) -> tuple[float, float]:
-    """The payload hanging at rest on four cables `cab` (segments 0: tendons) from fixed points at the
-    formation square's corners. Returns (sum of the hook tensions' components along the anchor-hook
-    chords, vertical, N; mean hook tension, N)."""
-    spec = _water_spec(sc, dt)
-    hull = _trimmed_hull("payload", -sc.payload.net_weight_n)
-    h = sc.formation.side_m / 2.0
-    length = cab.length_m
-    drop = math.sqrt(length**2 - 2 * h * h)  # hook below the anchors when the cables are just taut
-    corners = [(sx * h, sy * h, 0.0) for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
-    for i, c in enumerate(corners):
-        spec.worldbody.add_site(name=f"anchor{i}", pos=list(c))
-    body = spec.worldbody.add_frame().attach_body(hull, "b/", "")
-    body.pos = [0.0, 0.0, -drop - 0.2]  # the hook 0.2 m above the centre
-    body.add_freejoint(name="free")
-    for i, c in enumerate(corners):
-        if cab.segments:
-            add_segmented_cable(
-                spec, f"c{i}", f"t{i}", spec.worldbody, f"anchor{i}", c, "b/hook", cab, sc.water.density_kg_m3
-            )
-        else:
-            add_cable(spec, f"c{i}", f"t{i}", (f"anchor{i}", "b/hook"), cab)
-    model = spec.compile()
-    data = mujoco.MjData(model)
-    if cab.segments:
-        mujoco.mj_kinematics(model, data)
-        for i in range(4):
-            place_cable(model, data, f"c{i}", cab.segments, length)
-    mujoco.mj_forward(model, data)
-    for _ in range(int(round(seconds / dt))):
-        mujoco.mj_step(model, data)
-    hook = data.site_xpos[model.site("b/hook").id]
-    vertical = 0.0
-    for i in range(4):
-        anchor = data.site_xpos[model.site(f"anchor{i}").id]
-        vertical += data.sensordata[i] * (anchor - hook)[2] / np.linalg.norm(anchor - hook)
-    return float(vertical), float(np.mean(data.sensordata[:4]))
-
-
 def _massless_limit(sc: Scenario, dt: float, seconds: float, segments: int) -> list[Case]:
     """Validate's static_tension with cables with mass, their mass per metre scaled by MASSLESS_SCALE and
     their diameter by its root (a line of the same material, its weight and buoyancy scaled alike):
@@ -125,8 +86,8 @@ def _massless_limit(sc: Scenario, dt: float, seconds: float, segments: int) -> l
         diameter_m=sc.cable.diameter_m * math.sqrt(MASSLESS_SCALE),
         breaks_on_overload=False,
     )
-    vertical, tension = _hang(sc, dt, seconds, light)
-    _, massless = _hang(sc, dt, seconds, dataclasses.replace(light, segments=0))
+    vertical, tension = _hang_payload(sc, dt, seconds, light)
+    _, massless = _hang_payload(sc, dt, seconds, dataclasses.replace(light, segments=0))
     what = f"({segments} segments, μ × {MASSLESS_SCALE:g})"
     return [
         _row(

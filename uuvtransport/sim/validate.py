@@ -45,10 +45,17 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from uuvtransport.config.schema import Scenario, load_scenario
+from uuvtransport.config.schema import CableConfig, Scenario, load_scenario
 from uuvtransport.fleet import PAYLOAD_MASS_KG, VEHICLE_MASS_KG
 from uuvtransport.model import names
-from uuvtransport.model.scene import CHILD_MASS, GRAVITY, add_cable, build_scene
+from uuvtransport.model.scene import (
+    CHILD_MASS,
+    GRAVITY,
+    add_cable,
+    add_segmented_cable,
+    build_scene,
+    place_cable,
+)
 from uuvtransport.paths import resource_path
 from uuvtransport.reference.cable import snatch_peak
 from uuvtransport.reference.hydro import added_mass
@@ -252,30 +259,48 @@ def _righting(sc: Scenario, dt: float) -> list[Case]:
     return rows
 
 
-def _static_tension(sc: Scenario, dt: float, seconds: float) -> list[Case]:
-    """The payload hanging on four cables from fixed points at the square's corners."""
+def _hang_payload(sc: Scenario, dt: float, seconds: float, cab: CableConfig) -> tuple[float, float]:
+    """The payload hanging at rest on four cables `cab` (segments 0: tendons) from fixed points at the
+    formation square's corners. Returns (sum of the hook tensions' components along the anchor-hook
+    chords, vertical, N; mean hook tension, N)."""
     spec = _water_spec(sc, dt)
     hull = _trimmed_hull("payload", -sc.payload.net_weight_n)
     h = sc.formation.side_m / 2.0
-    length = sc.cable.length_m
+    length = cab.length_m
     drop = math.sqrt(length**2 - 2 * h * h)  # hook below the anchors when the cables are just taut
-    for i, (sx, sy) in enumerate(((1, 1), (-1, 1), (-1, -1), (1, -1))):
-        spec.worldbody.add_site(name=f"anchor{i}", pos=[sx * h, sy * h, 0.0])
+    corners = [(sx * h, sy * h, 0.0) for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+    for i, c in enumerate(corners):
+        spec.worldbody.add_site(name=f"anchor{i}", pos=list(c))
     body = spec.worldbody.add_frame().attach_body(hull, "b/", "")
     body.pos = [0.0, 0.0, -drop - 0.2]  # the hook 0.2 m above the centre
     body.add_freejoint(name="free")
-    for i in range(4):
-        add_cable(spec, f"cable{i}", f"t{i}", (f"anchor{i}", "b/hook"), sc.cable)
+    for i, c in enumerate(corners):
+        if cab.segments:
+            add_segmented_cable(
+                spec, f"c{i}", f"t{i}", spec.worldbody, f"anchor{i}", c, "b/hook", cab, sc.water.density_kg_m3
+            )
+        else:
+            add_cable(spec, f"c{i}", f"t{i}", (f"anchor{i}", "b/hook"), cab)
     model = spec.compile()
     data = mujoco.MjData(model)
+    if cab.segments:
+        mujoco.mj_kinematics(model, data)
+        for i in range(4):
+            place_cable(model, data, f"c{i}", cab.segments, length)
+    mujoco.mj_forward(model, data)
     for _ in range(int(round(seconds / dt))):
         mujoco.mj_step(model, data)
     hook = data.site_xpos[model.site("b/hook").id]
     vertical = 0.0
     for i in range(4):
         anchor = data.site_xpos[model.site(f"anchor{i}").id]
-        u = (anchor - hook) / np.linalg.norm(anchor - hook)
-        vertical += data.sensordata[i] * u[2]
+        vertical += data.sensordata[i] * (anchor - hook)[2] / np.linalg.norm(anchor - hook)
+    return float(vertical), float(np.mean(data.sensordata[:4]))
+
+
+def _static_tension(sc: Scenario, dt: float, seconds: float) -> list[Case]:
+    """The payload hanging on four cables from fixed points at the square's corners."""
+    vertical, _ = _hang_payload(sc, dt, seconds, sc.cable)
     w = sc.payload.net_weight_n
     return [_row("static_tension payload", "sum of cable tensions (vertical), N", vertical, w, 0.005, dt)]
 
