@@ -63,7 +63,8 @@ def test_actuator_force_is_the_cable_law(stretch, rate):
 
 def test_a_slack_cable_does_not_damp_even_with_a_stiff_dashpot():
     """MuJoCo leaves a clamped actuator out of implicitfast's damping: a slack cable costs nothing."""
-    cable = dataclasses.replace(load_scenario("single_lift").cable, axial_damping_ns=1e4)  # 70 × the default
+    # the stiffest dashpot the loader allows, 17× the default
+    cable = dataclasses.replace(load_scenario("single_lift").cable, axial_damping_ns=2500.0)
     model = _two_bodies(cable, cable.length_m - 0.5)
     data = mujoco.MjData(model)
     data.qvel[6] = 0.2  # parting, 0.5 m of slack: C·ε̇ stays below EA·|ε| (see add_cable)
@@ -111,3 +112,13 @@ def test_a_stiff_cable_needs_a_shorter_timestep():
     assert "axial_stiffness_n = 400000 N" in str(err.value)
     ok = parse_scenario({"cable": {"axial_stiffness_n": 4e5}, "sim": {"timestep_s": 1 / 560}}, "dyneema.toml")
     assert ok.cable.axial_stiffness_n == 4e5
+
+
+def test_the_removed_solver_constant_and_a_too_slow_dashpot_are_refused_by_name():
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario({"sim": {"cable_timeconst_s": 0.02}}, "old.toml")
+    assert err.value.key == "sim.cable_timeconst_s" and "cable.axial_stiffness_n" in str(err.value)
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario({"cable": {"axial_damping_ns": 1e4}}, "slow.toml")
+    assert err.value.key == "cable.axial_damping_ns" and "2500 N·s" in str(err.value)
+    assert parse_scenario({"cable": {"axial_damping_ns": 2500.0}}, "ok.toml").cable.axial_damping_ns == 2500.0

@@ -790,6 +790,15 @@ def _check_range(f: dataclasses.Field, value: Any, file: str, key: str) -> None:
             raise ScenarioError(file, key, f"expected a value ≤ {hi}, got {_short(value)}")
 
 
+# keys that once existed: a file naming one gets what replaced it
+REMOVED_KEYS = {
+    "sim.cable_timeconst_s": (
+        "no longer a key: the cables' stiffness is physical (a solver time constant set it before); "
+        "give cable.axial_stiffness_n (EA, N) and cable.axial_damping_ns (C, N·s)"
+    ),
+}
+
+
 def _build(cls: type, table: Any, file: str, prefix: str) -> Any:
     if not isinstance(table, dict):
         raise ScenarioError(file, prefix, f"expected a table, got {_short(table)}")
@@ -799,6 +808,8 @@ def _build(cls: type, table: Any, file: str, prefix: str) -> Any:
     for k, v in table.items():
         key = f"{prefix}.{k}" if prefix else k
         if k not in fields:
+            if key in REMOVED_KEYS:
+                raise ScenarioError(file, key, REMOVED_KEYS[key])
             shown = key if len(key) <= 60 and _bad_char(key) is None else _short(key, 60)
             raise ScenarioError(file, shown, f"unknown key (expected one of: {', '.join(fields)})")
         f = fields[k]
@@ -840,8 +851,20 @@ def cable_axial_omega(sc: Scenario) -> float:
     return math.sqrt(k * (inv_v + N_VEHICLES * inv_p))
 
 
+CABLE_DAMPING_TIME_MAX_S = 0.1  # C/EA: the clamped dashpot pulls a slack cable C/EA·ℓ̇ early (docs/model.md)
+
+
 def _check_cable_timestep(file: str, sc: Scenario) -> None:
     """The explicit part of the cable law (its stiffness) must resolve the cables' axial mode."""
+    tau = sc.cable.axial_damping_ns / sc.cable.axial_stiffness_n
+    if tau > CABLE_DAMPING_TIME_MAX_S:
+        raise ScenarioError(
+            file,
+            "cable.axial_damping_ns",
+            f"expected at most {CABLE_DAMPING_TIME_MAX_S:g} s × axial_stiffness_n "
+            f"({CABLE_DAMPING_TIME_MAX_S * sc.cable.axial_stiffness_n:g} N·s): a dashpot that slow pulls "
+            f"a slack cable C/EA·ℓ̇ before it is taut, got {sc.cable.axial_damping_ns:g} N·s",
+        )
     omega = cable_axial_omega(sc)
     dt = sc.sim.timestep_s
     if omega * dt > CABLE_OMEGA_DT_MAX:
