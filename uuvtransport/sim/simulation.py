@@ -285,14 +285,13 @@ class Simulation:
         self._payload_buoy = model.body(names.PAYLOAD_BUOYANCY_BODY).id
         self._base_gravcomp = float(model.body_gravcomp[self._payload_buoy])
         sens = scene.cable_sensors
-        self._sens = sens
         if not np.all(np.diff(sens) == 1):
             raise ValueError("the scene's cable sensors must be contiguous")  # build_spec adds them in a row
         # a basic slice: a view that tracks every physics step
         self._sens_view = data.sensordata[sens[0] : sens[-1] + 1]
         self._peak = np.zeros(N_VEHICLES)
         # water.added_mass: the -m_A·v̇ inertia in the mass matrix, stage by stage (sim/added_mass.py);
-        # None keeps the plain mj_step path (bit-identical to a run without the option)
+        # None: the option is off, and the loop takes the plain mj_step path
         self._added_mass = added_mass.for_scene(scene, sc) if sc.water.added_mass else None
         self._step = None if self._added_mass is None else self._added_mass.stepper(model, data)
         # the warnings after which MuJoCo has reset the state (or it holds NaN): the run has diverged
@@ -437,7 +436,7 @@ class Simulation:
             done=True,
             events=self._events.take(float(self.data.time)),
             log=False,
-            tension=self.data.sensordata[self._sens].copy(),
+            tension=self._sens_view.copy(),
             peak_tension=self._peak.copy(),
         )
 
@@ -480,7 +479,7 @@ class Simulation:
         if self._degraded:
             # a degraded or failed thruster: what is logged and applied is what it gives
             cmd = dataclasses.replace(cmd, tau_bar=cmd.tau_bar * self._gain[:, None])
-        tension = data.sensordata[self._sens].copy()
+        tension = self._sens_view.copy()
         bad = _first_nonfinite(meas, ref, cmd)
         if bad:
             ev.event(t, f"non-finite {bad} at t = {t:.3f} s", "error")
