@@ -22,7 +22,7 @@ from uuvtransport.control.interface import (
     VehicleDesign,
 )
 from uuvtransport.kernels import bind
-from uuvtransport.kernels.law import LawBuffers, LawGains, LawInput, LawMemory, tick_kernel
+from uuvtransport.kernels.law import LawArgs, LawBuffers, LawGains, LawInput, LawMemory, tick_kernel
 
 __all__ = [
     "PHI_COORDINATES",
@@ -456,6 +456,36 @@ class AdaptiveNNController:
         """Reset ϕ̂, Ŵ and the v̇_f filter; `seed` redraws the NN's V."""
         self.law.reset(seed)
         self.last = None
+
+    def compiled(self, edges: np.ndarray, dt: float) -> tuple[LawArgs, float]:
+        """The law's arrays for the compiled tick (`kernels.law.controller_tick`) over ticks of `dt` s
+        with the fixed edge set `edges` and every vehicle enabled, and the v̇_f filter's gain; call after
+        `reset`. The law's own bookkeeping is set as its first such tick leaves it, so that calling
+        the controller itself afterwards goes on from where the compiled ticks left off."""
+        law = self.law
+        n, k = law.n, law.act.shape[0]
+        y = np.empty((n, 3))
+        m = len(edges)
+        args = LawArgs(
+            gains=law.kernel_gains,
+            memory=LawMemory(law.phi_hat, law.w_hat, law.V, y),
+            buffers=LawBuffers(
+                np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty(m), np.empty(m),
+                np.empty((m, 3 * n)), np.empty((k, 3)), np.empty((k, 3)), np.empty((k, 3)), np.empty((k, 3)),
+                np.empty(k, dtype=np.bool_), np.empty(1, dtype=np.bool_),
+            ),
+            p=self._p,
+            v=self._v,
+            enabled=np.ones(k, dtype=np.bool_),
+            no_shape=_NO_SHAPE,
+        )  # fmt: skip
+        gain = float(-np.expm1(-dt / law.vf_tau_s))  # AdaptiveNNLaw.step's, for this dt
+        law._vf_y, law._vf_dt, law._vf_gain = y, dt, gain
+        edges64 = np.asarray(edges, dtype=np.int64)
+        law._all_edges = np.ones(m, dtype=bool)
+        law._edge_key = law._all_edges.tobytes() + np.ascontiguousarray(edges64).tobytes()
+        self.last = None
+        return args, gain
 
     def __call__(self, meas: Measurement, ref: Reference, dt: float) -> Command:
         """One control tick of `dt` seconds; see `AdaptiveNNLaw.step`."""

@@ -29,7 +29,22 @@ import numpy as np
 
 from uuvtransport.guidance.iff import Obstacle, ObstacleField
 from uuvtransport.kernels import bind
-from uuvtransport.kernels.scale import WidthSearch, free_width_kernel
+from uuvtransport.kernels.scale import (
+    S_GEO_S,
+    S_HEAD,
+    S_MEASURED,
+    S_S,
+    S_SDOT,
+    S_TARGET,
+    S_W,
+    SCALER_STATE,
+    ScaleBuffers,
+    ScalerConsts,
+    WidthSearch,
+    scale_state,
+    scaler_update,
+)
+from uuvtransport.kernels.scale import free_half_width as _free_half_width
 from uuvtransport.kernels.scale import warm_up as _warm_scale
 from uuvtransport.reference.geometry import rigidity_matrix
 
@@ -343,76 +358,86 @@ class FormationScaler:
             inv_size=f.arrays.inv_size,
             w=f.arrays.w,
         )
-        self._look_i = np.arange(0, self.n_lookahead).astype(float)
-        self._xy_lines = np.array([[1.0, 0, 0], [0, 1.0, 0]])
-        self._xy_dirs = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0]])
-        self._geo_s = math.nan  # the s that _geo_* hold the geometry's outputs for
-        self._width_kernel = None
-        if len(self.field):
-            _warm_scale()
-            q = np.zeros((max(1, self.n_lookahead), 3))
-            self._width_kernel = bind(free_width_kernel, q, q[:, 0].copy(), f.centers(0.0), self._xy_lines,
-                                      self._xy_dirs, self._search)  # fmt: skip
         # Time the filter needs from 1 to s_min: ramp up to ṡ_max, cruise, and the gain's tail.
         self._t_shrink = (1.0 - self.s_min) / self.max_rate + self.max_rate / self.max_accel + 1.0 / self.gain
+        g = geometry
+        # the kernels' view (kernels.scale): settings, geometry, the running state and the framework
+        self.consts = ScalerConsts(
+            margin=self.margin_m,
+            s_min=self.s_min,
+            max_rate=self.max_rate,
+            max_accel=self.max_accel,
+            gain=self.gain,
+            r1=self.r1,
+            t_shrink=self._t_shrink,
+            look_i=np.arange(0, self.n_lookahead).astype(float),
+            xy_lines=np.array([[1.0, 0, 0], [0, 1.0, 0]]),
+            xy_dirs=np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0]]),
+            has_obstacles=bool(len(self.field)),
+            side=float(g.side_m),
+            length_sq=float(g.cable_length_m) ** 2,  # Python's `**`, as FormationGeometry computes it
+            hook=float(g.hook_half_spacing_m),
+            sqrt2=math.sqrt(2.0),
+            exponent=np.array([2.0]),
+            corners=_CORNERS.copy(),
+        )
+        self.state_vector = np.zeros(SCALER_STATE)
+        self.state_vector[S_GEO_S] = math.nan  # the s that the framework cache holds (none yet)
+        self.buffers = ScaleBuffers(
+            np.empty(9), np.empty(9), np.empty((5, 3)), np.empty(9), np.empty(9), np.empty((5, 3))
+        )
+        _warm_scale()
+        p3 = np.zeros(3)
+        self._update = bind(scaler_update, self.state_vector, self.consts, self._search, f.centers(0.0), p3,
+                            p3,
+                            0.05, True, self.buffers)  # fmt: skip
+        self._state = bind(scale_state, self.state_vector, self.consts, self.buffers)
         self.reset()
+
+    @property
+    def s(self) -> float:
+        """The current scale, in [s_min, 1]."""
+        return float(self.state_vector[S_S])
+
+    @property
+    def s_dot(self) -> float:
+        """ṡ, 1/s."""
+        return float(self.state_vector[S_SDOT])
 
     def reset(self, s: float = 1.0) -> None:
         """Start again at scale s with ṡ = 0."""
-        self.s = float(np.clip(s, self.s_min, 1.0))
-        self.s_dot = 0.0
-        self._heading = np.array([1.0, 0.0, 0.0])
-        self._w = math.inf
-        self._target = 1.0
-        self._measured = False
+        st = self.state_vector
+        st[S_S] = float(np.clip(s, self.s_min, 1.0))
+        st[S_SDOT] = 0.0
+        st[S_HEAD : S_HEAD + 3] = (1.0, 0.0, 0.0)
+        st[S_W] = math.inf
+        st[S_TARGET] = 1.0
+        st[S_MEASURED] = 0.0
+
+    def _scale_state(self, target: float, half_width_m: float) -> ScaleState:
+        b = self.buffers
+        return ScaleState(
+            self.s, self.s_dot, b.d.copy(), b.d_dot.copy(), b.shape.copy(), target, half_width_m
+        )
 
     def state(self, target: float = 1.0, half_width_m: float = math.inf) -> ScaleState:
         """The current ScaleState (d, ḋ and shape at the current s, ṡ)."""
-        s = self.s
-        if s != self._geo_s:
-            # The geometry's outputs depend on s only, which most ticks leave unchanged: cached.
-            g = self.geometry
-            self._geo_d, self._geo_dd, self._geo_shape = g.lengths(s), g.dlengths_ds(s), g.shape(s)
-            self._geo_s = s
-        return ScaleState(
-            s, self.s_dot, self._geo_d.copy(), self._geo_dd * self.s_dot, self._geo_shape.copy(),
-            target, half_width_m,
-        )  # fmt: skip
+        self._state(self.state_vector, self.consts, self.buffers)
+        return self._scale_state(target, half_width_m)
 
     def free_half_width(self, p_v: np.ndarray, v_v: np.ndarray, t: float) -> float:
-        """The smallest lateral free distance ahead of waypoint p_v (3,) m moving at v_v (3,) m/s, m."""
-        if not len(self.field):
-            return math.inf
-        v = np.asarray(v_v, dtype=float)
-        sp = math.sqrt(float(v.dot(v)))  # as np.linalg.norm
-        if sp > 1e-6:
-            self._heading = v / sp
-        hd = self._heading
-        lat = np.array([-hd[1], hd[0], 0.0])
-        ln = math.sqrt(float(lat.dot(lat)))
-        if ln > 1e-3:
-            lines = (lat / ln)[None, :]  # the rays run both ways along each line
-            dirs = np.concatenate([lines, -lines])
-        else:
-            lines, dirs = self._xy_lines, self._xy_dirs
-        ahead = sp * self._t_shrink + self.r1
-        # np.linspace(-r1, ahead, n_lookahead), the same numbers
-        n_l = self.n_lookahead
-        if n_l > 1:
-            ell = self._look_i * ((ahead - -self.r1) / (n_l - 1)) + -self.r1
-            ell[-1] = ahead
-        else:
-            ell = np.full(n_l, -self.r1)
-        q = np.asarray(p_v, dtype=float)[None, :] + ell[:, None] * hd[None, :]  # (L, 3)
-        # Only obstacles whose bounding sphere (radius |(a, b, c)|: each |r_i| ≤ 1 inside) comes within
-        # the ray reach of the lookahead segment can matter (kernels.scale).
-        assert self._width_kernel is not None
-        return self._width_kernel(q, ell, self.field.centers(t), lines, dirs, self._search)
+        """The smallest lateral free distance ahead of waypoint p_v (3,) m moving at v_v (3,) m/s, m
+        (`kernels.scale.free_half_width`)."""
+        return float(
+            _free_half_width(self.state_vector, self.consts, self._search, self.field.centers(t),
+                             np.ascontiguousarray(p_v, dtype=float), np.ascontiguousarray(v_v, dtype=float))
+        )  # fmt: skip
 
     def update(
         self, p_v: np.ndarray, v_v: np.ndarray, t: float, dt: float, measure: bool = True
     ) -> ScaleState:
-        """One tick: decide the target from the obstacles at time t and advance s by dt.
+        """One tick: decide the target from the obstacles at time t and advance s by dt
+        (`kernels.scale.scaler_update`).
 
         Args:
             p_v: (3,) waypoint, m.
@@ -424,17 +449,9 @@ class FormationScaler:
         Returns:
             The ScaleState after the tick.
         """
-        if measure or not self._measured:
-            self._measured = True
-            w = self.free_half_width(p_v, v_v, t)
-            self._w = w
-            self._target = (
-                1.0 if not math.isfinite(w) else _clip((w - self.margin_m) / self.r1, self.s_min, 1.0)
-            )
-        w, target = self._w, self._target
-        sd_des = _clip(self.gain * (target - self.s), -self.max_rate, self.max_rate)
-        sd = self.s_dot + _clip(sd_des - self.s_dot, -self.max_accel * dt, self.max_accel * dt)
-        s_new = _clip(self.s + sd * dt, self.s_min, 1.0)
-        self.s_dot = (s_new - self.s) / dt if dt > 0 else 0.0
-        self.s = s_new
-        return self.state(target, w)
+        st = self.state_vector
+        p = np.ascontiguousarray(p_v, dtype=np.float64)
+        v = np.ascontiguousarray(v_v, dtype=np.float64)
+        self._update(st, self.consts, self._search, self.field.centers(t), p, v, float(dt), bool(measure),
+                     self.buffers)  # fmt: skip
+        return self._scale_state(float(st[S_TARGET]), float(st[S_W]))

@@ -64,7 +64,9 @@ from uuvtransport.kernels.flow import (
     flow_terms,
     project_out_kernel,
     step_kernel,
+    waypoint_step,
 )
+from uuvtransport.kernels.flow import wait_factor as _wait_factor
 from uuvtransport.kernels.flow import warm_up as _warm_flow
 from uuvtransport.reference import geometry as _ref_geometry
 from uuvtransport.reference import guidance as _ref
@@ -435,11 +437,9 @@ class Planner(Protocol):
 
 
 def wait_factor(lag_m: float, lag_ref_m: float) -> float:
-    """The waypoint's progress factor 1 / (1 + (lag / lag_ref)^2), in (0, 1]; 1 if lag_ref is inf or ≤ 0."""
-    if not math.isfinite(lag_ref_m) or lag_ref_m <= 0.0:
-        return 1.0
-    q = float(lag_m) / lag_ref_m
-    return 1.0 / (1.0 + q * q)
+    """The waypoint's progress factor 1 / (1 + (lag / lag_ref)^2), in (0, 1]; 1 if lag_ref is inf or ≤ 0
+    (`kernels.flow.wait_factor`)."""
+    return float(_wait_factor(float(lag_m), float(lag_ref_m)))
 
 
 class IFFPlanner:
@@ -511,6 +511,8 @@ class IFFPlanner:
         f, pp, p0, c0 = self.field.arrays, self._params, np.zeros(3), self.field.centers(0.0)
         self._step_kernel = bind(step_kernel, p0, c0, c0, f, pp, 1.0, 0.05, p0)
         self._project_out_kernel = bind(project_out_kernel, p0, c0, f, _TINY, p0)
+        self._waypoint_step = bind(waypoint_step, p0, c0, c0, c0, f, pp, 1.0, 0.05, p0, p0)
+        self._wait = bind(_wait_factor, 1.0, 1.0)
         self.check_goal(0.0)
 
     # -- refusals ---------------------------------------------------------
@@ -597,17 +599,11 @@ class IFFPlanner:
         f = self.field
         c = f.centers(t)
         v_k = f.velocities(t) if f.any_moving else c
-        p_next = np.empty(3)
-        code = self._step_kernel(p, c, v_k, f.arrays, self._params, wait_factor(lag_m, self.lag_ref_m),
-                                 float(dt), p_next)  # fmt: skip
-        if code == 1:
-            return p.copy(), np.zeros(3)
-        if code == 2:
-            pn = np.empty(3)
-            if not self._project_out_kernel(p_next, f.centers(t + dt), f.arrays, _TINY, pn):
-                return p.copy(), np.zeros(3)
-            p_next = pn
-        return p_next, (p_next - p) / dt
+        c_next = f.centers(t + dt) if f.any_moving else c  # a static field's centres at t + dt are c's
+        p_next, v = np.empty(3), np.empty(3)
+        wf = self._wait(float(lag_m), self.lag_ref_m)
+        self._waypoint_step(p, c, v_k, c_next, f.arrays, self._params, wf, float(dt), p_next, v)
+        return p_next, v
 
     # -- whole paths --------------------------------------------------------
 

@@ -33,6 +33,8 @@ from uuvtransport.guidance.iff import (
     PlannedPath,
     Static,
 )
+from uuvtransport.kernels import bind
+from uuvtransport.kernels.guide import GuideArrays, GuideBuffers, guidance_tick
 
 _WIDTH_PERIOD_S = 0.25  # s, how often the scaler re-measures the free width ahead
 
@@ -157,36 +159,73 @@ class Guidance:
         self.edges = EDGES.copy()
         self.obstacles = obstacles
         self._field = ObstacleField(obstacles)  # the real (not inflated) obstacles, for their states
-        self._width_every = max(1, round(_WIDTH_PERIOD_S * sc.sim.control_rate_hz))
-        self._tick = 0
-        self.p = np.asarray(p.start_m, dtype=float).copy()
-        self.v = np.zeros(3)
-        self._first = True
+        pf, sf = self.planner.field, self.scaler.field
+        self._moving = pf.any_moving or sf.any_moving
+        c0, s0 = pf.centers(0.0), sf.centers(0.0)
+        # the kernel's view (kernels.guide): the waypoint's state, the planner's and the scaler's
+        self.arrays = GuideArrays(
+            waypoint=np.asarray(p.start_m, dtype=float).copy(),
+            velocity=np.zeros(3),
+            counter=np.zeros(1, dtype=np.int64),
+            width_every=max(1, round(_WIDTH_PERIOD_S * sc.sim.control_rate_hz)),
+            lag_ref=float(self.planner.lag_ref_m),
+            field=pf.arrays,
+            params=self.planner._params,
+            centers=c0,
+            velocities=pf.velocities(0.0) if pf.any_moving else c0.copy(),
+            centers_next=c0.copy(),
+            scaler_state=self.scaler.state_vector,
+            scaler=self.scaler.consts,
+            search=self.scaler._search,
+            scaler_centers=s0,
+            framework=self.scaler.buffers,
+        )
+        self.buffers = GuideBuffers(np.empty(3), np.empty(3), np.empty(9), np.empty(9), np.empty((5, 3)),
+                                    np.empty(1))  # fmt: skip
+        self._kernel = bind(guidance_tick, self.arrays, 0.05, np.zeros(3), self.buffers)
+
+    @property
+    def p(self) -> np.ndarray:
+        """(3,) the waypoint for the next tick, m (a copy)."""
+        return self.arrays.waypoint.copy()
+
+    @property
+    def v(self) -> np.ndarray:
+        """(3,) the waypoint's velocity over the last tick, m/s (a copy)."""
+        return self.arrays.velocity.copy()
+
+    def prepare(self, t: float, dt: float) -> None:
+        """Put the moving obstacles where they are at t (and t + dt) into the kernel's arrays (nothing
+        to do where every obstacle is static)."""
+        if not self._moving:
+            return
+        a, pf, sf = self.arrays, self.planner.field, self.scaler.field
+        if pf.any_moving:
+            a.centers[:] = pf.centers(t)
+            a.velocities[:] = pf.velocities(t)
+            a.centers_next[:] = pf.centers(t + dt)
+        if sf.any_moving:
+            a.scaler_centers[:] = sf.centers(t)
 
     def __call__(self, t: float, dt: float, payload: np.ndarray) -> Reference:
-        """The reference at time t; advances the waypoint to t + dt.
+        """The reference at time t; advances the waypoint to t + dt (`kernels.guide.guidance_tick`).
 
         Args:
             t: time, s.
             dt: control tick, s.
             payload: (3,) measured payload node, m (the waypoint waits for it).
         """
-        lag = math.dist(self.p.tolist(), payload.tolist())  # |p_v - payload|, without a numpy call
-        p_now = self.p
-        p_next, v = self.planner.step(p_now, t, dt, lag_m=lag)
-        # The free width ahead looks seconds ahead and changes slowly: measure it every
-        # _WIDTH_PERIOD_S and let the rate-limited scale filter run every tick.
-        st = self.scaler.update(p_now, v, t, dt, measure=self._tick % self._width_every == 0)
-        self._tick += 1
-        self.p, self.v = p_next, v
+        self.prepare(t, dt)
+        b = self.buffers
+        self._kernel(self.arrays, float(dt), np.ascontiguousarray(payload, dtype=float), b)
         return Reference(
-            waypoint=p_now,
-            waypoint_vel=v,
+            waypoint=b.waypoint.copy(),
+            waypoint_vel=b.waypoint_vel.copy(),
             edges=self.edges,
-            d=st.d,
-            d_dot=st.d_dot,
-            shape=st.shape,
-            scale=st.s,
+            d=b.d.copy(),
+            d_dot=b.d_dot.copy(),
+            shape=b.shape.copy(),
+            scale=float(b.scale[0]),
         )
 
     def obstacle_centers(self, t: float) -> np.ndarray:

@@ -31,6 +31,8 @@ __all__ = [
     "flow_kernel",
     "step_kernel",
     "project_out_kernel",
+    "wait_factor",
+    "waypoint_step",
     "warm_up",
 ]
 
@@ -327,6 +329,49 @@ def project_out_kernel(
     return False
 
 
+@njit(cache=True)
+def wait_factor(lag_m: float, lag_ref_m: float) -> float:
+    """The waypoint's progress factor 1 / (1 + (lag / lag_ref)²), in (0, 1]; 1 if lag_ref is inf or ≤ 0
+    (the waiting law, `guidance.iff.wait_factor`)."""
+    if not math.isfinite(lag_ref_m) or lag_ref_m <= 0.0:
+        return 1.0
+    q = lag_m / lag_ref_m
+    return 1.0 / (1.0 + q * q)
+
+
+@njit(cache=True, error_model="numpy")
+def waypoint_step(
+    p: np.ndarray,
+    c: np.ndarray,
+    v_k: np.ndarray,
+    c_next: np.ndarray,
+    f: ObstacleArrays,
+    pp: PlannerParams,
+    wf: float,
+    dt: float,
+    p_next: np.ndarray,
+    v: np.ndarray,
+) -> None:
+    """The guarded waypoint step (eq. 25) with both guards: `step_kernel` from p (3,) m over dt s with
+    the obstacles at c (K, 3) m moving at v_k (K, 3) m/s, then guard (2) `project_out_kernel` with the
+    obstacles at t + dt (c_next) where it may act. Writes p_next (3,) m and v (3,) m/s = the
+    displacement / dt; at the goal, or where guard (2) cannot get out, the waypoint stays (v = 0)."""
+    code = step_kernel(p, c, v_k, f, pp, wf, dt, p_next)
+    if code == 2:
+        pn = np.empty(3)
+        if project_out_kernel(p_next, c_next, f, pp.tiny, pn):
+            p_next[:] = pn
+        else:
+            code = 1
+    if code == 1:
+        for i in range(3):
+            p_next[i] = p[i]
+            v[i] = 0.0
+        return
+    for i in range(3):
+        v[i] = (p_next[i] - p[i]) / dt
+
+
 def _example() -> tuple[np.ndarray, np.ndarray, ObstacleArrays, PlannerParams]:
     """One obstacle at the origin, a waypoint at (3, 3, 3) and a goal at (9, 9, 9): to compile with."""
     one = np.ones((1, 3))
@@ -350,6 +395,7 @@ def warm_up() -> None:
     flow_kernel(p, c, c, f, pp, 10.0, -np.ones(3), flow_terms(1))
     step_kernel(p, c, c, f, pp, 1.0, 0.05, np.empty(3))
     project_out_kernel(p, c, f, 1e-150, np.empty(3))
+    waypoint_step(p, c, c, c, f, pp, 1.0, 0.05, np.empty(3), np.empty(3))
     field_gamma(c, c, f.inv_size, f.w, 1e-150)
     field_surface_distance(c, c, f.inv_size, f.w, 1e-150, 12)
     _WARM = True

@@ -16,7 +16,17 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-__all__ = ["LawGains", "LawInput", "LawMemory", "LawBuffers", "tick_kernel", "reference_velocity_kernel"]
+__all__ = [
+    "LawGains",
+    "LawInput",
+    "LawMemory",
+    "LawBuffers",
+    "LawArgs",
+    "ControlBuffers",
+    "tick_kernel",
+    "controller_tick",
+    "reference_velocity_kernel",
+]
 
 
 class LawGains(NamedTuple):
@@ -458,3 +468,84 @@ def tick_kernel(g: LawGains, inp: LawInput, mem: LawMemory, out: LawBuffers) -> 
                 vf_y[i, c] = vf_y[i, c] + alpha * delta
                 v_f_dot[i, c] = delta * rate
     _law_kernel(g, inp, mem, out)
+
+
+class LawArgs(NamedTuple):
+    """A law's settings, memory and scratch for `controller_tick` (`control.adaptive_nn.AdaptiveNNController.
+    compiled`): n = 5 nodes (four hand points, then the payload node), k = 4 actuated."""
+
+    gains: LawGains
+    memory: LawMemory
+    buffers: LawBuffers
+    p: np.ndarray  # (n, 3) scratch: node positions
+    v: np.ndarray  # (n, 3) scratch: node velocities
+    enabled: np.ndarray  # (k,) bool, all True: the shipped guidance keeps every vehicle in the formation
+    no_shape: np.ndarray  # (0, 3): the orientation term off
+
+
+class ControlBuffers(NamedTuple):
+    """What a controller's tick writes: the fields of `control.interface.Command` (k vehicles, L hidden)."""
+
+    tau_bar: np.ndarray  # (k, 3) surge N, pitch N·m, yaw N·m
+    tau_hand: np.ndarray  # (k, 3) N
+    phi_hat: np.ndarray  # (k, 12) ϕ̂ after the tick
+    w_hat: np.ndarray  # (k, L, 3) Ŵ after the tick (its norms: `Command.w_hat_norm`)
+    w_hat_norm: np.ndarray  # (k,) ‖Ŵ_i‖_F where a controller gives them directly
+    disturbance: np.ndarray  # (k, 3) τ̂_w, N
+    has: np.ndarray  # (3,) 1.0 where the command has ϕ̂, Ŵ (as w_hat, 2.0: as w_hat_norm), τ̂_w
+
+
+@njit(cache=True)
+def controller_tick(
+    la: LawArgs,
+    hand_pos: np.ndarray,
+    hand_vel: np.ndarray,
+    theta: np.ndarray,
+    phi: np.ndarray,
+    eta: np.ndarray,
+    payload_pos: np.ndarray,
+    payload_vel: np.ndarray,
+    waypoint: np.ndarray,
+    waypoint_vel: np.ndarray,
+    edges: np.ndarray,
+    d: np.ndarray,
+    d_dot: np.ndarray,
+    shape: np.ndarray,
+    shape_on: bool,
+    dt: float,
+    vf_gain: float,
+    vf_seed: bool,
+    out: ControlBuffers,
+) -> None:
+    """`AdaptiveNNController.__call__` for the shipped guidance (every vehicle enabled, the edge set
+    fixed): the nodes from the measurement (hand points, then the payload node), `tick_kernel`, and the
+    command into `out`. shape_on: orientation keeping (all cables intact); vf_seed: the v̇_f filter's
+    first sample (the first tick), else its gain vf_gain = 1 − exp(−dt/T)."""
+    p, v = la.p, la.v
+    k = hand_pos.shape[0]
+    for i in range(k):
+        for c in range(3):
+            p[i, c] = hand_pos[i, c]
+            v[i, c] = hand_vel[i, c]
+    for c in range(3):
+        p[k, c] = payload_pos[c]
+        v[k, c] = payload_vel[c]
+    inp = LawInput(
+        p, v, theta, phi, eta, la.enabled, edges, d, d_dot, waypoint, waypoint_vel,
+        shape if shape_on else la.no_shape, dt, vf_gain, vf_seed,
+    )  # fmt: skip
+    tick_kernel(la.gains, inp, la.memory, la.buffers)
+    b, mem = la.buffers, la.memory
+    for i in range(k):
+        for c in range(3):
+            out.tau_bar[i, c] = b.tau_bar[i, c]
+            out.tau_hand[i, c] = b.tau_hand[i, c]
+            out.disturbance[i, c] = b.disturbance[i, c]
+        for j in range(mem.phi_hat.shape[1]):
+            out.phi_hat[i, j] = mem.phi_hat[i, j]
+        for j in range(mem.w_hat.shape[1]):
+            for c in range(3):
+                out.w_hat[i, j, c] = mem.w_hat[i, j, c]
+    out.has[0] = 1.0
+    out.has[1] = 1.0
+    out.has[2] = 1.0

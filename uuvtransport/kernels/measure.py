@@ -13,7 +13,15 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-__all__ = ["Kinematics", "vehicle_kinematics"]
+__all__ = [
+    "Kinematics",
+    "vehicle_kinematics",
+    "MjArrays",
+    "MeasureIds",
+    "MeasureBuffers",
+    "site_velocity",
+    "measure_kernel",
+]
 
 
 class Kinematics(NamedTuple):
@@ -54,3 +62,76 @@ def vehicle_kinematics(
         eta[i, 0] = ex * vx + ey * vy + ez * vz
         eta[i, 1] = dz / math.sqrt(c2)  # d(sin θ)/dt = cθ θ̇
         eta[i, 2] = (ex * dy - ey * dx) / c2  # d(atan2(ey, ex))/dt
+
+
+class MjArrays(NamedTuple):
+    """The MuJoCo data arrays the compiled tick reads (views of `mujoco.MjData` fields of these names)."""
+
+    xpos: np.ndarray  # (nbody, 3) m
+    xquat: np.ndarray  # (nbody, 4)
+    xmat: np.ndarray  # (nbody, 9) row-major
+    site_xpos: np.ndarray  # (nsite, 3) m
+    qpos: np.ndarray  # (nq,)
+    qvel: np.ndarray  # (nv,)
+    cvel: np.ndarray  # (nbody, 6) (angular, linear) about each tree's centre of mass
+    subtree_com: np.ndarray  # (nbody, 3) m
+    ten_length: np.ndarray  # (ntendon,) m
+    sensordata: np.ndarray  # (nsensordata,)
+
+
+class MeasureIds(NamedTuple):
+    """The ids a measurement reads the world by (int64), looked up once by name (`model.scene.Scene`)."""
+
+    vehicle_bodies: np.ndarray  # (k,)
+    vehicle_dofs: np.ndarray  # (k,) free-joint dof addresses
+    hand_sites: np.ndarray  # (k,)
+    node_site: int  # the payload node
+    node_body: int  # the body the node site is on
+    node_root: int  # that body's tree root (mj_objectVelocity's reference point)
+
+
+class MeasureBuffers(NamedTuple):
+    """What `measure_kernel` writes: the fields of `control.interface.Measurement` but t."""
+
+    hand_pos: np.ndarray  # (k, 3) m
+    hand_vel: np.ndarray  # (k, 3) m/s
+    body_pos: np.ndarray  # (k, 3) m
+    theta: np.ndarray  # (k,) rad
+    phi: np.ndarray  # (k,) rad
+    eta: np.ndarray  # (k, 3)
+    payload_pos: np.ndarray  # (3,) m
+    payload_vel: np.ndarray  # (3,) m/s
+
+
+@njit(cache=True)
+def site_velocity(mj: MjArrays, body: int, root: int, site: int, out: np.ndarray) -> None:
+    """out (3,): the world-frame linear velocity of a site, m/s, as MuJoCo's
+    mj_objectVelocity(mjOBJ_SITE, flg_local=0) computes it: the body's spatial velocity cvel, taken about
+    its tree's centre of mass, moved to the site (v − (x_site − c_root) × ω), in MuJoCo's order of
+    operations (tests hold the two equal bit for bit)."""
+    w0, w1, w2 = mj.cvel[body, 0], mj.cvel[body, 1], mj.cvel[body, 2]
+    d0 = mj.site_xpos[site, 0] - mj.subtree_com[root, 0]
+    d1 = mj.site_xpos[site, 1] - mj.subtree_com[root, 1]
+    d2 = mj.site_xpos[site, 2] - mj.subtree_com[root, 2]
+    out[0] = mj.cvel[body, 3] - (d1 * w2 - d2 * w1)
+    out[1] = mj.cvel[body, 4] - (d2 * w0 - d0 * w2)
+    out[2] = mj.cvel[body, 5] - (d0 * w1 - d1 * w0)
+
+
+@njit(cache=True)
+def measure_kernel(mj: MjArrays, ids: MeasureIds, L: float, out: MeasureBuffers) -> None:
+    """A control tick's measurement (`control.interface.Measurement` but t) from MuJoCo's arrays, into
+    `out`: the hand points and vehicle origins, `vehicle_kinematics`, the payload node and its velocity
+    (`site_velocity`). L: hand offset, m."""
+    for i in range(ids.hand_sites.shape[0]):
+        s, b = ids.hand_sites[i], ids.vehicle_bodies[i]
+        for c in range(3):
+            out.hand_pos[i, c] = mj.site_xpos[s, c]
+            out.body_pos[i, c] = mj.xpos[b, c]
+    vehicle_kinematics(
+        mj.xmat, mj.qvel, ids.vehicle_bodies, ids.vehicle_dofs, L,
+        Kinematics(out.hand_vel, out.theta, out.phi, out.eta),
+    )  # fmt: skip
+    for c in range(3):
+        out.payload_pos[c] = mj.site_xpos[ids.node_site, c]
+    site_velocity(mj, ids.node_body, ids.node_root, ids.node_site, out.payload_vel)

@@ -23,6 +23,10 @@ __all__ = [
     "swing_deg",
     "sphere_gaps",
     "log_frame",
+    "N_ACC",
+    "MetricsArrays",
+    "fold_tick",
+    "check_peaks",
 ]
 
 
@@ -198,3 +202,113 @@ def log_frame(mj: FrameArrays, ids: FrameIds, inp: FrameInput, out: FrameBuffers
         else:
             rgba[i, 0], rgba[i, 1], rgba[i, 2], rgba[i, 3] = x, 0.2, 1.0 - x, 1.0
     return swing_deg(inp.hand, inp.payload)
+
+
+# `sim.live.LiveMetrics`'s running scalars, one float64 vector (counts are exact integers in it)
+(A_SQ_ERR_SUM, A_SQ_ERR_N, A_MAX_TENSION, A_SLACK_EVENTS, A_MIN_CLEARANCE, A_COLLISIONS, A_MAX_SWING,
+ A_EFFORT, A_IN_CONTACT, A_OVERLOADS, A_K, A_N_PEAKS, A_HAS_TAUT) = range(13)  # fmt: skip
+N_ACC = 13
+
+
+class MetricsArrays(NamedTuple):
+    """`sim.live.LiveMetrics` as the kernels see it (n rows of per-tick history, grown by the caller).
+
+    Attributes:
+        acc: (N_ACC,) the running scalars (A_* above).
+        limits: (3,) actuator limits, for the effort.
+        times, max_err, scales: (n,) per tick: s, the largest |edge error| m, the formation scale.
+        peaks: (n, 4) the largest tension of each physics step after each tick, N.
+        tauts: (n, 4) bool, taut flags per tick.
+        taut: (4,) bool, the last tick's taut flags; taut_buf: (4,) this tick's (scratch).
+        went_slack, taut_again: (4,) bool, written: the cables that changed this tick.
+        overloaded: (4,) bool, written: the cables whose peak passed the breaking strength this tick.
+    """
+
+    acc: np.ndarray
+    limits: np.ndarray
+    times: np.ndarray
+    max_err: np.ndarray
+    scales: np.ndarray
+    peaks: np.ndarray
+    tauts: np.ndarray
+    taut: np.ndarray
+    taut_buf: np.ndarray
+    went_slack: np.ndarray
+    taut_again: np.ndarray
+    overloaded: np.ndarray
+
+
+@njit(cache=True)
+def fold_tick(
+    m: MetricsArrays,
+    t: float,
+    hand: np.ndarray,
+    payload: np.ndarray,
+    edges: np.ndarray,
+    d: np.ndarray,
+    tension: np.ndarray,
+    slack_n: float,
+    tau_bar: np.ndarray,
+    dt: float,
+    scale: float,
+) -> bool:
+    """Fold one control tick's figures (`tick_figures`) into the running ones (`sim.live.update_metrics`):
+    row A_K of the history, the sums and maxima, the slack events; marks the cables that went slack or
+    taut again (True if any did). The caller has made room for the row."""
+    acc = m.acc
+    k = int(acc[A_K])
+    taut = m.taut_buf
+    emax, sq, tmax, effort, swing = tick_figures(
+        hand, payload, edges, d, tension, slack_n, tau_bar, m.limits, taut
+    )
+    m.times[k] = t
+    m.max_err[k] = emax
+    acc[A_SQ_ERR_SUM] += sq
+    acc[A_SQ_ERR_N] += d.shape[0]
+    if tmax > acc[A_MAX_TENSION]:
+        acc[A_MAX_TENSION] = tmax
+    changed = False
+    for i in range(taut.shape[0]):
+        slack = acc[A_HAS_TAUT] != 0.0 and m.taut[i] and not taut[i]
+        again = acc[A_HAS_TAUT] != 0.0 and not m.taut[i] and taut[i]
+        m.went_slack[i] = slack
+        m.taut_again[i] = again
+        if slack:
+            acc[A_SLACK_EVENTS] += 1.0
+        changed = changed or slack or again
+    for i in range(taut.shape[0]):
+        m.taut[i] = taut[i]
+        m.tauts[k, i] = taut[i]
+    acc[A_HAS_TAUT] = 1.0
+    m.scales[k] = scale
+    acc[A_K] = k + 1
+    if swing > acc[A_MAX_SWING]:
+        acc[A_MAX_SWING] = swing
+    acc[A_EFFORT] += effort * dt
+    return changed
+
+
+@njit(cache=True)
+def check_peaks(
+    m: MetricsArrays, peak: np.ndarray, broken: np.ndarray, strength: float, breaks: bool
+) -> bool:
+    """The tension peaks of the last tick (`sim.live.check_breaks`): the running maximum, and each intact
+    cable whose peak passed `strength` N marked in m.overloaded (and broken, if `breaks`); True if any."""
+    pmax = peak[0]
+    for i in range(1, peak.shape[0]):  # numpy's max: NaN wins
+        x = peak[i]
+        if x > pmax or math.isnan(x):
+            pmax = x if not math.isnan(pmax) else pmax
+    acc = m.acc
+    if pmax > acc[A_MAX_TENSION]:
+        acc[A_MAX_TENSION] = pmax
+    any_over = False
+    for i in range(peak.shape[0]):
+        over = (pmax > strength) and (peak[i] > strength) and not broken[i]
+        m.overloaded[i] = over
+        if over:
+            acc[A_OVERLOADS] += 1.0
+            any_over = True
+            if breaks:
+                broken[i] = True
+    return any_over

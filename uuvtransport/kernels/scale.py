@@ -14,9 +14,22 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from uuvtransport.kernels.exact import dot3, pow_rt
 from uuvtransport.kernels.geometry import gamma
 
-__all__ = ["WidthSearch", "free_width_kernel", "warm_up"]
+__all__ = [
+    "WidthSearch",
+    "free_width_kernel",
+    "ScalerConsts",
+    "ScaleBuffers",
+    "SCALER_STATE",
+    "clip",
+    "framework_at",
+    "free_half_width",
+    "scaler_update",
+    "scale_state",
+    "warm_up",
+]
 
 _TINY = 1e-300  # floor of |r_i| before its log
 
@@ -150,3 +163,193 @@ def warm_up() -> None:
         )
         free_width_kernel(q, np.array([-1.0, 1.0]), one, dirs[:1], dirs, ws)
         _WARM = True
+
+
+# The scaler's running state (`guidance.formation.FormationScaler`), one float64 vector
+S_S, S_SDOT, S_HEAD, S_W, S_TARGET, S_MEASURED, S_GEO_S = 0, 1, 2, 5, 6, 7, 8
+SCALER_STATE = 9
+
+
+class ScalerConsts(NamedTuple):
+    """The formation scaler's settings and the formation's geometry (`guidance.formation`).
+
+    Attributes:
+        margin, s_min, max_rate, max_accel, gain, r1, t_shrink: the scaler's (FormationScaler's docs).
+        look_i: (L,) 0, 1, ..., L − 1 as floats, the lookahead's sample indices.
+        xy_lines, xy_dirs: (2, 3), (4, 3) the rays for vertical travel.
+        has_obstacles: False: the free width is infinite (nothing is searched).
+        side: the square's side at scale 1, m; length_sq: the cable length squared (as Python's `L**2`),
+            m²; hook: the hook half spacing h, m; sqrt2: √2.
+        exponent: (1,) [2.0], read at run time for C's pow (`exact.pow_rt`: Python's `x ** 2`).
+        corners: (4, 2) the unit square's corners (±1, ±1).
+    """
+
+    margin: float
+    s_min: float
+    max_rate: float
+    max_accel: float
+    gain: float
+    r1: float
+    t_shrink: float
+    look_i: np.ndarray
+    xy_lines: np.ndarray
+    xy_dirs: np.ndarray
+    has_obstacles: bool
+    side: float
+    length_sq: float
+    hook: float
+    sqrt2: float
+    exponent: np.ndarray
+    corners: np.ndarray
+
+
+class ScaleBuffers(NamedTuple):
+    """The desired framework at the current scale: what `scaler_update` writes (and its cache)."""
+
+    d: np.ndarray  # (9,) edge lengths, m
+    d_dot: np.ndarray  # (9,) their rates, m/s
+    shape: np.ndarray  # (5, 3) nodes relative to the payload node, m
+    geo_d: np.ndarray  # (9,) lengths at state[S_GEO_S] (the cache)
+    geo_dd: np.ndarray  # (9,) ∂d/∂s there
+    geo_shape: np.ndarray  # (5, 3) the shape there
+
+
+@njit(cache=True)
+def _pymin(a: float, b: float) -> float:
+    """Python's min(a, b): the first unless the second is smaller (so min(nan, x) is nan)."""
+    return b if b < a else a
+
+
+@njit(cache=True)
+def _pymax(a: float, b: float) -> float:
+    """Python's max(a, b)."""
+    return b if b > a else a
+
+
+@njit(cache=True)
+def clip(x: float, lo: float, hi: float) -> float:
+    """`guidance.formation._clip`: min(max(x, lo), hi) with Python's min and max; NaN stays NaN."""
+    return _pymin(_pymax(x, lo), hi) if x == x else x
+
+
+@njit(cache=True)
+def framework_at(cs: ScalerConsts, s: float, d: np.ndarray, dd: np.ndarray, shape: np.ndarray) -> None:
+    """`FormationGeometry.lengths(s)`, `dlengths_ds(s)` and `shape(s)` into d, dd (9,) and shape (5, 3),
+    in the Python methods' order of operations (the squares as C's pow, as Python's `**`)."""
+    a = 0.5 * s * cs.side
+    h = cs.hook
+    dvp = math.sqrt(cs.length_sq + 2.0 * a * h - h * h)
+    sd = s * cs.side
+    for k in range(4):
+        d[k] = sd
+    d[4] = sd * cs.sqrt2
+    for k in range(5, 9):
+        d[k] = dvp
+    dvp_ds = h * cs.side / (2.0 * d[5])
+    sd = cs.side
+    for k in range(4):
+        dd[k] = sd
+    dd[4] = sd * cs.sqrt2
+    for k in range(5, 9):
+        dd[k] = dvp_ds
+    two = cs.exponent[0]
+    height = math.sqrt(cs.length_sq - pow_rt(a - h, two) - pow_rt(a, two))
+    for i in range(5):
+        for c in range(3):
+            shape[i, c] = 0.0
+    for i in range(4):
+        shape[i, 0] = a * cs.corners[i, 0]
+        shape[i, 1] = a * cs.corners[i, 1]
+        shape[i, 2] = height
+
+
+@njit(cache=True, error_model="numpy")
+def free_half_width(
+    state: np.ndarray, cs: ScalerConsts, ws: WidthSearch, c: np.ndarray, p_v: np.ndarray, v_v: np.ndarray
+) -> float:
+    """`FormationScaler.free_half_width`: the smallest lateral free distance ahead of waypoint p_v (3,) m
+    moving at v_v (3,) m/s, m (inf: no obstacle), obstacles at c (K, 3) m; updates the heading kept in
+    state (the last direction of travel faster than 1e-6 m/s)."""
+    if not cs.has_obstacles:
+        return math.inf
+    sp = math.sqrt(dot3(v_v, v_v))
+    hd = state[S_HEAD : S_HEAD + 3]
+    if sp > 1e-6:
+        for i in range(3):
+            hd[i] = v_v[i] / sp
+    lat = np.empty(3)
+    lat[0], lat[1], lat[2] = -hd[1], hd[0], 0.0
+    ln = math.sqrt(dot3(lat, lat))
+    if ln > 1e-3:
+        lines = np.empty((1, 3))
+        dirs = np.empty((2, 3))
+        for i in range(3):
+            lines[0, i] = lat[i] / ln
+            dirs[0, i] = lines[0, i]
+            dirs[1, i] = -lines[0, i]
+    else:
+        lines, dirs = cs.xy_lines, cs.xy_dirs
+    r1 = cs.r1
+    ahead = sp * cs.t_shrink + r1
+    n_l = cs.look_i.shape[0]
+    ell = np.empty(n_l)
+    if n_l > 1:
+        step = (ahead - -r1) / (n_l - 1)
+        for i in range(n_l):
+            ell[i] = cs.look_i[i] * step + -r1
+        ell[n_l - 1] = ahead
+    else:
+        for i in range(n_l):
+            ell[i] = -r1
+    q = np.empty((n_l, 3))
+    for i in range(n_l):
+        for k in range(3):
+            q[i, k] = p_v[k] + ell[i] * hd[k]
+    return free_width_kernel(q, ell, c, lines, dirs, ws)
+
+
+@njit(cache=True, error_model="numpy")
+def scaler_update(
+    state: np.ndarray,
+    cs: ScalerConsts,
+    ws: WidthSearch,
+    c: np.ndarray,
+    p_v: np.ndarray,
+    v_v: np.ndarray,
+    dt: float,
+    measure: bool,
+    out: ScaleBuffers,
+) -> None:
+    """`FormationScaler.update`: the target from the free width ahead (re-measured when `measure`, or
+    never yet), the rate- and acceleration-limited filter on s over dt s, and the framework at the new s
+    (out.d, d_dot, shape; cached while s is unchanged). state: SCALER_STATE floats (S_* above)."""
+    if measure or state[S_MEASURED] == 0.0:
+        state[S_MEASURED] = 1.0
+        w = free_half_width(state, cs, ws, c, p_v, v_v)
+        state[S_W] = w
+        state[S_TARGET] = 1.0 if not math.isfinite(w) else clip((w - cs.margin) / cs.r1, cs.s_min, 1.0)
+    target = state[S_TARGET]
+    s, s_dot = state[S_S], state[S_SDOT]
+    sd_des = clip(cs.gain * (target - s), -cs.max_rate, cs.max_rate)
+    sd = s_dot + clip(sd_des - s_dot, -cs.max_accel * dt, cs.max_accel * dt)
+    s_new = clip(s + sd * dt, cs.s_min, 1.0)
+    state[S_SDOT] = (s_new - s) / dt if dt > 0 else 0.0
+    state[S_S] = s_new
+    scale_state(state, cs, out)
+
+
+@njit(cache=True)
+def scale_state(state: np.ndarray, cs: ScalerConsts, out: ScaleBuffers) -> None:
+    """`FormationScaler.state`: out.d, d_dot = (∂d/∂s)·ṡ and shape at the current s (the framework is
+    recomputed only when s has changed since the last call)."""
+    s = state[S_S]
+    if s != state[S_GEO_S]:
+        framework_at(cs, s, out.geo_d, out.geo_dd, out.geo_shape)
+        state[S_GEO_S] = s
+    s_dot = state[S_SDOT]
+    for k in range(out.d.shape[0]):
+        out.d[k] = out.geo_d[k]
+        out.d_dot[k] = out.geo_dd[k] * s_dot
+    for i in range(out.shape.shape[0]):
+        for c in range(3):
+            out.shape[i, c] = out.geo_shape[i, c]

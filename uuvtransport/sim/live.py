@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import mujoco
@@ -17,7 +16,26 @@ from uuvtransport.control.interface import (
     Measurement,
     Reference,
 )
-from uuvtransport.kernels.metrics import sphere_gaps, tick_figures
+from uuvtransport.kernels.metrics import (
+    A_COLLISIONS,
+    A_EFFORT,
+    A_HAS_TAUT,
+    A_IN_CONTACT,
+    A_K,
+    A_MAX_SWING,
+    A_MAX_TENSION,
+    A_MIN_CLEARANCE,
+    A_N_PEAKS,
+    A_OVERLOADS,
+    A_SLACK_EVENTS,
+    A_SQ_ERR_N,
+    A_SQ_ERR_SUM,
+    N_ACC,
+    MetricsArrays,
+    check_peaks,
+    fold_tick,
+    sphere_gaps,
+)
 from uuvtransport.model.scene import Scene
 from uuvtransport.versions import versions
 
@@ -33,43 +51,45 @@ class EventSink(Protocol):
 SLACK_TENSION_N = 1e-6  # below this a cable carries no load: it is slack
 
 
-@dataclass
 class LiveMetrics:
-    """Running figures for summary.json, updated every control tick from the tick's measurement."""
+    """Running figures for summary.json, updated every control tick from the tick's measurement.
 
-    tolerance: float
-    limits: np.ndarray
-    n_ticks: int
-    sq_err_sum: float = 0.0
-    sq_err_n: int = 0
-    max_tension: float = 0.0
-    slack_events: int = 0
-    min_clearance: float = math.inf
-    collisions: int = 0
-    max_swing: float = 0.0
-    effort: float = 0.0
-    taut: np.ndarray | None = None
-    in_contact: bool = False
-    overloads: int = 0
-    breaks: list[dict[str, Any]] = field(default_factory=list)
+    The kernels (`kernels.metrics.fold_tick`, `check_peaks`) update them in place through `arrays`; the
+    scalars live in one vector (`acc`) and read as attributes.
+
+    Args:
+        tolerance: the formation's tolerance, m.
+        limits: (3,) actuator limits (surge N, pitch N·m, yaw N·m).
+        n_ticks: the run's ticks, for the first size of the per-tick history.
+    """
+
     # Per-tick history in arrays that double when full (an hour at 20 Hz is ~5 MB): appending to
     # lists grew memory by ~30 MB per simulated hour in the soak run, and sizing them for the whole
     # duration ahead made a long --duration fail before its first tick.
-    k: int = 0  # ticks recorded
-    n_peaks: int = 0
-    times: np.ndarray = field(init=False)
-    max_err: np.ndarray = field(init=False)
-    peaks: np.ndarray = field(init=False)  # (n, 4) the largest tension within each tick, N
-    tauts: np.ndarray = field(init=False)
-    scales: np.ndarray = field(init=False)
-    taut_buf: np.ndarray = field(init=False)  # the tick's taut flags, written by `tick_figures`
-
-    def __post_init__(self) -> None:
-        self.taut_buf = np.zeros(N_VEHICLES, dtype=bool)
+    def __init__(self, tolerance: float, limits: np.ndarray, n_ticks: int) -> None:
+        self.tolerance = tolerance
+        self.limits = np.ascontiguousarray(limits, dtype=float)
+        self.n_ticks = n_ticks
+        self.acc = np.zeros(N_ACC)
+        self.acc[A_MIN_CLEARANCE] = math.inf
         n = max(1, min(self.n_ticks, 4096))
         self.times, self.max_err, self.scales = np.zeros(n), np.zeros(n), np.ones(n)
         self.peaks = np.zeros((n, N_VEHICLES))
         self.tauts = np.zeros((n, N_VEHICLES), dtype=bool)
+        self._taut = np.zeros(N_VEHICLES, dtype=bool)
+        self.taut_buf = np.zeros(N_VEHICLES, dtype=bool)  # the tick's taut flags, written by the kernel
+        self.went_slack = np.zeros(N_VEHICLES, dtype=bool)
+        self.taut_again = np.zeros(N_VEHICLES, dtype=bool)
+        self.overloaded = np.zeros(N_VEHICLES, dtype=bool)
+        self.breaks: list[dict[str, Any]] = []
+        self.events: list[dict[str, Any]] = []
+        self._arrays()
+
+    def _arrays(self) -> None:
+        self.arrays = MetricsArrays(
+            self.acc, self.limits, self.times, self.max_err, self.scales, self.peaks, self.tauts, self._taut,
+            self.taut_buf, self.went_slack, self.taut_again, self.overloaded,
+        )  # fmt: skip
 
     def grow(self) -> None:
         """Double the per-tick arrays (their first rows kept)."""
@@ -82,8 +102,42 @@ class LiveMetrics:
             )
             b[: len(a)] = a
             setattr(self, name, b)
+        self._arrays()
 
-    events: list[dict[str, Any]] = field(default_factory=list)
+    def room(self) -> None:
+        """Make room for the next tick's row."""
+        if self.k == len(self.times):
+            self.grow()
+
+    @property
+    def taut(self) -> np.ndarray | None:
+        """(4,) bool, the last tick's taut flags (None before the first tick)."""
+        return self._taut if self.acc[A_HAS_TAUT] else None
+
+    def record_peak(self, peak: np.ndarray) -> None:
+        """The largest tension of each physics step of the tick just stepped (4,) N."""
+        self.peaks[self.n_peaks] = peak
+        self.acc[A_N_PEAKS] += 1.0
+
+
+def _scalar(index: int, kind: type) -> property:
+    def get(self: LiveMetrics) -> Any:
+        return kind(self.acc[index])
+
+    def put(self: LiveMetrics, value: Any) -> None:
+        self.acc[index] = value
+
+    return property(get, put)
+
+
+for _name, _index, _kind in (
+    ("sq_err_sum", A_SQ_ERR_SUM, float), ("sq_err_n", A_SQ_ERR_N, int), ("max_tension", A_MAX_TENSION, float),
+    ("slack_events", A_SLACK_EVENTS, int), ("min_clearance", A_MIN_CLEARANCE, float),
+    ("collisions", A_COLLISIONS, int), ("max_swing", A_MAX_SWING, float), ("effort", A_EFFORT, float),
+    ("in_contact", A_IN_CONTACT, bool), ("overloads", A_OVERLOADS, int), ("k", A_K, int),
+    ("n_peaks", A_N_PEAKS, int),
+):  # fmt: skip
+    setattr(LiveMetrics, _name, _scalar(_index, _kind))
 
 
 def clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene, below: float = math.inf) -> float:
@@ -115,60 +169,46 @@ def update_metrics(
     dt: float,
     log: EventSink | None,
 ) -> None:
-    """Fold one control tick's figures (`kernels.metrics.tick_figures`) into the running ones, and log
+    """Fold one control tick's figures (`kernels.metrics.fold_tick`) into the running ones, and log
     the cables that went slack or taut again."""
-    t = meas.t
-    if m.k == len(m.times):
-        m.grow()
-    taut = m.taut_buf
-    emax, sq, tmax, effort, swing = tick_figures(
-        meas.hand_pos, meas.payload_pos, ref.edges, ref.d, tension, SLACK_TENSION_N, cmd.tau_bar,
-        m.limits, taut,
+    m.room()
+    f64 = np.float64
+    changed = fold_tick(
+        m.arrays, float(meas.t), np.ascontiguousarray(meas.hand_pos, f64),
+        np.ascontiguousarray(meas.payload_pos, f64), np.ascontiguousarray(ref.edges, np.int64),
+        np.ascontiguousarray(ref.d, f64), np.ascontiguousarray(tension, f64), SLACK_TENSION_N,
+        np.ascontiguousarray(cmd.tau_bar, f64), float(dt), float(ref.scale),
     )  # fmt: skip
-    nerr = len(ref.d)
-    k = m.k
-    m.times[k] = t
-    m.max_err[k] = emax
-    m.sq_err_sum += sq
-    m.sq_err_n += nerr
-    if tmax > m.max_tension:
-        m.max_tension = tmax
-    if m.taut is not None and (taut != m.taut).any():
-        for i in np.nonzero(m.taut & ~taut)[0]:
-            m.slack_events += 1
-            if log:
-                log.event(t, f"cable_{i + 1} went slack", "warning")
-        for i in np.nonzero(~m.taut & taut)[0]:
-            if log:
-                log.event(t, f"cable_{i + 1} taut again (tension {tension[i]:.1f} N)")
-    if m.taut is None:
-        m.taut = taut.copy()
-    else:
-        m.taut[:] = taut
-    m.tauts[k] = taut
-    m.scales[k] = ref.scale
-    m.k = k + 1
-    if swing > m.max_swing:
-        m.max_swing = swing
-    m.effort += effort * dt
+    if changed and log:
+        slack_events(m, meas.t, tension, log)
+
+
+def slack_events(m: LiveMetrics, t: float, tension: np.ndarray, log: EventSink) -> None:
+    """The events of the cables `fold_tick` marked: gone slack, then taut again."""
+    for i in np.nonzero(m.went_slack)[0]:
+        log.event(t, f"cable_{i + 1} went slack", "warning")
+    for i in np.nonzero(m.taut_again)[0]:
+        log.event(t, f"cable_{i + 1} taut again (tension {tension[i]:.1f} N)")
 
 
 def check_breaks(
     m: LiveMetrics, sc: Scenario, t: float, peak: np.ndarray, broken: np.ndarray, log: EventSink | None
 ) -> bool:
-    """Tension peaks of the last tick: the maximum, overloads, breaks on overload; True if a cable broke."""
-    pmax = float(peak.max())
-    if pmax > m.max_tension:
-        m.max_tension = pmax
-    if not pmax > sc.cable.breaking_strength_n:
+    """Tension peaks of the last tick: the maximum, overloads, breaks on overload
+    (`kernels.metrics.check_peaks`); True if a cable broke."""
+    c = sc.cable
+    if not check_peaks(m.arrays, np.ascontiguousarray(peak, np.float64), broken, c.breaking_strength_n,
+                       c.breaks_on_overload):  # fmt: skip
         return False
+    return overload_events(m, sc, t, peak, log)
+
+
+def overload_events(m: LiveMetrics, sc: Scenario, t: float, peak: np.ndarray, log: EventSink | None) -> bool:
+    """The breaks and events of the cables `check_peaks` marked overloaded; True if a cable broke."""
     snapped = False
-    over = (peak > sc.cable.breaking_strength_n) & ~broken
-    for i in np.nonzero(over)[0]:
-        m.overloads += 1
+    for i in np.nonzero(m.overloaded)[0]:
         msg = f"cable_{i + 1} overloaded: {peak[i]:.0f} N > {sc.cable.breaking_strength_n:g} N"
         if sc.cable.breaks_on_overload:
-            broken[i] = True
             snapped = True
             m.breaks.append(
                 {"cable": int(i + 1), "time_s": t, "cause": "overload", "tension_n": float(peak[i])}

@@ -1,9 +1,19 @@
-"""The steppable simulation: per control tick, measure, plan, control, step MuJoCo.
+"""The steppable simulation: per control tick, measure, plan, control, step the world.
 
-`Simulation` owns the world (the compiled scene, MuJoCo's data, the fault schedule, the obstacles'
-motion) and is handed the parts that decide (a controller, a planner) and the observers that watch
-(the MCAP recorder, a video writer, a progress bar, a user's own). Only this module and the scene
-builder step MuJoCo; the parts see plain arrays.
+`Simulation` is handed the parts that decide (a controller, a planner) and the observers that watch
+(the MCAP recorder, a video writer, a progress bar, a user's own), and builds the world at each reset
+(`sim.world.World`: the one owner of MuJoCo's model and data and of every write to them). A tick reads
+as plan -> control -> world.step -> metrics, in the order of dm_control's `Environment.step`:
+
+    measure, plan, control          the compiled tick (`kernels.tick.control_tick`: one numba call)
+                                    for the shipped parts; a part given as a Python object is called
+                                    between the measurement and the checks (`measure_tick`, `post_tick`)
+    faults at t                     world.apply_schedule, world.write_laws
+    checks and figures              in the same call: gains, finiteness, overloads, the per-tick
+                                    figures, the trace, the world's state for observers, the goal
+    events, contacts, the ending    Python, only where something happened
+    observers                       see the `Tick` (and the scenario): never MuJoCo's data
+    world.step                      the command into ctrl, the tick's physics steps
 
     sim = Simulation(load_scenario("single_lift"))
     tick = sim.reset(seed=1)
@@ -22,7 +32,6 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import mujoco
@@ -32,22 +41,35 @@ from uuvtransport import signals
 from uuvtransport.config.schema import Scenario, check_value
 from uuvtransport.control.interface import N_VEHICLES, Command, Controller, Measurement, Reference
 from uuvtransport.guidance.formation import EDGES
-from uuvtransport.kernels import warm_up
-from uuvtransport.model import names
-from uuvtransport.model.scene import CHILD_MASS, GRAVITY, Scene, build_scene, cable_laws
-from uuvtransport.sim import cable_line, physics
-from uuvtransport.sim.build import initial_state, make_controller, make_planner, obstacle_field
-from uuvtransport.sim.faults import Schedule, describe
+from uuvtransport.kernels import bind, warm_up
+from uuvtransport.kernels.tick import (
+    F_CABLES,
+    F_GOAL,
+    F_NONFINITE,
+    F_OVERLOAD,
+    PostArgs,
+    TickLayout,
+    control_tick,
+    measure_tick,
+    post_tick,
+    readout,
+    row_views,
+)
+from uuvtransport.model.scene import Scene
+from uuvtransport.sim.build import initial_state, make_controller, make_planner
+from uuvtransport.sim.faults import describe
 from uuvtransport.sim.live import (
     SLACK_TENSION_N,
     LiveMetrics,
-    check_breaks,
+    clearance,
+    overload_events,
+    slack_events,
     summary_dict,
-    update_contacts,
-    update_metrics,
 )
-from uuvtransport.sim.measure import Measurer
+from uuvtransport.sim.measure import Measurer, measure_ids
 from uuvtransport.sim.summary import SimResult, Summary, TraceBuffer
+from uuvtransport.sim.tick import LogEvent, RowSource, Tick, WorldState
+from uuvtransport.sim.world import RUNAWAY_SPEED, World
 
 if TYPE_CHECKING:
     from uuvtransport.guidance.iff import ObstacleField
@@ -56,6 +78,7 @@ __all__ = [
     "Simulation",
     "Tick",
     "LogEvent",
+    "WorldState",
     "Observer",
     "Planner",
     "RUNNING",
@@ -64,55 +87,6 @@ __all__ = [
 ]
 
 RUNNING = "running"
-_RUNAWAY_SPEED = 50.0  # m/s; no body of this system moves near this unless the physics has blown up
-
-
-@dataclass(frozen=True)
-class LogEvent:
-    """Something that happened at one instant: a fault, a cable going slack, a contact.
-
-    Attributes:
-        t: simulation time, s.
-        text: one line for a person.
-        level: "info", "warning" or "error".
-    """
-
-    t: float
-    text: str
-    level: str = "info"
-
-
-@dataclass(frozen=True)
-class Tick:
-    """The state of a simulation at one control tick, and what the parts made of it.
-
-    Attributes:
-        index: tick number (0 at reset).
-        t: simulation time, s.
-        measurement: what the controller was told (plain arrays, SI).
-        reference: what the planner asked for.
-        command: what the controller answered (`tau_bar` (4, 3) is applied over the next tick).
-        tension: (4,) cable tensions at t, N.
-        peak_tension: (4,) the largest tension over the physics steps that led to t, N.
-        status: "running" until the run ends, then one of summary.STATUSES.
-        reason: why it ended ("" while running).
-        done: True once the run has ended; `step()` then raises.
-        events: what happened at this tick (also written to the log's events by the recorder).
-        log: True where the recorder writes the tick's state (the log rate).
-    """
-
-    index: int
-    t: float
-    measurement: Measurement
-    reference: Reference
-    command: Command
-    tension: np.ndarray
-    peak_tension: np.ndarray
-    status: str
-    reason: str
-    done: bool
-    events: tuple[LogEvent, ...] = ()
-    log: bool = False
 
 
 @runtime_checkable
@@ -238,6 +212,24 @@ class _Events:
         return out
 
 
+def _compiled_planner(planner: Any) -> bool:
+    """Whether the planner is the shipped guidance, unmodified: the compiled tick runs it."""
+    from uuvtransport.guidance.planner import Guidance
+
+    return isinstance(planner, Guidance) and type(planner).__call__ is Guidance.__call__
+
+
+def _compiled_controller(controller: Any) -> bool:
+    """Whether the controller is the shipped adaptive law, unmodified: the compiled tick runs it."""
+    from uuvtransport.control.adaptive_nn import AdaptiveNNController
+
+    return (
+        isinstance(controller, AdaptiveNNController)
+        and type(controller).__call__ is AdaptiveNNController.__call__
+        and type(controller).compiled is AdaptiveNNController.compiled
+    )
+
+
 class Simulation:
     """A scenario's world, stepped one control tick at a time.
 
@@ -250,6 +242,10 @@ class Simulation:
         observers: see every tick (`Observer`): the MCAP recorder, a video writer, a progress bar.
         trace: keep the per-tick `Trace` (~0.4 kB a tick: 30 MB for an hour at 20 Hz); False for
             long runs that need only the summary and the log (the trace is then empty).
+
+    The shipped guidance and adaptive law run inside the compiled tick (one numba call per tick); any
+    other controller or planner, a user's Python object, is called in the tick as it is, with the same
+    results for the same numbers (tests/test_tick.py runs the shipped parts both ways).
 
     Raises:
         uuvtransport.guidance.iff.PlanningError: the start or goal lies inside an obstacle.
@@ -274,15 +270,52 @@ class Simulation:
         self.observers: list[Observer] = list(observers)
         self.dt = sc.sim.timestep_s * sc.substeps
         self.n_ticks = int(math.ceil(sc.duration_s / self.dt - 1e-9))
-        self.obstacles: ObstacleField = obstacle_field(sc)
-        self._has_obstacles = bool(sc.obstacles)
-        self.scene: Scene | None = None
-        self.model: mujoco.MjModel | None = None
-        self.data: mujoco.MjData | None = None
+        self.world: World | None = None
         self.seed = sc.seed
         self._stop: list[str] = []
         self._tick: Tick | None = None
         self._result: SimResult | None = None
+
+    # ----------------------------------------------------------------------- the world's faces
+
+    @property
+    def scene(self) -> Scene | None:
+        """The compiled scene of the current run (None before `reset`)."""
+        return self.world.scene if self.world is not None else None
+
+    @property
+    def model(self) -> mujoco.MjModel | None:
+        """MuJoCo's model of the current run, to read (the World writes it)."""
+        return self.world.model if self.world is not None else None
+
+    @property
+    def data(self) -> mujoco.MjData | None:
+        """MuJoCo's data of the current run, to read (the World writes it; observers read the Tick)."""
+        return self.world.data if self.world is not None else None
+
+    @property
+    def broken(self) -> np.ndarray:
+        """(4,) bool, the cables broken so far (a copy)."""
+        assert self.world is not None, "call reset() first"
+        return self.world.broken.copy()
+
+    @property
+    def rest_length(self) -> np.ndarray:
+        """(4,) the cables' rest lengths now, m (a copy)."""
+        assert self.world is not None, "call reset() first"
+        return self.world.rest_length.copy()
+
+    @property
+    def force(self) -> np.ndarray:
+        """(4, 3) the random disturbance forces now, N (a copy)."""
+        assert self.world is not None, "call reset() first"
+        return self.world.force.copy()
+
+    @property
+    def obstacles(self) -> ObstacleField:
+        """The real obstacles and their motion."""
+        assert self.world is not None, "call reset() first"
+        return self.world.obstacles
 
     # ---------------------------------------------------------------------------------- reset
 
@@ -302,63 +335,29 @@ class Simulation:
         self.seed = new_seed
         rng = np.random.default_rng(self.seed)
         self.initial = init = initial_state(sc, rng)
-        self.scene = scene = build_scene(sc, init)
-        self.model = model = scene.model
-        self.data = data = mujoco.MjData(model)
+        self.world = w = World(sc, init, self.seed)
         _WARNINGS.install()
-        mujoco.mj_resetDataKeyframe(model, data, model.key("start").id)
-        mujoco.mj_forward(model, data)
         if self._tick is not None and self._own_planner:
             self.planner = make_planner(sc)  # a fresh waypoint and scale for the new run
         elif self._tick is not None and hasattr(self.planner, "reset"):
             self.planner.reset()
         self.controller.reset(self.seed)
+        scene = w.scene
         self.measure = Measurer(scene, sc.vehicle.hand_offset_m)
         self._limits = limits = np.array(
             [sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm]
         )
         self.metrics = LiveMetrics(tolerance=sc.formation.tolerance_m, limits=limits, n_ticks=self.n_ticks)
         self._events = _Events()
-        self._act = scene.actuators.ravel()
-        self._moving = scene.obstacle_mocap >= 0
-        self._any_moving = bool(self._moving.any())
-        self.rest_length = np.full(N_VEHICLES, sc.cable.length_m)
-        self.broken = np.zeros(N_VEHICLES, dtype=bool)
-        self._any_broken = False  # broken.any(), kept up to date where broken changes
-        self.schedule = Schedule(sc, self.seed)
-        self._gain = np.ones(N_VEHICLES)
-        self._degraded = False  # some thruster gives less than commanded
-        self.force = np.zeros((N_VEHICLES, 3))
-        self._payload_buoy = model.body(names.PAYLOAD_BUOYANCY_BODY).id
-        self._base_gravcomp = float(model.body_gravcomp[self._payload_buoy])
-        sens = scene.cable_sensors
-        if not np.all(np.diff(sens) == 1):
-            raise ValueError("the scene's cable sensors must be contiguous")  # build_spec adds them in a row
-        # a basic slice: a view that tracks every physics step
-        self._sens_view = data.sensordata[sens[0] : sens[-1] + 1]
-        self._peak = np.zeros(N_VEHICLES)
-        # the hulls' quadratic drag and (water.added_mass) the -m_A·v̇ inertia in the mass matrix, stage
-        # by stage (sim/physics.py)
-        self._hydro = physics.for_scene(scene, sc)
-        self._step = self._hydro.stepper(model, data)
-        # cables with mass: their drag, added mass and implicit stiffness in the same staged step
-        line = cable_line.for_scene(scene, sc)
-        if line is not None:
-            self._step = cable_line.stepper(model, data, [self._hydro, line])
-        # the warnings after which MuJoCo has reset the state (or it holds NaN): the run has diverged
-        self._fatal_warnings = tuple(
-            int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
-                             mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADCTRL)
-        )  # fmt: skip
-        self._warn_n = data.warning.number
-        self._fatal_seen = int(self._warn_n[list(self._fatal_warnings)].sum())
+        self._any_broken = False  # world.broken.any(), kept up to date where broken changes
+        self._schedule_active = w.schedule.active
         self._goal = np.asarray(sc.planner.goal_m, dtype=float)
-        self._goal_xyz = self._goal.tolist()
         self._trace = TraceBuffer(EDGES)
         self._k = 0
         self._stop.clear()
         self._result = None
         self._wall = 0.0
+        self._setup_tick()
         t0 = time.perf_counter()
         self._tick = self._observe(0)
         for ob in self.observers:
@@ -366,11 +365,60 @@ class Simulation:
         self._wall += time.perf_counter() - t0
         return self._tick
 
+    def _setup_tick(self) -> None:
+        """The tick's row, its views and the compiled calls' arguments, bound to their types once."""
+        sc, w = self.scenario, self.world
+        assert w is not None
+        ctrl, planner = self.controller, self.planner
+        self._compiled = _compiled_planner(planner) and _compiled_controller(ctrl)
+        hidden = ctrl.law.nn_hidden if self._compiled else 1  # type: ignore[attr-defined]
+        self._edges = np.ascontiguousarray(planner.edges if self._compiled else EDGES, dtype=np.int64)  # type: ignore[attr-defined]
+        self.layout = lay = TickLayout(len(self._edges), hidden, w.model.nq, len(sc.obstacles))
+        self._row = row = np.zeros(lay.size)
+        self._views = row_views(row, lay.offsets)
+        lay.view(row, "tethered")[:] = 1.0
+        self._mids = measure_ids(w.scene)
+        self._L = float(sc.vehicle.hand_offset_m)
+        self._log_every = sc.log_every
+        self._post_args()
+        k0 = np.int64(0)
+        d = lay.view(row, "d")
+        self._post = bind(post_tick, row, lay.offsets, k0, self._edges, d, w.mj, w.ids, w.state, self._pa)
+        self._measure = bind(measure_tick, row, lay.offsets, 0.0, w.mj, self._mids, self._L)
+        if self._compiled:
+            self._law, self._vf_gain = ctrl.compiled(self._edges, self.dt)  # type: ignore[attr-defined]
+            self._kernel = bind(
+                control_tick, row, lay.offsets, k0, 0.0, w.mj, self._mids, self._L, planner.arrays,  # type: ignore[attr-defined]
+                self._edges, self._law, True, self._vf_gain, w.ids, w.state, self._pa,
+            )  # fmt: skip
+
+    def _post_args(self) -> None:
+        """`post_tick`'s run settings with the metrics' and the trace's arrays (new after they grow)."""
+        sc, m, tr = self.scenario, self.metrics, self._trace
+        self._pa = PostArgs(
+            m.arrays, tr.arrays(), bool(self.keep_trace), SLACK_TENSION_N,
+            float(sc.cable.breaking_strength_n), bool(sc.cable.breaks_on_overload), self._goal,
+            float(sc.planner.goal_tolerance_m), float(self.dt),
+        )  # fmt: skip
+        # ticks until a history is full (the metrics' and, if kept, the trace's)
+        self._room = min(len(m.times) - m.k, (tr.capacity - tr.n) if self.keep_trace else 1 << 62)
+
+    def _make_room(self) -> None:
+        if self._room > 0:
+            return
+        m, tr = self.metrics, self._trace
+        if m.k == len(m.times):
+            m.grow()
+        if self.keep_trace and tr.n == tr.capacity:
+            tr.grow()
+        self._post_args()
+
     def obstacle_state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(k, 3) centres, m, and velocities, m/s, of the obstacles at time t."""
-        if not self._has_obstacles:
+        assert self.world is not None, "call reset() first"
+        if not self.world.has_obstacles:
             return np.zeros((0, 3)), np.zeros((0, 3))
-        return self.obstacles.centers(t), self.obstacles.velocities(t)
+        return self.world.obstacles.centers(t), self.world.obstacles.velocities(t)
 
     # ----------------------------------------------------------------------------------- step
 
@@ -395,13 +443,13 @@ class Simulation:
         if tick.done:
             raise RuntimeError(f"the run has ended ({tick.status}); call reset() to start another")
         u = None if tau_bar is None else check_tau_bar(tau_bar)  # before anything changes
-        assert self.data is not None
-        data = self.data
+        assert self.world is not None
+        w = self.world
         t0 = time.perf_counter()
         _WARNINGS.sink = self._events
         try:
             if self._stop:
-                new = self._end(tick, "interrupted", f"{self._stop[0]} at t = {data.time:.3f} s")
+                new = self._end(tick, "interrupted", f"{self._stop[0]} at t = {w.time:.3f} s")
             elif u is not None and not np.isfinite(u).all():
                 # the README's promise: a non-finite command ends the run (never clipped to full thrust)
                 i, j = (int(x) for x in np.argwhere(~np.isfinite(u))[0])
@@ -415,13 +463,11 @@ class Simulation:
                 ob.on_tick(self, new)
         except KeyboardInterrupt:
             # Ctrl-C without a handler (or raised by an observer): the run ends, its log stays whole
-            new = self._tick = self._end(
-                self._tick or tick, "interrupted", f"SIGINT at t = {data.time:.3f} s"
-            )
+            new = self._tick = self._end(self._tick or tick, "interrupted", f"SIGINT at t = {w.time:.3f} s")
         except BaseException as exc:
             self._wall += time.perf_counter() - t0
             self._tick = self._end(
-                self._tick or tick, "error", f"{exc.__class__.__name__}: {exc} at t = {data.time:.3f} s"
+                self._tick or tick, "error", f"{exc.__class__.__name__}: {exc} at t = {w.time:.3f} s"
             )
             self._close()
             raise
@@ -433,35 +479,18 @@ class Simulation:
         return new
 
     def _advance_and_observe(self, tick: Tick, tau_bar: np.ndarray | None = None) -> Tick:
-        sc, model, data = self.scenario, self.model, self.data
-        assert model is not None and data is not None and self.scene is not None
+        w = self.world
+        assert w is not None
         if tau_bar is None:
-            data.ctrl[self._act] = tick.command.tau_bar.ravel()
+            w.set_thrust(self._views.cmd.tau_bar)  # the tick's command (its row), as the Tick holds it
         else:
             u = np.clip(tau_bar, -self._limits, self._limits)
-            data.ctrl[self._act] = (u * self._gain[:, None]).ravel()
-        if self._any_moving:
-            centers = self.obstacles.centers(tick.t + self.dt)
-            data.mocap_pos[self.scene.obstacle_mocap[self._moving]] = centers[self._moving]
-        # step by step so that tension peaks (snatch loads) between control ticks are seen
-        peak, tension = self._peak, self._sens_view
-        peak[:] = 0.0
-        step = self._step
-        for _ in range(sc.substeps):
-            step()
-            np.maximum(peak, tension, out=peak)
-        m = self.metrics
-        m.peaks[m.n_peaks] = peak
-        m.n_peaks += 1
-        if self.keep_trace:
-            self._trace.peak_tension[self._trace.n - 1] = peak
+            w.set_thrust(u * w.thrust_gain[:, None])
+        vmax, nwarn = w.step(tick.t + self.dt)
         # A bad acceleration, position, velocity or control makes MuJoCo reset the state silently;
         # NaN or runaway speeds mean the same.
-        vmax = float(np.abs(data.qvel).max())
-        w, (i0, i1, i2, i3) = self._warn_n, self._fatal_warnings  # a view of MuJoCo's warning counters
-        fatal = int(w[i0]) + int(w[i1]) + int(w[i2]) + int(w[i3])
-        nwarn, self._fatal_seen = fatal - self._fatal_seen, fatal
-        if nwarn or not math.isfinite(vmax) or vmax > _RUNAWAY_SPEED:
+        if nwarn or not math.isfinite(vmax) or vmax > RUNAWAY_SPEED:
+            self._record_peak()
             return self._end(
                 tick,
                 "diverged",
@@ -470,125 +499,206 @@ class Simulation:
             )
         self._k += 1
         if self._k >= self.n_ticks:
-            status, reason = "timeout", f"the payload did not reach the goal within {sc.duration_s:g} s"
-            if self.broken.any():
+            self._record_peak()
+            status, reason = (
+                "timeout",
+                f"the payload did not reach the goal within {self.scenario.duration_s:g} s",
+            )
+            if w.broken.any():
                 status, reason = (
                     "cable_broken",
-                    f"cables {[int(i) + 1 for i in np.nonzero(self.broken)[0]]} broke; {reason}",
+                    f"cables {[int(i) + 1 for i in np.nonzero(w.broken)[0]]} broke; {reason}",
                 )
             return self._end(tick, status, reason)
         return self._observe(self._k)
 
+    def _record_peak(self) -> None:
+        """The last tick's physics peak into the metrics and the trace (a tick that follows does it in
+        `post_tick`; this is for a run that ends after the physics)."""
+        assert self.world is not None
+        peak = self.world.peak
+        self.metrics.record_peak(peak)
+        if self.keep_trace and self._trace.n:
+            self._trace.peak_tension[self._trace.n - 1] = peak
+
     def _end(self, last: Tick, status: str, reason: str) -> Tick:
         """The final tick: the state where the run stopped, with the last reference and command."""
-        assert self.data is not None
-        meas = self.measure(self.data)
+        w = self.world
+        assert w is not None
+        t = w.time
+        row = self._row.copy()
+        v = row_views(row, self.layout.offsets)
+        readout(w.mj, w.ids, w.state, v.world)
+        tension = w.data.sensordata[w.ids.cable_sensors].copy()
+        peak = w.peak.copy()
+        log_peak = np.maximum(np.maximum(w.log_peak, peak), tension)
         return dataclasses.replace(
             last,
             index=self._k,
-            t=float(self.data.time),
-            measurement=meas,
+            t=t,
+            measurement=self.measure(w.data),
             status=status,
             reason=reason,
             done=True,
-            events=self._events.take(float(self.data.time)),
+            events=self._events.take(t),
             log=False,
-            tension=self._sens_view.copy(),
-            peak_tension=self._peak.copy(),
+            tension=tension,
+            peak_tension=peak,
+            world=RowSource(row, self.layout, self._edges).world(),
+            log_peak_tension=log_peak,
         )
 
     def _observe(self, k: int) -> Tick:
-        """Tick k's measurement, reference, command and bookkeeping (before its physics steps)."""
-        sc, model, data, m = self.scenario, self.model, self.data, self.metrics
-        assert model is not None and data is not None and self.scene is not None
-        scene, broken = self.scene, self.broken
-        meas = self.measure(data)
-        t = meas.t
-        ref = self.planner(t, self.dt, meas.payload_pos)
-        if self._any_broken:
-            ref = dataclasses.replace(ref, tethered=~broken)
-        cmd = self.controller(meas, ref, self.dt)
+        """Tick k: faults at t, then measurement, reference, command and the checks (before its
+        physics steps)."""
+        w = self.world
+        assert w is not None
+        t = w.time
         ev = self._events
-        if self.schedule.active:
-            st = self.schedule.at(t)
-            for e in self.schedule.fired(t):
-                m.events.append({"type": e.type, "time_s": t, "vehicle": e.vehicle or None})
-                ev.event(t, describe(e), "warning")
-                if e.type == "cable_break" and not broken[e.vehicle - 1]:
-                    m.breaks.append({"cable": e.vehicle, "time_s": t, "cause": "event"})
-            model.opt.wind[:] = st.current
-            broken |= st.broken
-            self._any_broken = bool(broken.any())
-            self.rest_length[:] = st.rest_length
-            self._gain = st.thruster_gain
-            self._degraded = bool((self._gain != 1.0).any())
-            self.force = st.force
-            model.body_gravcomp[self._payload_buoy] = self._base_gravcomp - st.weight_delta_n / (
-                CHILD_MASS * GRAVITY
-            )
-            data.xfrc_applied[scene.vehicle_bodies, :3] = self.force
-        if self._any_broken or self.schedule.active:
-            # paid out or taken up: the law's rest length (and with it EA/L, C/L); a broken cable: no law
-            laws = cable_laws(sc.cable, self.rest_length, broken)
-            model.actuator_biasprm[scene.cable_segments, : laws.shape[-1]] = laws
-        if self._degraded:
-            # a degraded or failed thruster: what is logged and applied is what it gives
-            cmd = dataclasses.replace(cmd, tau_bar=cmd.tau_bar * self._gain[:, None])
-        tension = self._sens_view.copy()
-        bad = _first_nonfinite(meas, ref, cmd)
-        if bad:
-            ev.event(t, f"non-finite {bad} at t = {t:.3f} s", "error")
-            return Tick(
-                index=k, t=t, measurement=meas, reference=ref, command=cmd, tension=tension,
-                peak_tension=self._peak.copy(), status="diverged",
-                reason=f"non-finite {bad} at t = {t:.3f} s", done=True, events=ev.take(t), log=False,
+        self._make_room()
+        if self._compiled:
+            shape_on = not self._any_broken  # orientation keeping needs every cable, at the tick's start
+            if self._any_broken:
+                self._views.tethered[:] = ~w.broken
+            self._faults(t)
+            w.track_obstacles(t)
+            self.planner.prepare(t, self.dt)  # type: ignore[attr-defined]
+            flags = self._kernel(
+                self._row, self.layout.offsets, k, t, w.mj, self._mids, self._L, self.planner.arrays,  # type: ignore[attr-defined]
+                self._edges, self._law, shape_on, self._vf_gain, w.ids, w.state, self._pa,
             )  # fmt: skip
-        if k and check_breaks(m, sc, t, self._peak, broken, ev):
-            self._any_broken = True
-        update_metrics(m, meas, ref, cmd, tension, self.dt, ev)
-        if self.keep_trace:
-            self._record_trace(meas, ref, cmd, tension)
+            given: dict[str, Any] = {}
+        else:
+            flags, given = self._observe_parts(k, t)
+        self._room -= 1
+        if flags & F_NONFINITE:
+            return self._diverged(k, t, given)
+        m = self.metrics
+        if flags & F_OVERLOAD:
+            peak = w.peak
+            if overload_events(m, self.scenario, t, peak, ev):
+                self._any_broken = True
+        if flags & F_CABLES:
+            slack_events(m, t, self._views.tension, ev)
         status, reason = RUNNING, ""
-        log = k % sc.log_every == 0
-        if self._has_obstacles:
-            update_contacts(m, model, data, scene, ev, check_clearance=log)
+        log = k % self._log_every == 0
+        if w.has_obstacles:
+            self._contacts(t, log)
             if m.collisions:
                 status, reason, log = "collision", f"contact with an obstacle at t = {t:.2f} s", False
-        if (
-            status == RUNNING
-            and math.dist(meas.payload_pos.tolist(), self._goal_xyz) <= sc.planner.goal_tolerance_m
-        ):
-            status, reason = "reached_goal", f"payload within {sc.planner.goal_tolerance_m} m of the goal"
-        return Tick(
-            index=k,
-            t=t,
-            measurement=meas,
-            reference=ref,
-            command=cmd,
-            tension=tension,
-            peak_tension=self._peak.copy() if k else np.zeros(N_VEHICLES),
-            status=status,
-            reason=reason,
-            done=status != RUNNING,
-            events=ev.take(t),
-            log=log,
-        )
+        if status == RUNNING and flags & F_GOAL:
+            tol = self.scenario.planner.goal_tolerance_m
+            status, reason = "reached_goal", f"payload within {tol} m of the goal"
+        tick = Tick.from_row(
+            RowSource(self._row.copy(), self.layout, self._edges), k, t, status, reason, status != RUNNING,
+            ev.take(t), log, **given,
+        )  # fmt: skip
+        if log:
+            w.log_peak[:] = 0.0  # the log has this tick's peaks; the next logged tick's start here
+        return tick
 
-    def _record_trace(self, meas: Measurement, ref: Reference, cmd: Command, tension: np.ndarray) -> None:
-        tr = self._trace
-        i = tr.n
-        if i == tr.capacity:
-            tr.grow()
-        tr.n = i + 1
-        tr.t[i] = meas.t
-        tr.hand_pos[i] = meas.hand_pos
-        tr.payload_pos[i] = meas.payload_pos
-        tr.payload_vel[i] = meas.payload_vel
-        tr.d[i] = ref.d
-        tr.tension[i] = tension
-        tr.tau_bar[i] = cmd.tau_bar
-        tr.waypoint[i] = ref.waypoint
-        tr.scale[i] = ref.scale
+    def _faults(self, t: float) -> None:
+        """The schedule's events and state at t into the world, and the cable law where it changed."""
+        w = self.world
+        assert w is not None
+        if self._schedule_active:
+            m, ev = self.metrics, self._events
+            for e in w.schedule.fired(t):
+                m.events.append({"type": e.type, "time_s": t, "vehicle": e.vehicle or None})
+                ev.event(t, describe(e), "warning")
+                if e.type == "cable_break" and not w.broken[e.vehicle - 1]:
+                    m.breaks.append({"cable": e.vehicle, "time_s": t, "cause": "event"})
+            w.apply_schedule(t)
+            self._any_broken = bool(w.broken.any())
+        if self._any_broken or self._schedule_active:
+            w.write_laws()
+
+    def _observe_parts(self, k: int, t: float) -> tuple[int, dict[str, Any]]:
+        """Tick k with a part given as a Python object: the measurement (compiled), the planner and the
+        controller as they are, the faults at t, then `post_tick`. Returns its flags and the Tick's
+        measurement, reference and command objects."""
+        w = self.world
+        assert w is not None
+        lay, row = self.layout, self._row
+        self._measure(row, lay.offsets, t, w.mj, self._mids, self._L)
+        src = RowSource(row.copy(), lay, self._edges)  # a copy: the parts may keep what they are given
+        meas = src.measurement()
+        ref = self.planner(t, self.dt, meas.payload_pos)
+        if self._any_broken:
+            ref = dataclasses.replace(ref, tethered=~w.broken)
+        cmd = self.controller(meas, ref, self.dt)
+        self._faults(t)
+        w.track_obstacles(t)
+        v = self._views
+        r = v.ref
+        r.waypoint[:] = ref.waypoint
+        r.waypoint_vel[:] = ref.waypoint_vel
+        r.shape[:] = ref.shape
+        r.scale[0] = ref.scale
+        v.tethered[:] = ref.tethered
+        c = v.cmd
+        c.tau_bar[:] = cmd.tau_bar
+        c.tau_hand[:] = cmd.tau_hand
+        c.has[:] = 0.0
+        if cmd.phi_hat is not None:
+            c.phi_hat[:] = cmd.phi_hat
+            c.has[0] = 1.0
+        if cmd.w_hat_norm is not None:
+            c.w_hat_norm[:] = cmd.w_hat_norm
+            c.has[1] = 2.0
+        if cmd.disturbance_estimate is not None:
+            c.disturbance[:] = cmd.disturbance_estimate
+            c.has[2] = 1.0
+        degraded = bool((w.thrust_gain != 1.0).any())
+        if degraded:
+            # a degraded or failed thruster: what is logged and applied is what it gives
+            cmd = dataclasses.replace(cmd, tau_bar=cmd.tau_bar * w.thrust_gain[:, None])
+        given = {"measurement": meas, "reference": ref, "command": cmd}
+        if _first_nonfinite(meas, ref, cmd):
+            if k:
+                self._record_peak()  # the physics that led here (post_tick does it on every other tick)
+            return F_NONFINITE, given
+        d = np.ascontiguousarray(ref.d, dtype=np.float64)
+        edges = np.ascontiguousarray(ref.edges, dtype=np.int64)
+        flags = post_tick(row, lay.offsets, k, edges, d, w.mj, w.ids, w.state, self._pa)
+        if len(d) == len(v.ref.d):
+            v.ref.d[:] = d
+            v.ref.d_dot[:] = ref.d_dot
+        return flags, given
+
+    def _diverged(self, k: int, t: float, given: dict[str, Any]) -> Tick:
+        """The tick at which a non-finite value appeared: the run ends as `diverged`, naming it."""
+        w = self.world
+        assert w is not None
+        row = self._row.copy()
+        readout(w.mj, w.ids, w.state, row_views(row, self.layout.offsets).world)
+        src = RowSource(row, self.layout, self._edges)
+        meas = given.get("measurement") or src.measurement()
+        ref = given.get("reference") or src.reference()
+        cmd = given.get("command") or src.command()
+        bad = _first_nonfinite(meas, ref, cmd) or "value overflow"
+        why = f"non-finite {bad} at t = {t:.3f} s"
+        self._events.event(t, why, "error")
+        tension = w.data.sensordata[w.ids.cable_sensors].copy()
+        return Tick(
+            index=k, t=t, measurement=meas, reference=ref, command=cmd, tension=tension,
+            peak_tension=w.peak.copy(), status="diverged", reason=why, done=True,
+            events=self._events.take(t), log=False, world=src.world(),
+            log_peak_tension=np.maximum(np.maximum(w.log_peak, w.peak), tension),
+        )  # fmt: skip
+
+    def _contacts(self, t: float, check_clearance: bool) -> None:
+        """Contacts with an obstacle (a collision once each starts), and at log ticks the clearance."""
+        w, m = self.world, self.metrics
+        assert w is not None
+        contact = w.contacts_with_obstacles()
+        if contact and not m.in_contact:
+            m.collisions += 1
+            m.min_clearance = min(m.min_clearance, 0.0)
+            self._events.event(t, "contact with an obstacle", "error")
+        m.in_contact = contact
+        if check_clearance:
+            m.min_clearance = min(m.min_clearance, clearance(w.model, w.data, w.scene, below=m.min_clearance))
 
     # ------------------------------------------------------------------------------------ run
 
@@ -640,8 +750,8 @@ class Simulation:
         if tick is None:
             raise RuntimeError("call reset() first")
         if not tick.done:
-            assert self.data is not None
-            self._tick = self._end(tick, "interrupted", f"{reason} at t = {self.data.time:.3f} s")
+            assert self.world is not None
+            self._tick = self._end(tick, "interrupted", f"{reason} at t = {self.world.time:.3f} s")
             for ob in self.observers:
                 ob.on_tick(self, self._tick)
             self._close()

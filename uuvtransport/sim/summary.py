@@ -159,11 +159,29 @@ class TraceBuffer:
 
     def __init__(self, edges: np.ndarray, capacity: int = 1024) -> None:
         self.edges = np.array(edges, dtype=np.int64)
-        self.n = 0
+        self._n = np.zeros(1, dtype=np.int64)  # rows written (an array: the compiled tick writes rows too)
         self.capacity = capacity
         self._shapes = {**self._SHAPES, "d": (len(self.edges),)}
         for k, s in self._shapes.items():
             setattr(self, k, np.zeros((capacity, *s)))
+
+    @property
+    def n(self) -> int:
+        """Rows written."""
+        return int(self._n[0])
+
+    @n.setter
+    def n(self, value: int) -> None:
+        self._n[0] = value
+
+    def arrays(self) -> Any:
+        """The columns as `kernels.tick.TraceArrays` (the compiled tick's view; new after `grow`)."""
+        from uuvtransport.kernels.tick import TraceArrays
+
+        return TraceArrays(
+            self._n, self.t, self.hand_pos, self.payload_pos, self.payload_vel, self.tension,
+            self.peak_tension, self.tau_bar, self.waypoint, self.scale, self.d,
+        )  # fmt: skip
 
     def grow(self) -> None:
         """Double the capacity, keeping the rows."""
