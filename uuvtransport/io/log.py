@@ -32,7 +32,10 @@ from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from google.protobuf.descriptor import FileDescriptor
-from mcap.writer import CompressionType, Writer
+
+from uuvtransport.fleet import N_VEHICLES
+from uuvtransport.io.mcapfile import McapFile
+from uuvtransport.io.wire import Program, append_frame
 
 __all__ = [
     "WALL_CLOCK_FIELDS",
@@ -199,6 +202,284 @@ def _stamp(t: float) -> dict[str, int]:
     return {"seconds": sec, "nanos": nsec}
 
 
+# -- the per-tick topics in bulk (io.wire): one tick's values in one float64 vector -----------------
+
+
+class FrameLayout:
+    """Where a log tick's values lie in the vector `RunLog.write_frame` takes (`slots`: name -> (start,
+    shape); `view(vals, name)`), for n vehicles, f /tf frames, m edges and k obstacles.
+
+    The fields, SI units as the topics': t; tf_pos (f, 3), tf_quat (f, 4) (w, x, y, z); the state's
+    hand, body, payload, payload_velocity, waypoint, waypoint_velocity, hand_velocity, pitch, heading,
+    roll, swing, current; the formation's desired, actual, error (m,) and scale; the cables' tension,
+    length, taut (1.0/0.0), broken, rest_length, peak_tension; the control's tau_bar, tau_hand,
+    phi_hat (n, 12), w_hat_norm (n,), disturbance_estimate, disturbance_true (n, 3); the obstacles'
+    center, size, exponents, velocity (k, 3); the scene's cable points (2n, 3) and colours (2n, 4).
+    """
+
+    def __init__(self, n: int, f: int, m: int, k: int) -> None:
+        shapes: list[tuple[str, tuple[int, ...]]] = [
+            ("t", (1,)), ("tf_pos", (f, 3)), ("tf_quat", (f, 4)),
+            ("hand", (n, 3)), ("body", (n, 3)), ("payload", (3,)), ("payload_velocity", (3,)),
+            ("waypoint", (3,)), ("waypoint_velocity", (3,)), ("hand_velocity", (n, 3)), ("pitch", (n,)),
+            ("heading", (n,)), ("roll", (n,)), ("swing", (1,)), ("current", (3,)),
+            ("desired", (m,)), ("actual", (m,)), ("error", (m,)), ("scale", (1,)),
+            ("tension", (n,)), ("length", (n,)), ("taut", (n,)), ("broken", (n,)), ("rest_length", (n,)),
+            ("peak_tension", (n,)),
+            ("tau_bar", (n, 3)), ("tau_hand", (n, 3)), ("phi_hat", (n, 12)), ("w_hat_norm", (n,)),
+            ("disturbance_estimate", (n, 3)), ("disturbance_true", (n, 3)),
+            ("obstacle_center", (k, 3)), ("obstacle_size", (k, 3)), ("obstacle_exponents", (k, 3)),
+            ("obstacle_velocity", (k, 3)),
+            ("cable_points", (2 * n, 3)), ("cable_colors", (2 * n, 4)),
+        ]  # fmt: skip
+        self.slots: dict[str, tuple[int, tuple[int, ...]]] = {}
+        at = 0
+        for name, shape in shapes:
+            self.slots[name] = (at, shape)
+            at += int(np.prod(shape))
+        self.size = at
+        self.offsets = np.array([a for a, _ in self.slots.values()], dtype=np.int64)
+        self.n, self.f, self.m, self.k = n, f, m, k
+
+    def at(self, name: str) -> int:
+        return self.slots[name][0]
+
+    def view(self, vals: np.ndarray, name: str) -> np.ndarray:
+        a, shape = self.slots[name]
+        return vals[a : a + int(np.prod(shape))].reshape(shape)
+
+
+def _num(desc: Any, name: str) -> int:
+    return int(desc.fields_by_name[name].number)
+
+
+def _sub(desc: Any, name: str) -> Any:
+    return desc.fields_by_name[name].message_type
+
+
+class _Emit:
+    """A message's fields emitted in field-number order (upb's order), whatever order they are added in."""
+
+    def __init__(self, p: Program, desc: Any) -> None:
+        self.p, self.desc = p, desc
+        self.items: list[tuple[int, Callable[[], None]]] = []
+
+    def add(self, name: str, emit: Callable[[int], None]) -> None:
+        num = _num(self.desc, name)
+        self.items.append((num, lambda: emit(num)))
+
+    def run(self) -> None:
+        for _, emit in sorted(self.items, key=lambda x: x[0]):
+            emit()
+
+
+def _doubles(p: Program, desc: Any, fields: Sequence[tuple[str, int]]) -> None:
+    """A message of double fields (name, slot)."""
+    e = _Emit(p, desc)
+    for name, slot in fields:
+        e.add(name, lambda num, slot=slot: p.double(num, slot))
+    e.run()
+
+
+def _nested(p: Program, num: int, body: Callable[[], None]) -> None:
+    p.begin(num)
+    body()
+    p.end()
+
+
+def _vec3(p: Program, desc: Any, slot: int) -> None:
+    _doubles(p, desc, (("x", slot), ("y", slot + 1), ("z", slot + 2)))
+
+
+def _const_field(cls: Any, **fields: Any) -> bytes:
+    """The bytes upb writes for these fields alone (a field's tag, length and value, or nothing)."""
+    return cls(**fields).SerializeToString()
+
+
+class _FramePrograms:
+    """The per-tick topics' programs for one layout, and what writing them needs (`RunLog.write_frame`)."""
+
+    def __init__(self, log: RunLog, layout: FrameLayout, frames: Sequence[str], edges: np.ndarray,
+                 names: Sequence[str], has: tuple[bool, bool, bool]) -> None:  # fmt: skip
+        L = layout
+        at = L.at
+        progs: list[tuple[str, Program]] = []
+        has_phi, has_w, has_est = has
+        # /tf: foxglove.FrameTransforms
+        p = Program()
+        d_ft = FrameTransforms.DESCRIPTOR
+        d_tr = _sub(d_ft, "transforms")
+        d_ts, d_v3, d_q = _sub(d_tr, "timestamp"), _sub(d_tr, "translation"), _sub(d_tr, "rotation")
+        tr_cls = message_factory.GetMessageClass(d_tr)
+        for i, frame in enumerate(frames):
+
+            def one(i: int = i, frame: str = frame) -> None:
+                e = _Emit(p, d_tr)
+                e.add("timestamp", lambda num: _nested(p, num, lambda: _stamp_fields(p, d_ts)))
+                e.add("parent_frame_id", lambda num: p.const(_const_field(tr_cls, parent_frame_id="world")))
+                e.add("child_frame_id", lambda num: p.const(_const_field(tr_cls, child_frame_id=frame)))
+                e.add(
+                    "translation", lambda num: _nested(p, num, lambda: _vec3(p, d_v3, at("tf_pos") + 3 * i))
+                )
+                q = at("tf_quat") + 4 * i
+                e.add("rotation", lambda num: _nested(p, num, lambda: _doubles(
+                    p, d_q, (("w", q), ("x", q + 1), ("y", q + 2), ("z", q + 3))
+                )))  # fmt: skip
+                e.run()
+
+            _nested(p, _num(d_ft, "transforms"), one)
+        progs.append(("/tf", p))
+        # /uuvtransport/state
+        p, d = Program(), MESSAGES["State"].DESCRIPTOR
+        dv = _sub(d, "payload")
+        e = _Emit(p, d)
+        e.add("t", lambda num: p.double(num, at("t")))
+        for name, key in (("hand", "hand"), ("body", "body"), ("hand_velocity", "hand_velocity")):
+            e.add(name, lambda num, key=key: [
+                _nested(p, num, lambda r=r: _vec3(p, dv, at(key) + 3 * r)) for r in range(L.n)
+            ])  # fmt: skip
+        for name in ("payload", "payload_velocity", "waypoint", "waypoint_velocity", "current"):
+            e.add(name, lambda num, name=name: _nested(p, num, lambda: _vec3(p, dv, at(name))))
+        for name in ("pitch", "heading", "roll"):
+            e.add(name, lambda num, name=name: p.packed(num, at(name), L.n))
+        e.add("payload_swing_deg", lambda num: p.double(num, at("swing")))
+        e.run()
+        progs.append(("/uuvtransport/state", p))
+        # /uuvtransport/formation
+        p, d = Program(), MESSAGES["Formation"].DESCRIPTOR
+        e = _Emit(p, d)
+        pairs = [{"i": int(i), "j": int(j)} for i, j in np.asarray(edges).tolist()]
+        e.add("t", lambda num: p.double(num, at("t")))
+        e.add("edges", lambda num: p.const(_const_field(MESSAGES["Formation"], edges=pairs)))
+        for name in ("desired", "actual", "error"):
+            e.add(name, lambda num, name=name: p.packed(num, at(name), L.m))
+        e.add("scale", lambda num: p.double(num, at("scale")))
+        e.run()
+        progs.append(("/uuvtransport/formation", p))
+        # /uuvtransport/cables
+        p, d = Program(), MESSAGES["Cables"].DESCRIPTOR
+        e = _Emit(p, d)
+        e.add("t", lambda num: p.double(num, at("t")))
+        for name in ("tension", "length", "rest_length", "peak_tension"):
+            e.add(name, lambda num, name=name: p.packed(num, at(name), L.n))
+        for name in ("taut", "broken"):
+            e.add(name, lambda num, name=name: p.packed_bool(num, at(name), L.n))
+        e.run()
+        progs.append(("/uuvtransport/cables", p))
+        # /uuvtransport/control
+        p, d = Program(), MESSAGES["Control"].DESCRIPTOR
+        dv, dval = _sub(d, "tau_bar"), _sub(d, "phi_hat")
+        e = _Emit(p, d)
+        e.add("t", lambda num: p.double(num, at("t")))
+        vec_fields = [("tau_bar", True), ("tau_hand", True), ("disturbance_estimate", has_est),
+                      ("disturbance_true", True)]  # fmt: skip
+        for name, present in vec_fields:
+            if present:
+                e.add(name, lambda num, name=name: [
+                    _nested(p, num, lambda r=r: _vec3(p, dv, at(name) + 3 * r)) for r in range(L.n)
+                ])  # fmt: skip
+        if has_phi:
+            e.add("phi_hat", lambda num: [
+                _nested(p, num, lambda r=r: p.packed(_num(dval, "values"), at("phi_hat") + 12 * r, 12))
+                for r in range(L.n)
+            ])  # fmt: skip
+        if has_w:
+            e.add("w_hat_norm", lambda num: p.packed(num, at("w_hat_norm"), L.n))
+        e.run()
+        progs.append(("/uuvtransport/control", p))
+        # /uuvtransport/obstacles
+        if names:
+            p, d = Program(), MESSAGES["Obstacles"].DESCRIPTOR
+            d_o = _sub(d, "obstacles")
+            dv = _sub(d_o, "center")
+            e = _Emit(p, d)
+            e.add("t", lambda num: p.double(num, at("t")))
+
+            def obstacles(num: int) -> None:
+                for j, name in enumerate(names):
+
+                    def one(j: int = j, name: str = name) -> None:
+                        eo = _Emit(p, d_o)
+                        eo.add("name", lambda _: p.const(_const_field(MESSAGES["ObstacleState"], name=name)))
+                        for fld, key in (
+                            ("center", "obstacle_center"),
+                            ("size", "obstacle_size"),
+                            ("exponents", "obstacle_exponents"),
+                            ("velocity", "obstacle_velocity"),
+                        ):
+                            eo.add(fld, lambda n2, key=key: _nested(p, n2, lambda: _vec3(p, dv, at(key) + 3 * j)))  # fmt: skip
+                        eo.run()
+
+                    _nested(p, num, one)
+
+            e.add("obstacles", obstacles)
+            e.run()
+            progs.append(("/uuvtransport/obstacles", p))
+        # /uuvtransport/scene: the cables as one line list (foxglove.SceneUpdate)
+        p, d = Program(), SceneUpdate.DESCRIPTOR
+        d_en = _sub(d, "entities")
+        d_ln = _sub(d_en, "lines")
+        d_pt, d_col = _sub(d_ln, "points"), _sub(d_ln, "colors")
+        en_cls, ln_cls = message_factory.GetMessageClass(d_en), message_factory.GetMessageClass(d_ln)
+
+        def entity() -> None:
+            ee = _Emit(p, d_en)
+            ee.add(
+                "timestamp", lambda num: _nested(p, num, lambda: _stamp_fields(p, _sub(d_en, "timestamp")))
+            )
+            ee.add("frame_id", lambda num: p.const(_const_field(en_cls, frame_id="world")))
+            ee.add("id", lambda num: p.const(_const_field(en_cls, id="cables")))
+
+            def line() -> None:
+                el = _Emit(p, d_ln)
+                fixed = _const_field(ln_cls, type=LinePrimitive.Type.LINE_LIST, pose={"orientation": {"w": 1.0}},
+                                     thickness=0.02)  # fmt: skip
+                el.add("type", lambda num: p.const(fixed))  # type, pose and thickness: fields 1-3, constant
+                el.add("points", lambda num: [
+                    _nested(p, num, lambda r=r: _vec3(p, d_pt, at("cable_points") + 3 * r)) for r in range(2 * L.n)
+                ])  # fmt: skip
+                el.add("colors", lambda num: [
+                    _nested(p, num, lambda r=r: _doubles(p, d_col, tuple(
+                        (c, at("cable_colors") + 4 * r + q) for q, c in enumerate("rgba")
+                    ))) for r in range(2 * L.n)
+                ])  # fmt: skip
+                el.run()
+
+            ee.add("lines", lambda num: _nested(p, num, line))
+            ee.run()
+
+        _nested(p, _num(d, "entities"), entity)
+        progs.append(("/uuvtransport/scene", p))
+        self.topics = [t for t, _ in progs]
+        self.channels = np.array([log._channels[t] for t, _ in progs], dtype=np.int64)
+        codes = [q.code for _, q in progs]
+        consts = [q.consts for _, q in progs]
+        self.codes = np.ascontiguousarray(np.concatenate(codes), dtype=np.int64)
+        self.code_at = np.cumsum([0] + [len(c) for c in codes]).astype(np.int64)
+        self.consts = np.concatenate(consts)
+        self.const_at = np.cumsum([0] + [len(c) for c in consts])[:-1].astype(np.int64)
+        # an upper bound on a tick's bytes: each instruction's largest encoding, and a record per message
+        per = {1: 9, 2: 11, 3: 11, 4: 11, 5: 0, 6: 11, 7: 0}
+        self.max_bytes = int(
+            sum(
+                per[int(op)] + (8 * int(b) if op == 2 else int(b) if op in (3, 5) else 0)
+                for op, _, _, b in self.codes
+            )
+            + 31 * len(progs)
+        )
+        self.scratch = np.zeros(self.max_bytes + 64, dtype=np.uint8)
+        self.ivals = np.zeros(2, dtype=np.int64)
+        self.layout = layout
+
+
+def _stamp_fields(p: Program, desc: Any) -> None:
+    """A google.protobuf.Timestamp from ivals[0] (seconds) and ivals[1] (nanoseconds)."""
+    e = _Emit(p, desc)
+    e.add("seconds", lambda num: p.varint(num, 0))
+    e.add("nanos", lambda num: p.varint(num, 1))
+    e.run()
+
+
 class RunLog:
     """Writes one run's MCAP. A context manager: closing writes the summary and index.
 
@@ -232,33 +513,32 @@ class RunLog:
             self._own_stream = True
         else:
             self.path, self._stream, self._own_stream = None, path, False
-        self._writer = Writer(self._stream, compression=CompressionType.ZSTD, chunk_size=1 << 20)
-        self._writer.start(profile="", library=f"uuvtransport {run_meta.get('package_version', '')}")
+        self._file = McapFile(
+            self._stream, profile="", library=f"uuvtransport {run_meta.get('package_version', '')}"
+        )
         self._channels: dict[str, int] = {}
-        self._counts: dict[str, int] = {}
         self._live = live
         for topic, cls in TOPICS.items():
             schema = _descriptor_set(cls.DESCRIPTOR.file)
-            sid = self._writer.register_schema(
-                name=cls.DESCRIPTOR.full_name, encoding="protobuf", data=schema
-            )
-            self._channels[topic] = self._writer.register_channel(
+            sid = self._file.register_schema(name=cls.DESCRIPTOR.full_name, encoding="protobuf", data=schema)
+            self._channels[topic] = self._file.register_channel(
                 topic=topic, message_encoding="protobuf", schema_id=sid
             )
-            self._counts[topic] = 0
             if live is not None:
                 live.channel(topic, cls.DESCRIPTOR.full_name, schema)
-        self._writer.add_metadata("run", {k: str(v) for k, v in run_meta.items()})
-        self._writer.add_metadata("scenario", {"toml": scenario_toml})
+        self._file.add_metadata("run", {k: str(v) for k, v in run_meta.items()})
+        self._file.add_metadata("scenario", {"toml": scenario_toml})
         self._frames = list(frames)
         self._closed = False
         self._obstacle_cache: dict[str, tuple[tuple[Any, ...], bytes]] = {}
         self._templates: dict[tuple[Any, ...], Any] = {}  # (topic, layout...) -> the message to fill
+        self._frame: _FramePrograms | None = None
 
     @property
     def counts(self) -> dict[str, int]:
         """Messages written per topic."""
-        return dict(self._counts)
+        per = self._file.counts()
+        return {topic: per[cid] for topic, cid in self._channels.items()}
 
     def _template(self, key: tuple[Any, ...], make: Callable[[], Any]) -> Any:
         """The template for `key` (its topic and layout), made by `make()` the first time."""
@@ -272,8 +552,7 @@ class RunLog:
 
     def _write_bytes(self, topic: str, t: float, data: bytes, keep: bool = False) -> None:
         ns = int(round(t * 1e9))
-        self._writer.add_message(self._channels[topic], log_time=ns, data=data, publish_time=ns)
-        self._counts[topic] += 1
+        self._file.add_message(self._channels[topic], ns, data)
         if self._live is not None:
             # keep: a message written once (the scene's shapes), sent again to each later subscriber
             self._live.publish(topic, ns, data, keep)
@@ -507,6 +786,39 @@ class RunLog:
             c.r, c.g, c.b, c.a = r, g, b, a
         self._write("/uuvtransport/scene", t, msg)
 
+    def frame_layout(
+        self, n_edges: int, edges: np.ndarray, names: Sequence[str], has: tuple[bool, bool, bool]
+    ) -> FrameLayout:
+        """Set up the per-tick topics for bulk writing (`write_frame`): m = n_edges edges (their node
+        pairs `edges`), the obstacles `names`, and which of ϕ̂, ‖Ŵ‖ and τ̂_w the control carries; the
+        layout of the values each `write_frame` takes."""
+        layout = FrameLayout(N_VEHICLES, len(self._frames), n_edges, len(names))
+        self._frame = _FramePrograms(self, layout, self._frames, edges, names, has)
+        return layout
+
+    def write_frame(self, t: float, vals: np.ndarray) -> None:
+        """A log tick's state, formation, cables, control, obstacles (if any), /tf and the scene's
+        cables, all at time t, s, from `vals` (laid out as `frame_layout` said): the same messages,
+        byte for byte, as `tf`, `state`, ... `scene_cables` write one by one."""
+        fp = self._frame
+        assert fp is not None, "call frame_layout first"
+        ns = int(round(t * 1e9))
+        fp.ivals[0], fp.ivals[1] = divmod(ns, 1_000_000_000)
+        f = self._file
+        f.reserve(fp.max_bytes, len(fp.channels))
+        cb = f.chunk
+        start, n0 = int(cb.used[0]), int(cb.n_index[0])
+        append_frame(
+            cb, fp.channels, fp.codes, fp.code_at, fp.consts, fp.const_at, vals, fp.ivals, ns, fp.scratch
+        )
+        if self._live is not None:
+            for k in range(len(fp.channels)):
+                a = int(cb.index[n0 + k, 2])
+                b = int(cb.index[n0 + k + 1, 2]) if k + 1 < len(fp.channels) else int(cb.used[0])
+                self._live.publish(fp.topics[k], ns, cb.data[a + 31 : b].tobytes(), False)
+        del start
+        f.maybe_close_chunk()
+
     def event(self, t: float, message: str, level: str = "info", name: str = "uuvtransport") -> None:
         """`/uuvtransport/events`: a `foxglove.Log` line."""
         self._write(
@@ -522,8 +834,8 @@ class RunLog:
         self._closed = True
         try:
             if summary is not None:
-                self._writer.add_metadata("summary", {"json": json.dumps(summary, default=float)})
-            self._writer.finish()
+                self._file.add_metadata("summary", {"json": json.dumps(summary, default=float)})
+            self._file.finish()
         finally:
             if self._own_stream:
                 self._stream.close()

@@ -1,7 +1,7 @@
 """The sim loop's per-tick figures and log frame as numba kernels: arrays in, floats and buffers out.
 
 They know nothing of MuJoCo or MCAP (they take its data arrays as numpy arrays). The one implementation
-of `sim.live.update_metrics`'s figures and `sim.recorder.Recorder.tick`'s derived values;
+of `sim.live.update_metrics`'s figures and the log frame's derived values (`sim.recorder`);
 `reference.control.tick_figures`, `cable_figures` and `swing_deg` write them plainly, and tests hold
 the two together.
 """
@@ -15,8 +15,6 @@ import numpy as np
 from numba import njit
 
 __all__ = [
-    "FrameArrays",
-    "FrameIds",
     "FrameInput",
     "FrameBuffers",
     "tick_figures",
@@ -30,26 +28,6 @@ __all__ = [
 ]
 
 
-class FrameArrays(NamedTuple):
-    """The MuJoCo data arrays a log frame reads (`mujoco.MjData` fields of the same names)."""
-
-    xpos: np.ndarray  # (nbody, 3) m
-    xquat: np.ndarray  # (nbody, 4)
-    xmat: np.ndarray  # (nbody, 9) row-major
-    site_xpos: np.ndarray  # (nsite, 3) m
-    ten_length: np.ndarray  # (ntendon,) m
-
-
-class FrameIds(NamedTuple):
-    """The ids a log frame reads them by (int64)."""
-
-    tf_bodies: np.ndarray  # (nb,) the bodies on /tf
-    vehicle_bodies: np.ndarray  # (4,)
-    tow_sites: np.ndarray  # (4,) cable ends on the vehicles
-    hook_sites: np.ndarray  # (4,) cable ends on the payload
-    cables: np.ndarray  # (4,) tendons
-
-
 class FrameInput(NamedTuple):
     """The tick's values a log frame derives from."""
 
@@ -57,8 +35,10 @@ class FrameInput(NamedTuple):
     payload: np.ndarray  # (3,) payload node (node 4 of edges), m
     edges: np.ndarray  # (m, 2) int64
     tension: np.ndarray  # (4,) N
+    tow: np.ndarray  # (4, 3) the cables' ends on the vehicles, m
+    hook: np.ndarray  # (4, 3) and on the payload, m
     force: np.ndarray  # (4, 3) the random force on each vehicle, N
-    broken: np.ndarray  # (4,) bool
+    broken: np.ndarray  # (4,) nonzero where broken
     slack_n: float  # taut threshold, N
     tension_scale: float  # the tension shown red, N
 
@@ -66,15 +46,9 @@ class FrameInput(NamedTuple):
 class FrameBuffers(NamedTuple):
     """What `log_frame` writes."""
 
-    pos: np.ndarray  # (>= nb, 3) rows 0..nb-1: the bodies' positions, m
-    quat: np.ndarray  # (>= nb, 4) their quaternions
-    roll: np.ndarray  # (4,) rad
     actual: np.ndarray  # (m,) edge lengths, m
-    length: np.ndarray  # (4,) cable lengths, m
     taut: np.ndarray  # (4,) bool
     dist_true: np.ndarray  # (4, 3) the cable's pull plus the random force, N
-    tow: np.ndarray  # (4, 3) m
-    hook: np.ndarray  # (4, 3) m
     rgba: np.ndarray  # (4, 4) the cables' colours
 
 
@@ -160,35 +134,21 @@ def sphere_gaps(xpos: np.ndarray, g: np.ndarray, o: np.ndarray, rbound: np.ndarr
 
 
 @njit(cache=True)
-def log_frame(mj: FrameArrays, ids: FrameIds, inp: FrameInput, out: FrameBuffers) -> float:
-    """What a log tick derives from the MuJoCo arrays (`sim.recorder.Recorder.tick`), into `out`; returns
-    the payload's swing from the vertical, deg (`swing_deg`).
+def log_frame(inp: FrameInput, out: FrameBuffers) -> float:
+    """What a log tick derives from the tick's values (`sim.recorder`), into `out`; returns the payload's
+    swing from the vertical, deg (`swing_deg`).
 
-    out.pos, out.quat: rows 0..len(ids.tf_bodies)-1 get the bodies' positions and quaternions; roll:
-    the rotation of each vehicle's z axis about its forward axis; actual: the edge lengths over the
-    hand points and the payload node; length: the cables' lengths; taut: tension > slack_n; dist_true:
-    the cable's pull along the cable plus the random force; tow, hook: the cable ends; rgba: the
-    cables' colours (blue to red with tension / tension_scale, grey slack, faint red broken).
+    actual: the edge lengths over the hand points and the payload node; taut: tension > slack_n;
+    dist_true: the cable's pull along the cable plus the random force; rgba: the cables' colours (blue
+    to red with tension / tension_scale, grey slack, faint red broken).
     """
-    tension, tow, hook, rgba, taut = inp.tension, out.tow, out.hook, out.rgba, out.taut
-    for r in range(ids.tf_bodies.shape[0]):
-        b = ids.tf_bodies[r]
-        for c in range(3):
-            out.pos[r, c] = mj.xpos[b, c]
-        for c in range(4):
-            out.quat[r, c] = mj.xquat[b, c]
-    for i in range(ids.vehicle_bodies.shape[0]):
-        b = ids.vehicle_bodies[i]
-        out.roll[i] = math.atan2(mj.xmat[b, 7], mj.xmat[b, 8])
+    tension, tow, hook, rgba, taut = inp.tension, inp.tow, inp.hook, out.rgba, out.taut
     for k in range(inp.edges.shape[0]):
         out.actual[k] = _node_distance(inp.hand, inp.payload, inp.edges[k, 0], inp.edges[k, 1])
     for i in range(tension.shape[0]):
-        out.length[i] = mj.ten_length[ids.cables[i]]
         taut[i] = tension[i] > inp.slack_n
         s = 0.0
         for c in range(3):
-            tow[i, c] = mj.site_xpos[ids.tow_sites[i], c]
-            hook[i, c] = mj.site_xpos[ids.hook_sites[i], c]
             u = hook[i, c] - tow[i, c]
             s += u * u
         n = max(math.sqrt(s), 1e-9)

@@ -1,7 +1,9 @@
 """Observers of a `Simulation`: the MCAP run log, a progress bar, a per-tick callback.
 
 Each watches ticks and never changes the simulation; `Simulation` calls `on_reset` with the first
-tick, `on_tick` after every step and `on_close` once, however the run ended.
+tick, `on_tick` after every step and `on_close` once, however the run ended. They read the `Tick` (its
+world state included) and the scenario, never MuJoCo's data (`TickCallback`, the older hook whose
+contract is to hand MuJoCo's model and data to a function, is the one exception).
 """
 
 from __future__ import annotations
@@ -15,7 +17,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import mujoco
-import numpy as np
 
 from uuvtransport import __version__
 from uuvtransport.config.schema import controller_additions, scenario_to_toml
@@ -125,13 +126,12 @@ class McapRecorder:
             "duration_s": sc.duration_s,
             "versions": json.dumps(versions()),
         }
-        assert sim.scene is not None
         self.log = RunLog(
             self._file.file, run_meta, scenario_to_toml(sc), Recorder.frames(sc), live=self.live
         )
-        self.recorder = Recorder(self.log, sc, sim.scene, sim.measure)
-        self.recorder.setup(0.0, sim.obstacle_state(0.0)[0])
-        self._peak = np.zeros_like(tick.tension)  # the largest tension since the last logged tick
+        self.recorder = Recorder(self.log, sc, tick)
+        assert tick.world is not None
+        self.recorder.setup(0.0, tick.world.obstacle_center)
         self.log.event(
             0.0, f"run started: scenario {sc.name}, seed {sim.seed}, controller {sim.controller_name}"
         )
@@ -139,29 +139,11 @@ class McapRecorder:
 
     def on_tick(self, sim: Simulation, tick: Tick) -> None:
         log, rec = self.log, self.recorder
-        assert log is not None and rec is not None and sim.data is not None
+        assert log is not None and rec is not None
         for e in tick.events:
             log.event(e.t, e.text, e.level)
-        peak = self._peak
-        np.maximum(peak, tick.peak_tension, out=peak)
-        np.maximum(peak, tick.tension, out=peak)
         if tick.log:
-            centers, vels = sim.obstacle_state(tick.t) if sim.scenario.obstacles else (None, None)
-            rec.tick(
-                tick.t,
-                sim.data,
-                tick.measurement,
-                tick.reference,
-                tick.command,
-                tick.tension,
-                sim.rest_length,
-                sim.broken,
-                sim.force,
-                centers,
-                vels,
-                peak,
-            )
-            peak[:] = 0.0
+            rec.tick(tick)  # its peak_tension: the tick's log_peak_tension
 
     def on_close(self, sim: Simulation, result: SimResult) -> None:
         log, file = self.log, self._file
@@ -170,10 +152,10 @@ class McapRecorder:
             return
         self.log = None
         summary = strict_json(result.summary.to_dict())
-        assert sim.data is not None
         try:
             level = "info" if summary["status"] in ("reached_goal", "timeout") else "error"
-            log.event(float(sim.data.time), f"run ended: {summary['status']} ({summary['reason']})", level)
+            end = float(result.summary.sim_time_s)
+            log.event(end, f"run ended: {summary['status']} ({summary['reason']})", level)
             # the wall-clock figures differ run to run: summary.json has them, the log does not
             log.close({k: v for k, v in summary.items() if k not in WALL_CLOCK_FIELDS})
             self.mcap_path = file.commit()

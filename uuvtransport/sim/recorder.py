@@ -1,54 +1,144 @@
-"""The MCAP recorder: the contract's topics at each log tick, from the tick's measurement and reference."""
+"""The MCAP recorder's frames: the contract's per-tick topics at each log tick, from the `Tick` alone.
+
+A log tick's values come from the tick's row (`sim.tick.RowSource`): `fill_frame`, one numba call,
+copies them into the log's frame (`io.log.FrameLayout`) and derives what the topics show (edge lengths
+and errors, taut flags, the true disturbance, the cables' colours, the payload's swing:
+`kernels.metrics.log_frame`); `io.log.RunLog.write_frame` writes the frame's messages in one call. A
+Tick made by hand (no row) is laid out the same way from its fields, in Python.
+"""
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
+from numba import njit
 
 from uuvtransport.config.schema import Scenario
-from uuvtransport.control.interface import (
-    N_VEHICLES,
-    Command,
-    Measurement,
-    Reference,
-)
-from uuvtransport.io.log import RunLog
-from uuvtransport.kernels.metrics import FrameArrays, FrameBuffers, FrameIds, FrameInput, log_frame
-from uuvtransport.model.scene import Scene, superquadric_mesh
+from uuvtransport.control.interface import N_VEHICLES
+from uuvtransport.fleet import HULL_HALF_LENGTH_M, HULL_RADIUS_M, PAYLOAD_SEMI_AXES_M
+from uuvtransport.io.log import FrameLayout, RunLog
+from uuvtransport.kernels.metrics import FrameBuffers, FrameInput, log_frame
+from uuvtransport.kernels.tick import TickLayout, row_views
+from uuvtransport.model.scene import superquadric_mesh
 from uuvtransport.sim.live import SLACK_TENSION_N
-from uuvtransport.sim.measure import Measurer
+from uuvtransport.sim.tick import Tick, w_hat_norm
+
+__all__ = ["Recorder", "fill_frame"]
+
+
+@njit(cache=True)
+def _view(vals: np.ndarray, voff: np.ndarray, i: int, n: int) -> np.ndarray:
+    return vals[voff[i] : voff[i] + n]
+
+
+@njit(cache=True)
+def fill_frame(
+    row: np.ndarray,
+    off: np.ndarray,
+    vals: np.ndarray,
+    voff: np.ndarray,
+    edges: np.ndarray,
+    moving: np.ndarray,
+    size: np.ndarray,
+    exponents: np.ndarray,
+    wn: np.ndarray,
+    slack_n: float,
+    tension_scale: float,
+    scratch: FrameBuffers,
+) -> None:
+    """A log tick's frame (`io.log.FrameLayout`'s fields, in its order) from the tick's row.
+
+    edges: (m, 2) the reference's; moving: (j,) int64, the obstacles on /tf; size, exponents: (k, 3)
+    the obstacles'; wn: (4,) the command's ‖Ŵ_i‖ (`sim.tick.w_hat_norm`, numpy's einsum, in Python).
+    """
+    v = row_views(row, off)
+    meas, ref, cmd, w = v.meas, v.ref, v.cmd, v.world
+    n, m, k = meas.hand_pos.shape[0], edges.shape[0], w.obstacle_center.shape[0]
+    swing = log_frame(
+        FrameInput(meas.hand_pos, meas.payload_pos, edges, v.tension, w.tow, w.hook, w.force, w.broken, slack_n,
+                   tension_scale),
+        scratch,
+    )  # fmt: skip
+    nb = w.pose_pos.shape[0]
+    f = nb + 1 + moving.shape[0]
+    _view(vals, voff, 0, 1)[0] = v.t[0]
+    pos = _view(vals, voff, 1, 3 * f).reshape((f, 3))
+    quat = _view(vals, voff, 2, 4 * f).reshape((f, 4))
+    pos[:nb] = w.pose_pos
+    quat[:nb] = w.pose_quat
+    pos[nb] = ref.waypoint
+    for r in range(nb + 1, f):
+        pos[r] = w.obstacle_center[moving[r - nb - 1]]
+    for r in range(nb, f):
+        quat[r, 0], quat[r, 1], quat[r, 2], quat[r, 3] = 1.0, 0.0, 0.0, 0.0
+    _view(vals, voff, 3, 3 * n)[:] = meas.hand_pos.ravel()
+    _view(vals, voff, 4, 3 * n)[:] = meas.body_pos.ravel()
+    _view(vals, voff, 5, 3)[:] = meas.payload_pos
+    _view(vals, voff, 6, 3)[:] = meas.payload_vel
+    _view(vals, voff, 7, 3)[:] = ref.waypoint
+    _view(vals, voff, 8, 3)[:] = ref.waypoint_vel
+    _view(vals, voff, 9, 3 * n)[:] = meas.hand_vel.ravel()
+    _view(vals, voff, 10, n)[:] = meas.theta
+    _view(vals, voff, 11, n)[:] = meas.phi
+    _view(vals, voff, 12, n)[:] = w.roll
+    _view(vals, voff, 13, 1)[0] = swing
+    _view(vals, voff, 14, 3)[:] = w.current
+    _view(vals, voff, 15, m)[:] = ref.d
+    actual = _view(vals, voff, 16, m)
+    actual[:] = scratch.actual
+    err = _view(vals, voff, 17, m)
+    for j in range(m):
+        err[j] = scratch.actual[j] - ref.d[j]
+    _view(vals, voff, 18, 1)[0] = ref.scale[0]
+    _view(vals, voff, 19, n)[:] = v.tension
+    _view(vals, voff, 20, n)[:] = w.cable_length
+    taut = _view(vals, voff, 21, n)
+    for i in range(n):
+        taut[i] = 1.0 if scratch.taut[i] else 0.0
+    _view(vals, voff, 22, n)[:] = w.broken
+    _view(vals, voff, 23, n)[:] = w.rest_length
+    _view(vals, voff, 24, n)[:] = v.log_peak_tension
+    _view(vals, voff, 25, 3 * n)[:] = cmd.tau_bar.ravel()
+    _view(vals, voff, 26, 3 * n)[:] = cmd.tau_hand.ravel()
+    _view(vals, voff, 27, 12 * n)[:] = cmd.phi_hat.ravel()
+    _view(vals, voff, 28, n)[:] = wn
+    _view(vals, voff, 29, 3 * n)[:] = cmd.disturbance.ravel()
+    _view(vals, voff, 30, 3 * n)[:] = scratch.dist_true.ravel()
+    _view(vals, voff, 31, 3 * k)[:] = w.obstacle_center.ravel()
+    _view(vals, voff, 32, 3 * k)[:] = size.ravel()
+    _view(vals, voff, 33, 3 * k)[:] = exponents.ravel()
+    _view(vals, voff, 34, 3 * k)[:] = w.obstacle_velocity.ravel()
+    pts = _view(vals, voff, 35, 6 * n).reshape((2 * n, 3))
+    cols = _view(vals, voff, 36, 8 * n).reshape((2 * n, 4))
+    for i in range(n):
+        pts[2 * i] = w.tow[i]
+        pts[2 * i + 1] = w.hook[i]
+        cols[2 * i] = scratch.rgba[i]
+        cols[2 * i + 1] = scratch.rgba[i]
 
 
 class Recorder:
-    """Writes the contract's topics at each log tick, from the tick's measurement and reference.
+    """Writes the contract's per-tick topics at each log tick, from the Tick and the scenario.
 
-    Holds what does not change during a run (ids, names, sizes), so a log tick only formats
-    and writes.
+    Holds what does not change during a run (the obstacles' shapes, the frame's layout), so a log tick
+    is one compiled call to lay out its values and one to write them.
     """
 
-    def __init__(self, log: RunLog, sc: Scenario, scene: Scene, meas_of: Measurer) -> None:
-        self.log, self.scene, self.meas_of = log, scene, meas_of
-        self.tf_bodies = np.concatenate([scene.vehicle_bodies, [scene.payload_body]])
+    def __init__(self, log: RunLog, sc: Scenario, tick: Tick) -> None:
+        self.log, self.scenario = log, sc
         self.names = [o.name for o in sc.obstacles]
         self.size = np.array([o.size_m for o in sc.obstacles], dtype=float).reshape(-1, 3)
         self.exponents = np.array([o.exponents for o in sc.obstacles], dtype=float).reshape(-1, 3)
-        self.moving = scene.obstacle_mocap >= 0
+        self.moving = np.array(
+            [j for j, o in enumerate(sc.obstacles) if o.motion != "static"], dtype=np.int64
+        )
         # cables coloured blue (no load) to red (four times their share of the payload's weight)
         self.tension_scale = max(4.0 * abs(sc.payload.net_weight_n) / N_VEHICLES, 1.0)
-        # /tf rows: the five bodies, the waypoint, the moving obstacles (filled in place each log tick)
-        n_frames = len(self.tf_bodies) + 1 + int(self.moving.sum())
-        self._pos = np.zeros((n_frames, 3))
-        self._quat = np.tile([1.0, 0.0, 0.0, 0.0], (n_frames, 1))
-        self._rgba = np.ones((N_VEHICLES, 4))
-        self._rgba[:, 1] = 0.2
-        i64 = np.int64
-        self._ids = FrameIds(
-            tf_bodies=np.ascontiguousarray(self.tf_bodies, dtype=i64),
-            vehicle_bodies=np.ascontiguousarray(scene.vehicle_bodies, dtype=i64),
-            tow_sites=np.ascontiguousarray(scene.tow_sites, dtype=i64),
-            hook_sites=np.ascontiguousarray(scene.hook_sites, dtype=i64),
-            cables=np.ascontiguousarray(scene.cables, dtype=i64),
-        )
+        self.edges = np.ascontiguousarray(tick.reference.edges, dtype=np.int64)
+        m = len(self.edges)
+        self._scratch = FrameBuffers(np.empty(m), np.empty(N_VEHICLES, dtype=bool), np.empty((N_VEHICLES, 3)),
+                                     np.empty((N_VEHICLES, 4)))  # fmt: skip
+        self._layouts: dict[tuple[bool, bool, bool], FrameLayout] = {}
+        self._vals = np.zeros(0)
 
     @staticmethod
     def frames(sc: Scenario) -> list[str]:
@@ -60,17 +150,18 @@ class Recorder:
         )
 
     def setup(self, t: float, centers: np.ndarray) -> None:
-        """The scene's shapes for Foxglove (foxglove.SceneUpdate), once."""
-        m = self.scene.model
-        hull = 2 * m.geom_size[self.scene.collision_geoms]
+        """The scene's shapes for Foxglove (foxglove.SceneUpdate), once: the hulls' ellipsoids (the model
+        files' sizes, `fleet`) and the obstacles' surfaces, the static ones at `centers` (k, 3) m."""
+        hull = 2 * np.array([HULL_HALF_LENGTH_M, HULL_RADIUS_M, HULL_RADIUS_M])
         ellipsoids = [
-            (f"uuv_{i + 1}", f"uuv_{i + 1}", hull[i], (0.95, 0.75, 0.1, 1.0)) for i in range(N_VEHICLES)
+            (f"uuv_{i + 1}", f"uuv_{i + 1}", hull, (0.95, 0.75, 0.1, 1.0)) for i in range(N_VEHICLES)
         ]
-        ellipsoids.append(("payload", "payload", hull[N_VEHICLES], (0.85, 0.25, 0.2, 1.0)))
+        ellipsoids.append(("payload", "payload", 2 * np.array(PAYLOAD_SEMI_AXES_M), (0.85, 0.25, 0.2, 1.0)))
         meshes = []
+        moving = set(self.moving.tolist())
         for k, name in enumerate(self.names):
             verts, faces = superquadric_mesh(self.size[k], self.exponents[k], n_lat=12, n_lon=24)
-            if self.moving[k]:
+            if k in moving:
                 meshes.append(
                     (
                         f"obstacle/{name}",
@@ -85,92 +176,74 @@ class Recorder:
                 meshes.append(("world", f"obstacle/{name}", centers[k], verts, faces, (0.45, 0.5, 0.55, 0.8)))
         self.log.scene_setup(t, ellipsoids=ellipsoids, meshes=meshes)
 
-    def tick(
-        self,
-        t: float,
-        data: mujoco.MjData,
-        meas: Measurement,
-        ref: Reference,
-        cmd: Command,
-        tension: np.ndarray,
-        rest_length: np.ndarray,
-        broken: np.ndarray,
-        force: np.ndarray,
-        centers: np.ndarray | None,
-        vels: np.ndarray | None,
-        peak_tension: np.ndarray | None = None,
-    ) -> None:
-        log, scene = self.log, self.scene
-        nb = len(self.tf_bodies)
-        pos, quat = self._pos, self._quat
-        out = FrameBuffers(
-            pos=pos,
-            quat=quat,
-            roll=np.empty(N_VEHICLES),
-            actual=np.empty(len(ref.d)),
-            length=np.empty(N_VEHICLES),
-            taut=np.empty(N_VEHICLES, dtype=bool),
-            dist_true=np.empty((N_VEHICLES, 3)),
-            tow=np.empty((N_VEHICLES, 3)),
-            hook=np.empty((N_VEHICLES, 3)),
-            rgba=self._rgba,
-        )
-        swing = log_frame(
-            FrameArrays(data.xpos, data.xquat, data.xmat, data.site_xpos, data.ten_length),
-            self._ids,
-            FrameInput(
-                hand=meas.hand_pos,
-                payload=meas.payload_pos,
-                edges=np.ascontiguousarray(ref.edges, dtype=np.int64),
-                tension=tension,
-                force=force,
-                broken=broken,
-                slack_n=SLACK_TENSION_N,
-                tension_scale=self.tension_scale,
-            ),
-            out,
-        )
-        roll, actual, length, taut, dist_true, tow, hook, rgba = out[2:]
-        pos[nb] = ref.waypoint
-        if centers is not None and nb + 1 < len(pos):
-            pos[nb + 1 :] = centers[self.moving]
-        log.tf(t, pos, quat)
-        log.state(
-            t,
-            hand=meas.hand_pos,
-            body=meas.body_pos,
-            payload=meas.payload_pos,
-            payload_velocity=meas.payload_vel,
-            waypoint=ref.waypoint,
-            waypoint_velocity=ref.waypoint_vel,
-            hand_velocity=meas.hand_vel,
-            pitch=meas.theta,
-            heading=meas.phi,
-            roll=roll,
-            payload_swing_deg=swing,
-            current=np.asarray(scene.model.opt.wind),
-        )
-        log.formation(t, edges=ref.edges, desired=ref.d, actual=actual, scale=ref.scale)
-        log.cables(
-            t,
-            tension=tension,
-            length=length,
-            taut=taut,
-            broken=broken,
-            rest_length=rest_length,
-            peak_tension=peak_tension,
-        )
-        log.control(
-            t,
-            tau_bar=cmd.tau_bar,
-            tau_hand=cmd.tau_hand,
-            phi_hat=cmd.phi_hat,
-            w_hat_norm=cmd.w_hat_norm,
-            disturbance_estimate=cmd.disturbance_estimate,
-            disturbance_true=dist_true,
-        )
-        if self.names and centers is not None and vels is not None:
-            log.obstacles(
-                t, names=self.names, center=centers, size=self.size, exponents=self.exponents, velocity=vels
-            )
-        log.scene_cables(t, tow=tow, hook=hook, rgba=rgba)
+    def _layout(self, has: tuple[bool, bool, bool]) -> FrameLayout:
+        lay = self._layouts.get(has)
+        if lay is None:
+            lay = self._layouts[has] = self.log.frame_layout(len(self.edges), self.edges, self.names, has)
+        else:
+            self.log.frame_layout(len(self.edges), self.edges, self.names, has)
+        if len(self._vals) != lay.size:
+            self._vals = np.zeros(lay.size)
+        return lay
+
+    def tick(self, tick: Tick) -> None:
+        """The log tick's messages (the tick's state, formation, cables, control, obstacles, /tf and
+        cables drawn)."""
+        src = tick.__dict__.get("_source")
+        if src is None or tick.reference.edges.shape != self.edges.shape:
+            src = _source_of(tick, self.edges)
+        row, lay_t = src.row, src.layout
+        has_row = lay_t.view(row, "has")
+        has = (bool(has_row[0]), bool(has_row[1]), bool(has_row[2]))
+        lay = self._layout(has)
+        if has_row[1] == 1.0:
+            wn = w_hat_norm(lay_t.view(row, "w_hat"))
+        else:
+            wn = np.ascontiguousarray(lay_t.view(row, "w_hat_norm"))
+        fill_frame(row, lay_t.offsets, self._vals, lay.offsets, self.edges, self.moving, self.size, self.exponents,
+                   wn, SLACK_TENSION_N, self.tension_scale, self._scratch)  # fmt: skip
+        self.log.write_frame(tick.t, self._vals)
+
+
+def _source_of(tick: Tick, edges: np.ndarray) -> object:
+    """A row for a Tick made by hand (or whose reference has other edges), from its fields."""
+    from uuvtransport.sim.tick import RowSource
+
+    w = tick.world
+    if w is None:
+        raise ValueError("a Tick without a world state cannot be logged (make Ticks with Simulation)")
+    m = len(edges)
+    hidden = 1
+    lay = TickLayout(m, hidden, len(w.qpos), len(w.obstacle_center))
+    row = np.zeros(lay.size)
+    g = lambda name: lay.view(row, name)  # noqa: E731
+    meas, ref, cmd = tick.measurement, tick.reference, tick.command
+    g("t")[0] = tick.t
+    for name, val in (("hand_pos", meas.hand_pos), ("hand_vel", meas.hand_vel), ("body_pos", meas.body_pos),
+                      ("theta", meas.theta), ("phi", meas.phi), ("eta", meas.eta), ("payload_pos", meas.payload_pos),
+                      ("payload_vel", meas.payload_vel), ("waypoint", ref.waypoint), ("waypoint_vel", ref.waypoint_vel),
+                      ("d", ref.d), ("d_dot", ref.d_dot), ("shape", ref.shape), ("tau_bar", cmd.tau_bar),
+                      ("tau_hand", cmd.tau_hand), ("tension", tick.tension), ("peak_tension", tick.peak_tension),
+                      ("pose_pos", w.body_pos), ("pose_quat", w.body_quat), ("roll", w.roll),
+                      ("cable_length", w.cable_length), ("tow", w.tow), ("hook", w.hook), ("rest_length", w.rest_length),
+                      ("broken", w.broken), ("thrust_gain", w.thrust_gain), ("force", w.force), ("current", w.current),
+                      ("qpos", w.qpos), ("obstacle_center", w.obstacle_center),
+                      ("obstacle_velocity", w.obstacle_velocity)):  # fmt: skip
+        g(name)[:] = val
+    g("scale")[0] = ref.scale
+    g("log_peak_tension")[:] = (
+        tick.log_peak_tension
+        if tick.log_peak_tension is not None
+        else np.maximum(tick.peak_tension, tick.tension)
+    )
+    has = g("has")
+    if cmd.phi_hat is not None:
+        g("phi_hat")[:] = cmd.phi_hat
+        has[0] = 1.0
+    if cmd.w_hat_norm is not None:
+        g("w_hat_norm")[:] = cmd.w_hat_norm
+        has[1] = 2.0
+    if cmd.disturbance_estimate is not None:
+        g("disturbance")[:] = cmd.disturbance_estimate
+        has[2] = 1.0
+    return RowSource(row, lay, edges)
