@@ -153,7 +153,7 @@ def test_on_is_the_default_path_and_off_changes_the_run():
     for sim in (default, off, on):
         sim.reset()
         results.append(sim.run(handle_signals=False))
-    assert default._hydro.with_mass and not off._hydro.with_mass and on._hydro.with_mass
+    assert default.world.hydro.with_mass and not off.world.hydro.with_mass and on.world.hydro.with_mass
     d0, d1, d2 = (r.summary.to_dict() for r in results)
     for d in (d0, d1, d2):
         for k in ("wall_time_s", "realtime_factor"):

@@ -15,14 +15,7 @@ from uuvtransport.control.adaptive_nn import AdaptiveNNLaw, PaperGains
 from uuvtransport.control.interface import VehicleDesign
 from uuvtransport.kernels.law import LawBuffers, LawGains, LawInput, LawMemory, tick_kernel
 from uuvtransport.kernels.measure import Kinematics, vehicle_kinematics
-from uuvtransport.kernels.metrics import (
-    FrameArrays,
-    FrameBuffers,
-    FrameIds,
-    FrameInput,
-    log_frame,
-    tick_figures,
-)
+from uuvtransport.kernels.metrics import FrameBuffers, FrameInput, log_frame, tick_figures
 from uuvtransport.reference import control as ref
 
 DESIGN = VehicleDesign()
@@ -284,38 +277,24 @@ def test_tick_figures_kernel_gives_the_reference_figures() -> None:
 
 
 def test_log_frame_kernel_gives_the_reference_values() -> None:
-    """log_frame against the reference: poses and roll read by id, edge lengths, cable lengths, taut
-    flags, the true disturbance, the cable colours (taut, slack and broken) and the payload's swing."""
+    """log_frame against the reference: edge lengths, taut flags, the true disturbance, the cable
+    colours (taut, slack and broken) and the payload's swing. (The poses, roll and cable ends it once
+    read from MuJoCo come from the world's readout: tests/test_tick.py.)"""
     rng = np.random.default_rng(5)
-    nbody, nsite = 12, 20
-    rot = _random_rotations(rng, nbody)
     for _ in range(50):
-        mj = FrameArrays(
-            rng.normal(size=(nbody, 3)), rng.normal(size=(nbody, 4)), rot.reshape(nbody, 9),
-            rng.normal(size=(nsite, 3)), rng.uniform(1.0, 3.0, 7),
-        )  # fmt: skip
-        ids = FrameIds(*(rng.choice(n, c, replace=False).astype(np.int64) for n, c in
-                         [(nbody, 5), (nbody, 4), (nsite, 4), (nsite, 4), (7, 4)]))  # fmt: skip
         tension = np.maximum(rng.normal(3.0, 4.0, 4), 0.0)
+        tow, hook = rng.normal(size=(4, 3)), rng.normal(size=(4, 3))
         inp = FrameInput(
-            rng.normal(size=(4, 3)), rng.normal(size=3), EDGES, tension, rng.normal(size=(4, 3)),
+            rng.normal(size=(4, 3)), rng.normal(size=3), EDGES, tension, tow, hook, rng.normal(size=(4, 3)),
             rng.uniform(size=4) < 0.3, 1e-6, 5.0,
         )  # fmt: skip
-        out = FrameBuffers(
-            np.zeros((7, 3)), np.zeros((7, 4)), *(np.empty(s) for s in [4, 9, 4]), np.empty(4, dtype=bool),
-            *(np.empty((4, 3)) for _ in range(3)), np.empty((4, 4)),
-        )  # fmt: skip
-        swing = log_frame(mj, ids, inp, out)
-        tow, hook = mj.site_xpos[ids.tow_sites], mj.site_xpos[ids.hook_sites]
+        out = FrameBuffers(np.empty(9), np.empty(4, dtype=bool), np.empty((4, 3)), np.empty((4, 4)))
+        swing = log_frame(inp, out)
         taut, dist_true, rgba = ref.cable_figures(tension, tow, hook, inp.force, inp.broken, 1e-6, 5.0)
-        r = rot[ids.vehicle_bodies]
         p = np.vstack([inp.hand, inp.payload])
         want = {
-            "pos": mj.xpos[ids.tf_bodies], "quat": mj.xquat[ids.tf_bodies],
-            "roll": np.arctan2(r[:, 2, 1], r[:, 2, 2]),
-            "actual": np.linalg.norm(p[EDGES[:, 0]] - p[EDGES[:, 1]], axis=1),
-            "length": mj.ten_length[ids.cables], "taut": taut, "dist_true": dist_true, "tow": tow,
-            "hook": hook, "rgba": rgba,
+            "actual": np.linalg.norm(p[EDGES[:, 0]] - p[EDGES[:, 1]], axis=1), "taut": taut,
+            "dist_true": dist_true, "rgba": rgba,
         }  # fmt: skip
         for f, y in want.items():
             x = getattr(out, f)[: len(y)]

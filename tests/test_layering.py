@@ -20,8 +20,9 @@ ALLOWED = {
     "reference": set(),
     "config": {"paths", "fleet"},
     "control": {"kernels", "reference", "config", "fleet"},
-    "guidance": {"kernels", "reference", "config", "control", "fleet"},
+    "guidance": {"kernels", "reference", "config", "control", "fleet", "errors"},
     "model": {"config", "paths", "kernels", "reference", "fleet"},
+    # io/wire.py compiles the log's encoder with numba itself (io may not import the kernels)
     "io": {"config", "model", "fleet", "errors", "signals"},
     "sim": {
         "config",

@@ -7,20 +7,26 @@ expected; 1 for anything else, with a message.
 
 from __future__ import annotations
 
-import argparse
-import math
-import shlex
-import signal
-import sys
-from pathlib import Path
-from typing import Any, NoReturn
+import os
 
-from uuvtransport import signals
-from uuvtransport.config.outputs import check_out_dir, check_out_file
-from uuvtransport.config.schema import Scenario, ScenarioError, check_value, load_scenario
-from uuvtransport.errors import OutputError, WriteFailed
-from uuvtransport.guidance.iff import PlanningError
-from uuvtransport.io import safe
+# OpenBLAS's thread pool spin-waits: on a shared or small machine one thread costs the same wall time
+# and less CPU (a 200 s run: 22 % less CPU, issue 23), and the kernels' matrices are a few dozen
+# entries. Set here, before numpy loads OpenBLAS; a user's own OPENBLAS_NUM_THREADS wins.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import math  # noqa: E402
+import shlex  # noqa: E402
+import signal  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any, NoReturn  # noqa: E402
+
+from uuvtransport import signals  # noqa: E402
+from uuvtransport.config.outputs import check_out_dir, check_out_file  # noqa: E402
+from uuvtransport.config.schema import Scenario, ScenarioError, check_value, load_scenario  # noqa: E402
+from uuvtransport.errors import OutputError, PlanningError, WriteFailed  # noqa: E402
+from uuvtransport.io import safe  # noqa: E402
 
 __all__ = ["main"]
 
@@ -185,7 +191,8 @@ def _report(args: argparse.Namespace, result: Any, observers: list[Any]) -> int:
 
 
 class _VideoObserver:
-    """Renders DIR/run.mp4 as the run goes (off-screen, EGL): viz's VideoWriter as a Simulation observer.
+    """Renders DIR/run.mp4 as the run goes (off-screen, EGL): viz's VideoWriter, a plain observer that
+    poses its own model of the scenario from each Tick.
 
     A video that cannot be made (no EGL) never costs the run: the error is kept and reported, and the
     log and summary are written as without --video.
@@ -198,26 +205,25 @@ class _VideoObserver:
 
     def on_reset(self, sim: Any, tick: Any) -> None:
         try:
+            from uuvtransport.model.scene import build_scene
             from uuvtransport.viz.render import VideoWriter  # lazily: plain runs need no GL
 
-            self.writer = VideoWriter(sim.model, self.path, scenario=sim.scenario)
-            self.on_tick(sim, tick)
+            self.writer = VideoWriter(build_scene(sim.scenario).model, self.path, scenario=sim.scenario)
+            self.writer.on_reset(sim, tick)
         except Exception as exc:  # noqa: BLE001 - reported after the run
             self.writer, self.error = None, f"{self.path}: no video ({_first_line(exc)[:200]})"
 
     def on_tick(self, sim: Any, tick: Any) -> None:
-        if self.writer is not None and tick.status != "diverged":
+        if self.writer is not None:
             try:
-                for e in tick.events:  # shown on the video for a few seconds
-                    self.writer.add_event(e.t, e.text, e.level)
-                self.writer.on_tick(tick.t, sim.model, sim.data, tension=tick.tension, broken=sim.broken)
+                self.writer.on_tick(sim, tick)
             except Exception as exc:  # noqa: BLE001
                 self.writer, self.error = None, f"{self.path}: video stopped ({_first_line(exc)[:200]})"
 
     def on_close(self, sim: Any, result: Any) -> None:
         if self.writer is not None:
             try:
-                self.writer.close(status=result.summary.status)
+                self.writer.on_close(sim, result)
             except Exception as exc:  # noqa: BLE001
                 self.error = f"{self.path}: video not finished ({_first_line(exc)[:200]})"
 

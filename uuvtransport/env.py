@@ -90,8 +90,10 @@ class TransportPhysics(dm_mujoco.Physics):
 
     def after_reset(self) -> None:
         # dm_control's default forwards with actuation disabled; the cables are actuators (their law is
-        # an actuator's bias), so that would read every cable slack at the first observation
-        self.forward()
+        # an actuator's bias), so that would read every cable slack at the first observation. The
+        # simulation's World forwarded its data at the reset (with the cables on), and it alone writes
+        # MuJoCo's data: nothing to do here.
+        pass
 
     def step(self, nstep: int = 1) -> None:
         """One control tick with the agent's action (`nstep` is the tick's physics substeps)."""

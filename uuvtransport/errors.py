@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["OutputError", "WriteFailed"]
+__all__ = ["OutputError", "WriteFailed", "PlanningError"]
 
 
 class OutputError(OSError):
@@ -11,3 +11,9 @@ class OutputError(OSError):
 
 class WriteFailed(OutputError):
     """A file could not be written to its end (a full disk, a file size limit); the message names it."""
+
+
+class PlanningError(ValueError):
+    """The planner refuses: start or goal inside an obstacle, or invalid input
+    (`uuvtransport.guidance.iff.PlanningError`; defined here so the command line can catch it without
+    loading the planner)."""

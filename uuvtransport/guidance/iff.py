@@ -55,6 +55,7 @@ from typing import Literal, Protocol
 
 import numpy as np
 
+from uuvtransport.errors import PlanningError
 from uuvtransport.kernels import bind
 from uuvtransport.kernels import geometry as _geometry
 from uuvtransport.kernels.flow import (
@@ -88,10 +89,6 @@ __all__ = [
 
 _TINY = 1e-150  # floor for |r| before log: keeps |r|^(2e-1) finite for 0 < e < 1/2
 _RAY_ITERATIONS = 12  # Newton steps of the centre-ray distance outside the hot path (converged)
-
-
-class PlanningError(ValueError):
-    """The planner refuses: start or goal inside an obstacle, or invalid input."""
 
 
 # ---------------------------------------------------------------------------

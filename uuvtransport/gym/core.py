@@ -118,10 +118,10 @@ class Episode:
         u = np.clip(np.asarray(tau_bar, dtype=np.float64).reshape(N_VEHICLES, 3), -self.limits, self.limits)
         tick = self.sim.step(tau_bar=u)
         tick = dataclasses.replace(tick, command=Command(tau_bar=u, tau_hand=tick.command.tau_hand))
-        if not tick.done and self.sim.broken.any():
+        if not tick.done and tick.world.broken.any():
             # a cable broke: the task as posed (tow the payload on four cables) has failed; the run
             # would go on to its duration, the episode ends here
-            broken = [int(i) + 1 for i in np.nonzero(self.sim.broken)[0]]
+            broken = [int(i) + 1 for i in np.nonzero(tick.world.broken)[0]]
             reason = f"cables {broken} broke at t = {tick.t:.3f} s"
             self.sim.stop(f"the episode ended: {reason}")
             tick = dataclasses.replace(tick, status="cable_broken", reason=reason, done=True)
@@ -139,7 +139,7 @@ class Episode:
             "t": tick.t,
             "status": tick.status,
             "reason": tick.reason,
-            "broken": self.sim.broken.copy(),
+            "broken": tick.world.broken.copy() if tick.world is not None else self.sim.broken,
             "seed": self.sim.seed,
         }
 

@@ -35,7 +35,7 @@ from google.protobuf.descriptor import FileDescriptor
 
 from uuvtransport.fleet import N_VEHICLES
 from uuvtransport.io.mcapfile import McapFile
-from uuvtransport.io.wire import Program, append_frame
+from uuvtransport.io.wire import Program, append_frame, bound
 
 __all__ = [
     "WALL_CLOCK_FIELDS",
@@ -233,10 +233,13 @@ class FrameLayout:
             ("cable_points", (2 * n, 3)), ("cable_colors", (2 * n, 4)),
         ]  # fmt: skip
         self.slots: dict[str, tuple[int, tuple[int, ...]]] = {}
+        self._spans: dict[str, tuple[int, int, tuple[int, ...]]] = {}
         at = 0
         for name, shape in shapes:
+            size = int(np.prod(shape))
             self.slots[name] = (at, shape)
-            at += int(np.prod(shape))
+            self._spans[name] = (at, at + size, shape)
+            at += size
         self.size = at
         self.offsets = np.array([a for a, _ in self.slots.values()], dtype=np.int64)
         self.n, self.f, self.m, self.k = n, f, m, k
@@ -245,8 +248,8 @@ class FrameLayout:
         return self.slots[name][0]
 
     def view(self, vals: np.ndarray, name: str) -> np.ndarray:
-        a, shape = self.slots[name]
-        return vals[a : a + int(np.prod(shape))].reshape(shape)
+        a, b, shape = self._spans[name]
+        return vals[a:b].reshape(shape)
 
 
 def _num(desc: Any, name: str) -> int:
@@ -470,6 +473,7 @@ class _FramePrograms:
         self.scratch = np.zeros(self.max_bytes + 64, dtype=np.uint8)
         self.ivals = np.zeros(2, dtype=np.int64)
         self.layout = layout
+        self.append: Any = None  # append_frame bound to its argument types at the first frame
 
 
 def _stamp_fields(p: Program, desc: Any) -> None:
@@ -533,6 +537,7 @@ class RunLog:
         self._obstacle_cache: dict[str, tuple[tuple[Any, ...], bytes]] = {}
         self._templates: dict[tuple[Any, ...], Any] = {}  # (topic, layout...) -> the message to fill
         self._frame: _FramePrograms | None = None
+        self._frame_programs: dict[tuple[Any, ...], _FramePrograms] = {}
 
     @property
     def counts(self) -> dict[str, int]:
@@ -792,9 +797,13 @@ class RunLog:
         """Set up the per-tick topics for bulk writing (`write_frame`): m = n_edges edges (their node
         pairs `edges`), the obstacles `names`, and which of ϕ̂, ‖Ŵ‖ and τ̂_w the control carries; the
         layout of the values each `write_frame` takes."""
-        layout = FrameLayout(N_VEHICLES, len(self._frames), n_edges, len(names))
-        self._frame = _FramePrograms(self, layout, self._frames, edges, names, has)
-        return layout
+        key = (n_edges, np.asarray(edges).tobytes(), tuple(names), tuple(has))
+        fp = self._frame_programs.get(key)
+        if fp is None:
+            layout = FrameLayout(N_VEHICLES, len(self._frames), n_edges, len(names))
+            fp = self._frame_programs[key] = _FramePrograms(self, layout, self._frames, edges, names, has)
+        self._frame = fp
+        return fp.layout
 
     def write_frame(self, t: float, vals: np.ndarray) -> None:
         """A log tick's state, formation, cables, control, obstacles (if any), /tf and the scene's
@@ -808,9 +817,10 @@ class RunLog:
         f.reserve(fp.max_bytes, len(fp.channels))
         cb = f.chunk
         start, n0 = int(cb.used[0]), int(cb.n_index[0])
-        append_frame(
-            cb, fp.channels, fp.codes, fp.code_at, fp.consts, fp.const_at, vals, fp.ivals, ns, fp.scratch
-        )
+        args = (cb, fp.channels, fp.codes, fp.code_at, fp.consts, fp.const_at, vals, fp.ivals, ns, fp.scratch)
+        if fp.append is None:
+            fp.append = bound(append_frame, *args)
+        fp.append(*args)
         if self._live is not None:
             for k in range(len(fp.channels)):
                 a = int(cb.index[n0 + k, 2])

@@ -17,7 +17,7 @@ records.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -35,6 +35,7 @@ __all__ = [
     "encode",
     "append_record",
     "append_frame",
+    "bound",
 ]
 
 # instructions: (op, field number, a, b)
@@ -45,6 +46,16 @@ OP_VARINT = 4  # an int64 field (varint), value ivals[a]; left out if 0
 OP_CONST = 5  # constant bytes consts[a : a + b], copied as they are (whole fields, tags included)
 OP_BEGIN = 6  # a sub-message field opens (its fields follow, up to the matching OP_END)
 OP_END = 7
+
+
+def bound(kernel: Any, *args: object) -> Any:
+    """`kernel`'s compiled entry for the types of `args` (no per-call typing; `kernels.bind`'s twin, which
+    this layer may not import); the plain function under NUMBA_DISABLE_JIT=1."""
+    if not hasattr(kernel, "compile"):
+        return kernel
+    from numba import typeof
+
+    return kernel.compile(tuple(typeof(a) for a in args))
 
 
 class Program:

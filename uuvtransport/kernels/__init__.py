@@ -18,10 +18,44 @@ from collections.abc import Callable
 from typing import Any
 
 
-__all__ = ["warm_up", "is_cached", "bind"]
+__all__ = ["warm_up", "is_cached", "bind", "start_numba"]
 
 _WARM = False
 _MODULES = ("law", "measure", "metrics", "flow", "scale", "guide", "tick")  # the others compile into these
+
+
+_NUMBA_STARTED = False
+
+
+def start_numba() -> None:
+    """Initialise numba's CPU target without letting its BLAS probe import SciPy.
+
+    When numba first loads or compiles a function it imports `numba.np.arraymath`, which at import
+    tries `import scipy.linalg.cython_blas` to learn whether BLAS is there (`_HAVE_BLAS`; ~0.3 s of
+    CPU, scipy.linalg whole, on the reference machine). The kernels use no BLAS (`kernels.blas`), so
+    that import is hidden for the probe alone: a `None` in `sys.modules` makes it fail at once, numba
+    takes its documented no-BLAS branch (`_HAVE_BLAS = False`, which only makes np.correlate and
+    np.convolve sum with a loop), and the entry is removed again, so a later `import scipy.linalg`, or a
+    user's numba function with `np.dot` (numba imports SciPy when it compiles one), works as usual.
+    Nothing of numba is changed. Skipped where SciPy's BLAS or numba's target is already loaded.
+    """
+    global _NUMBA_STARTED
+    if _NUMBA_STARTED:
+        return
+    _NUMBA_STARTED = True
+    import sys
+
+    from numba import config
+
+    name = "scipy.linalg.cython_blas"
+    if config.DISABLE_JIT or "numba.np.arraymath" in sys.modules or name in sys.modules:
+        return
+    sys.modules[name] = None  # type: ignore[assignment]  # import fails fast: "halted; None in sys.modules"
+    try:
+        import numba.np.arraymath  # noqa: F401  # its BLAS probe runs here
+    finally:
+        if name in sys.modules and sys.modules[name] is None:
+            del sys.modules[name]
 
 
 def bind(kernel: Any, *args: object) -> Any:
@@ -34,6 +68,7 @@ def bind(kernel: Any, *args: object) -> Any:
     """
     if not hasattr(kernel, "compile"):
         return kernel
+    start_numba()
     from numba import typeof
 
     return kernel.compile(tuple(typeof(a) for a in args))
@@ -68,6 +103,7 @@ def warm_up(notify: Callable[[str], None] | None = None) -> None:
     global _WARM
     if _WARM:
         return
+    start_numba()
     if notify is not None and not is_cached():
         notify("compiling kernels (first run only, ~30-60 s)")
     _WARM = True

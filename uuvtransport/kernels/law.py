@@ -16,6 +16,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from uuvtransport.kernels.blas import matmul, matmul_tn, matvec, vecmat
+
 __all__ = [
     "LawGains",
     "LawInput",
@@ -210,7 +212,7 @@ def _solve_gram(G: np.ndarray, x: np.ndarray, rcond: float, y: np.ndarray) -> bo
             for b in range(m):
                 fro += Gi[a, b] * Gi[a, b]
         if fro * (bound * bound) < 1.0:  # NaN and inf fail
-            y[:] = Gi @ x
+            matvec(Gi, x, y)
             return False
     lo, hi = _eig_extremes(G)
     degenerate = lo <= rcond * max(hi, 1e-300)
@@ -243,7 +245,12 @@ def reference_velocity_kernel(g: LawGains, inp: LawInput, out: LawBuffers) -> No
         out.edge_error[k] = math.sqrt(s2) - d[k]
         x[k] = d[k] * inp.d_dot[k] - g.k_v * z[k]
     y = np.zeros(m)
-    out.degenerate[0] = _solve_gram(R @ R.T, x, g.rcond, y) if m > 0 else False
+    if m > 0:
+        G = np.empty((m, m))
+        matmul(R, R.T, G)
+        out.degenerate[0] = _solve_gram(G, x, g.rcond, y)
+    else:
+        out.degenerate[0] = False
     # R⁺x = Rᵀ y, plus v_d (eq. 48)
     for i in range(n):
         for c in range(3):
@@ -273,8 +280,10 @@ def _add_orientation(p: np.ndarray, shape: np.ndarray, leader: int, k_o: float, 
         for c in range(3):
             r[i, c] = p[i, c] - mean[c]
             u[i, c] = k_o * (p[leader, c] + shape[i, c] - p[i, c])
-    a = r.T @ r
-    mm = r.T @ u
+    a = np.empty((3, 3))
+    mm = np.empty((3, 3))
+    matmul_tn(r, r, a)
+    matmul_tn(r, u, mm)
     bx, by, bz = mm[1, 2] - mm[2, 1], mm[2, 0] - mm[0, 2], mm[0, 1] - mm[1, 0]
     tr = a[0, 0] + a[1, 1] + a[2, 2]
     i00, i11, i22, i01, i02, i12 = tr - a[0, 0], tr - a[1, 1], tr - a[2, 2], -a[0, 1], -a[0, 2], -a[1, 2]
@@ -307,7 +316,8 @@ def _law_kernel(g: LawGains, inp: LawInput, mem: LawMemory, out: LawBuffers) -> 
     k = theta.shape[0]
     n_hidden = V.shape[2]
     # Rᵀz per node, eq. 46's distance term
-    rz = out.z @ out.R
+    rz = np.empty(out.R.shape[1])
+    vecmat(out.z, out.R, rz)
     F = np.empty((3, 3))
     J = np.empty((3, 3))
     Jd = np.empty((3, 3))

@@ -82,11 +82,14 @@ class TickLayout:
         sizes = {"m": n_edges, "h": max(n_hidden, 1), "q": nq, "k": n_obstacles}
         self.shapes: dict[str, tuple[int, ...]] = {}
         self.starts: dict[str, int] = {}
+        self._spans: dict[str, tuple[int, int, tuple[int, ...]]] = {}  # name -> (start, end, shape)
         at = 0
         for name, shape in _FIELDS:
             s = tuple(sizes[x] if isinstance(x, str) else x for x in shape)
+            n = int(np.prod(s))
             self.shapes[name], self.starts[name] = s, at
-            at += int(np.prod(s))
+            self._spans[name] = (at, at + n, s)
+            at += n
         self.size = at
         self.offsets = np.array(
             [self.starts[n] for n, _ in _FIELDS] + [sizes["m"], sizes["h"], sizes["q"], sizes["k"]],
@@ -95,9 +98,8 @@ class TickLayout:
 
     def view(self, row: np.ndarray, name: str) -> np.ndarray:
         """The field `name` of `row` as an array of its shape (a view)."""
-        a = self.starts[name]
-        s = self.shapes[name]
-        return row[a : a + int(np.prod(s))].reshape(s)
+        a, b, s = self._spans[name]
+        return row[a:b].reshape(s)
 
 
 class WorldBuffers(NamedTuple):

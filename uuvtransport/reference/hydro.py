@@ -9,15 +9,23 @@ variable that maps λ ∈ [0, ∞) onto a finite interval with a smooth integran
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 __all__ = ["shape_integrals", "added_mass"]
 
 # λ = s²·(u/(1−u))², u ∈ [0, 1): the integrand ~ λ^(-5/2) becomes ~ (1−u)² at u → 1, so a few hundred
-# Gauss-Legendre nodes give the integrals to ~1e-12 for axis ratios up to ~100.
-_NODES, _WEIGHTS = np.polynomial.legendre.leggauss(400)
-_U = 0.5 * (_NODES + 1.0)
-_W = 0.5 * _WEIGHTS
+# Gauss-Legendre nodes give the integrals to ~1e-12 for axis ratios up to ~100. Computed on first use,
+# not at import: leggauss(400) is a 400×400 eigenproblem (1.7 s of a run's start on a busy 2-core
+# machine, issue 23), and only this oracle needs it.
+
+
+@functools.cache
+def _quadrature() -> tuple[np.ndarray, np.ndarray]:
+    """(u, w): the 400 Gauss-Legendre nodes mapped to [0, 1] and their weights."""
+    nodes, weights = np.polynomial.legendre.leggauss(400)
+    return 0.5 * (nodes + 1.0), 0.5 * weights
 
 
 def shape_integrals(semi_axes: np.ndarray) -> np.ndarray:
@@ -33,12 +41,12 @@ def shape_integrals(semi_axes: np.ndarray) -> np.ndarray:
     if min(a, b, c) <= 0.0:
         raise ValueError(f"semi-axes must be positive, got {semi_axes}")
     s = (a * b * c) ** (1.0 / 3.0)  # the length scale of the change of variable
-    u = _U
+    u, w = _quadrature()
     lam = (s * u / (1.0 - u)) ** 2
     dlam = 2.0 * s * s * u / (1.0 - u) ** 3
     sq = np.array([a * a, b * b, c * c])[:, None]
     delta = np.sqrt(np.prod(sq + lam[None, :], axis=0))
-    return a * b * c * ((dlam / delta)[None, :] / (sq + lam[None, :])) @ _W
+    return a * b * c * ((dlam / delta)[None, :] / (sq + lam[None, :])) @ w
 
 
 def added_mass(semi_axes: np.ndarray, density: float) -> np.ndarray:

@@ -51,6 +51,7 @@ from numba import njit
 
 from uuvtransport.config.schema import CableConfig, Scenario
 from uuvtransport.kernels import bind
+from uuvtransport.kernels.blas import matmul, matvec
 from uuvtransport.model import names
 from uuvtransport.model.scene import Scene, cable_segment
 from uuvtransport.sim.physics import m_index
@@ -93,7 +94,9 @@ def _solve33(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     inv[0, 2] = a[0, 1] * a[1, 2] - a[0, 2] * a[1, 1]
     inv[1, 2] = a[0, 2] * a[1, 0] - a[0, 0] * a[1, 2]
     inv[2, 2] = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
-    return (inv / det) @ b
+    out = np.empty((3, b.shape[1]))
+    matmul(inv / det, b, out)
+    return out
 
 
 @njit(cache=True)
@@ -230,6 +233,8 @@ def _line_terms(
     res = np.empty((nn, 3))
     cp = np.empty((nn, 3, 3))
     rp = np.empty((nn, 3))
+    prod33 = np.empty((3, 3))  # the matrix products' results (kernels.blas: OpenBLAS's order)
+    prod3 = np.empty(3)
     for c in range(bodies.shape[0]):
         for s in range(ns):
             for i in range(3):
@@ -266,15 +271,19 @@ def _line_terms(
                 rr = res[k].copy()
                 if k > 1:
                     # a −= (−θh gs[k−1]) cp[k−1]; rr −= (−θh gs[k−1]) rp[k−1]
-                    a += theta * h * gs[k - 1] @ cp[k - 1]
-                    rr += theta * h * gs[k - 1] @ rp[k - 1]
+                    tg = theta * h * gs[k - 1]
+                    matmul(tg, cp[k - 1], prod33)
+                    a += prod33
+                    matvec(tg, rp[k - 1], prod3)
+                    rr += prod3
                 sol = _solve33(a, np.hstack((-theta * h * gs[k].copy(), rr.reshape(3, 1))))
                 cp[k] = sol[:, :3]
                 rp[k] = sol[:, 3]
             for k in range(nn - 2, 0, -1):
                 dk = rp[k].copy()
                 if k < nn - 2:
-                    dk -= cp[k] @ rp[k + 1]
+                    matvec(cp[k], rp[k + 1], prod3)
+                    dk -= prod3
                 rp[k] = dk
                 for i in range(3):
                     w[k, i] -= dk[i]

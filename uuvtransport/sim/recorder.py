@@ -9,6 +9,8 @@ Tick made by hand (no row) is laid out the same way from its fields, in Python.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numba import njit
 
@@ -16,6 +18,7 @@ from uuvtransport.config.schema import Scenario
 from uuvtransport.control.interface import N_VEHICLES
 from uuvtransport.fleet import HULL_HALF_LENGTH_M, HULL_RADIUS_M, PAYLOAD_SEMI_AXES_M
 from uuvtransport.io.log import FrameLayout, RunLog
+from uuvtransport.kernels import bind
 from uuvtransport.kernels.metrics import FrameBuffers, FrameInput, log_frame
 from uuvtransport.kernels.tick import TickLayout, row_views
 from uuvtransport.model.scene import superquadric_mesh
@@ -137,7 +140,9 @@ class Recorder:
         m = len(self.edges)
         self._scratch = FrameBuffers(np.empty(m), np.empty(N_VEHICLES, dtype=bool), np.empty((N_VEHICLES, 3)),
                                      np.empty((N_VEHICLES, 4)))  # fmt: skip
-        self._layouts: dict[tuple[bool, bool, bool], FrameLayout] = {}
+        self._fill: Any = None  # fill_frame bound to its argument types at the first log tick
+        self._has: tuple[bool, bool, bool] | None = None
+        self._lay: FrameLayout | None = None
         self._vals = np.zeros(0)
 
     @staticmethod
@@ -177,31 +182,35 @@ class Recorder:
         self.log.scene_setup(t, ellipsoids=ellipsoids, meshes=meshes)
 
     def _layout(self, has: tuple[bool, bool, bool]) -> FrameLayout:
-        lay = self._layouts.get(has)
-        if lay is None:
-            lay = self._layouts[has] = self.log.frame_layout(len(self.edges), self.edges, self.names, has)
-        else:
-            self.log.frame_layout(len(self.edges), self.edges, self.names, has)
-        if len(self._vals) != lay.size:
-            self._vals = np.zeros(lay.size)
-        return lay
+        """The frame's layout for a command with these optional fields (the log's programs switched to
+        it when it changes)."""
+        if has != self._has:
+            self._lay = self.log.frame_layout(len(self.edges), self.edges, self.names, has)
+            self._has = has
+            if len(self._vals) != self._lay.size:
+                self._vals = np.zeros(self._lay.size)
+        return self._lay
 
     def tick(self, tick: Tick) -> None:
         """The log tick's messages (the tick's state, formation, cables, control, obstacles, /tf and
         cables drawn)."""
-        src = tick.__dict__.get("_source")
-        if src is None or tick.reference.edges.shape != self.edges.shape:
+        src = tick.__dict__.get("_source")  # the tick's row (`Tick.from_row`), read without making fields
+        if src is None or src.edges.shape != self.edges.shape:
             src = _source_of(tick, self.edges)
         row, lay_t = src.row, src.layout
         has_row = lay_t.view(row, "has")
         has = (bool(has_row[0]), bool(has_row[1]), bool(has_row[2]))
-        lay = self._layout(has)
+        lay = self._layout(has) if has != self._has else self._lay
+        assert lay is not None
         if has_row[1] == 1.0:
             wn = w_hat_norm(lay_t.view(row, "w_hat"))
         else:
             wn = np.ascontiguousarray(lay_t.view(row, "w_hat_norm"))
-        fill_frame(row, lay_t.offsets, self._vals, lay.offsets, self.edges, self.moving, self.size, self.exponents,
-                   wn, SLACK_TENSION_N, self.tension_scale, self._scratch)  # fmt: skip
+        args = (row, lay_t.offsets, self._vals, lay.offsets, self.edges, self.moving, self.size, self.exponents,
+                wn, SLACK_TENSION_N, self.tension_scale, self._scratch)  # fmt: skip
+        if self._fill is None:
+            self._fill = bind(fill_frame, *args)
+        self._fill(*args)
         self.log.write_frame(tick.t, self._vals)
 
 

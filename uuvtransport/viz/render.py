@@ -675,15 +675,18 @@ def render(
 class VideoWriter:
     """Renders a live simulation to MP4 as it runs (for `uuvtransport run --video`).
 
-    Frames come from the `MjData` the loop steps, so nothing is re-simulated; the scene is drawn by
-    the same code as `render` (cables coloured by tension, the payload's trail, the overlays). Use it
-    as the run's `on_tick` callback, which writes every frame that falls due by the tick's time
-    (repeating the last image when the control rate is below `fps`, so the video plays in real time):
+    A plain observer of a `Simulation`: it reads each `Tick` (its world state: MuJoCo's generalised
+    positions, the obstacles, the tensions and breaks) and poses its own `MjData` of `model` from it,
+    so nothing is re-simulated and the simulation's data is never touched; the scene is drawn by the
+    same code as `render` (cables coloured by tension, the payload's trail, the overlays). Each tick
+    writes every frame that falls due by its time (repeating the last image when the control rate is
+    below `fps`, so the video plays in real time):
 
-        with VideoWriter(scene.model, out / "run.mp4", 640, 480, fps=30, scenario=sc) as video:
-            run(sc, out, on_tick=video.on_tick)
+        video = VideoWriter(build_scene(sc).model, out / "run.mp4", 640, 480, fps=30, scenario=sc)
+        run(sc, out, observers=[video])         # closed with the run's status
 
-    or call `add_frame(data)` yourself to write exactly one frame of the current state.
+    `on_tick(t, model, data)` still takes the older `run(on_tick=...)` hook's arguments (the state of
+    `data`), and `add_frame(data)` writes exactly one frame of a state you hold.
 
     Args:
         model: the compiled scene being simulated.
@@ -780,6 +783,9 @@ class VideoWriter:
         self._last_raw: np.ndarray | None = None
         self._t = 0.0
         self._closed = False
+        self._scenario = scenario
+        self._own: mujoco.MjData | None = None  # the data the observer poses from each Tick
+        self._mocap: list[tuple[int, int]] = []  # (obstacle index, mocap id) of the moving obstacles
 
     @property
     def frames(self) -> int:
@@ -864,15 +870,64 @@ class VideoWriter:
             return rgb
         return self._overlay.apply(rgb, t, latest_event(self.events, t), status)
 
+    # ----------------------------------------------------------------------------- observer
+
+    def _posed(self, tick: Any) -> mujoco.MjData:
+        """This writer's own data, posed as the tick's world (positions, moving obstacles)."""
+        d = self._own
+        if d is None:
+            d = self._own = mujoco.MjData(self.model)
+            for j, o in enumerate(self._scenario.obstacles if self._scenario is not None else ()):
+                mid = int(self.model.body(names.obstacle_body(o.name)).mocapid[0])
+                if mid >= 0:
+                    self._mocap.append((j, mid))
+        w = tick.world
+        d.qpos[:] = w.qpos
+        for j, mid in self._mocap:
+            d.mocap_pos[mid] = w.obstacle_center[j]
+        d.time = tick.t
+        mujoco.mj_fwdPosition(self.model, d)  # the kinematics, the tendons' paths and the cameras
+        return d
+
+    def on_reset(self, sim: Any, tick: Any) -> None:
+        """Observer: the first tick's frame."""
+        self._observe(tick)
+
+    def on_close(self, sim: Any, result: Any) -> None:
+        """Observer: the run's end, its status held on the last frame."""
+        self.close(status=result.summary.status)
+
+    def _observe(self, tick: Any) -> None:
+        if tick.status == "diverged" or tick.world is None:
+            return
+        for e in tick.events:  # shown on the video for a few seconds
+            self.add_event(e.t, e.text, e.level)
+        self.write_due(tick.t, self._posed(tick), tick.tension, tick.world.broken)
+
     def on_tick(
         self,
-        t: float,
-        model: mujoco.MjModel,
-        data: mujoco.MjData,  # noqa: ARG002
+        sim_or_t: Any,
+        tick_or_model: Any = None,
+        data: mujoco.MjData | None = None,
         tension: np.ndarray | None = None,
         broken: np.ndarray | None = None,
     ) -> None:
-        """`run(..., on_tick=...)` hook: write the frames due by time t, s (frame k is due at k / fps).
+        """Observer: the frames due by the tick's time (from `on_tick(sim, tick)`). Called as the older
+        `run(..., on_tick=...)` hook, `on_tick(t, model, data)`, it draws the state of `data` instead."""
+        if isinstance(sim_or_t, int | float):
+            assert data is not None
+            self.write_due(float(sim_or_t), data, tension, broken)
+        else:
+            self._observe(tick_or_model)
+
+    def write_due(
+        self,
+        t: float,
+        data: mujoco.MjData,
+        tension: np.ndarray | None = None,
+        broken: np.ndarray | None = None,
+    ) -> None:
+        """Write the frames due by time t, s (frame k is due at k / fps), of the state of `data`.
 
         `tension` (4,) N and `broken` (4,) bool are optional: by default the tension is read from the
         cable sensors in `data` and no cable is broken.

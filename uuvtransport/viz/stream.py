@@ -120,7 +120,7 @@ class RerunStream:
             return
         try:
             s = result.summary
-            self._event(float(sim.data.time), f"run ended: {s.status} ({s.reason})", "info")
+            self._event(float(s.sim_time_s), f"run ended: {s.status} ({s.reason})", "info")
             self.rec.flush()
             self.rec.disconnect()
         except Exception as exc:  # noqa: BLE001
@@ -136,8 +136,12 @@ class RerunStream:
     def _setup(self, sim: Any, tick: Any) -> None:
         import rerun as rr
 
-        rec, sc, scene = self.rec, sim.scenario, sim.scene
-        self._scene, self._scale = scene, tension_scale(sc)
+        from uuvtransport.model.scene import build_scene
+
+        # the hulls' shapes from a scene of the scenario (the run's own model and data are not read)
+        rec, sc = self.rec, sim.scenario
+        scene = build_scene(sc)
+        self._scale = tension_scale(sc)
         self._moving = [o.motion != "static" for o in sc.obstacles]
         cmd = tick.command
         rec.send_blueprint(
@@ -173,7 +177,7 @@ class RerunStream:
             ),
             static=True,
         )
-        centers, _ = sim.obstacle_state(0.0)
+        centers = tick.world.obstacle_center
         for k, o in enumerate(sc.obstacles):
             verts, faces = superquadric_mesh(np.asarray(o.size_m, float), np.asarray(o.exponents, float))
             color = [140, 90, 155, 200] if self._moving[k] else [115, 128, 140, 200]
@@ -218,25 +222,24 @@ class RerunStream:
     def _tick(self, sim: Any, tick: Any) -> None:
         import rerun as rr
 
-        rec, scene, data = self.rec, self._scene, sim.data
+        rec, w = self.rec, tick.world
         rec.set_time(TIMELINE, duration=tick.t)
-        bodies = [*scene.vehicle_bodies.tolist(), scene.payload_body]
-        for i, b in enumerate(bodies):
-            q = data.xquat[b]
+        for i in range(names.N_VEHICLES + 1):
+            q = w.body_quat[i]
             rec.log(
                 self._body_path(i),
                 rr.Transform3D(
-                    translation=data.xpos[b], quaternion=rr.Quaternion(xyzw=[q[1], q[2], q[3], q[0]])
+                    translation=w.body_pos[i], quaternion=rr.Quaternion(xyzw=[q[1], q[2], q[3], q[0]])
                 ),
             )
-        tow, hook = data.site_xpos[scene.tow_sites], data.site_xpos[scene.hook_sites]
+        tow, hook, broken = w.tow, w.hook, w.broken
         taut = tick.tension > 1e-6
-        colors = tension_colors(tick.tension[None], taut[None], sim.broken[None], self._scale)[0]
+        colors = tension_colors(tick.tension[None], taut[None], broken[None], self._scale)[0]
         rec.log(
             "world/cables",
             rr.LineStrips3D(
                 np.stack([tow, hook], axis=1), colors=colors,
-                radii=np.where(taut & ~sim.broken, 0.025, 0.012),
+                radii=np.where(taut & ~broken, 0.025, 0.012),
             ),
         )  # fmt: skip
         m, ref = tick.measurement, tick.reference
@@ -253,7 +256,7 @@ class RerunStream:
         )
         rec.log("world/path/waypoint", rr.Points3D([ref.waypoint], radii=0.12, colors=[[120, 120, 255, 255]]))
         if any(self._moving):
-            centers, _ = sim.obstacle_state(tick.t)
+            centers = w.obstacle_center
             for k, moving in enumerate(self._moving):
                 if moving:
                     path = f"world/obstacles/{sim.scenario.obstacles[k].name}"
