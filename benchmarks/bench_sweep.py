@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -42,11 +43,23 @@ def _spec(n: int, duration: float):
     )
 
 
-def _sweep(spec, workers: int, ray: str | None = None) -> tuple[float, list[dict]]:
+CPU: dict[str, list[float]] = {}  # CPU seconds of each sweep (this process and its reaped children)
+
+
+def _cpu() -> float:
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def _sweep(spec, workers: int, ray: str | None = None, name: str = "") -> tuple[float, list[dict]]:
     with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
+        c0 = _cpu()
         t0 = time.perf_counter()
         res = run_sweep(spec, tmp, workers=workers, ray=ray, progress=False, make_figure=False)
         wall = time.perf_counter() - t0
+        if name:
+            CPU.setdefault(name, []).append(_cpu() - c0)
     bad = [r["status"] for r in res.rows if r["error"]]
     assert not bad, bad
     return wall, res.rows
@@ -94,7 +107,7 @@ def main() -> None:
         ):
             if name == "ray" and not use_ray:
                 continue
-            w, rows = _sweep(spec, workers, backend)
+            w, rows = _sweep(spec, workers, backend, name)
             times[name].append(w)
             figures[name] = [{c: v for c, v in r.items() if c not in TIMING} for r in rows]
             if name == "serial":
@@ -118,6 +131,14 @@ def main() -> None:
         f"(its warm-up counted, as `uuvtransport sweep --workers 1` pays it); workers busy {busy:.0%} "
         "of the last pool's wall time"
     )
+
+    if "pool" in CPU:
+        cs, cp = min(CPU["serial"]), min(CPU["pool"])
+        print(
+            f"CPU time (this process and its workers, best of each): serial {cs:.2f} s, "
+            f"{args.workers} workers {cp:.2f} s ({100 * (cp / cs - 1):+.1f} %: the workers' own start-up; "
+            "the serial sweep ran warmed)"
+        )
 
     # the cost of a run beyond its own stepping: a sweep of short runs against separate processes
     short = _spec(args.n, 2.0)

@@ -52,11 +52,12 @@ def _one_by_one(log: RunLog, t: float, lay, vals: np.ndarray, has: tuple[bool, b
     log.control(
         t, tau_bar=g("tau_bar"), tau_hand=g("tau_hand"), phi_hat=g("phi_hat") if has[0] else None,
         w_hat_norm=g("w_hat_norm") if has[1] else None,
-        disturbance_estimate=g("disturbance_estimate") if has[2] else None, disturbance_true=g("disturbance_true"),
+        disturbance_estimate=g("disturbance_estimate") if has[2] else None,
+        disturbance_true=g("disturbance_true"),
     )  # fmt: skip
     log.obstacles(
-        t, names=NAMES, center=g("obstacle_center"), size=g("obstacle_size"), exponents=g("obstacle_exponents"),
-        velocity=g("obstacle_velocity"),
+        t, names=NAMES, center=g("obstacle_center"), size=g("obstacle_size"),
+        exponents=g("obstacle_exponents"), velocity=g("obstacle_velocity"),
     )  # fmt: skip
     pts = g("cable_points")
     log.scene_cables(t, tow=pts[0::2], hook=pts[1::2], rgba=g("cable_colors")[0::2])
@@ -96,9 +97,9 @@ def test_bulk_messages_are_upbs_bytes(has):
         log.close({"status": "timeout"})
         out[mode] = _messages(buf.getvalue())
     assert len(out["bulk"]) == len(out["upb"]) == 40 * 7
-    order = {t: i for i, t in enumerate(["/tf", "/uuvtransport/state", "/uuvtransport/formation",
-                                        "/uuvtransport/cables", "/uuvtransport/control", "/uuvtransport/obstacles",
-                                        "/uuvtransport/scene"])}  # fmt: skip
+    topics = ["/tf", "/uuvtransport/state", "/uuvtransport/formation", "/uuvtransport/cables",
+              "/uuvtransport/control", "/uuvtransport/obstacles", "/uuvtransport/scene"]  # fmt: skip
+    order = {t: i for i, t in enumerate(topics)}
     key = lambda m: (m[1], order[m[0]])  # noqa: E731
     for (ta, la, da), (tb, lb, db) in zip(
         sorted(out["upb"], key=key), sorted(out["bulk"], key=key), strict=True

@@ -449,9 +449,17 @@ def _planner_obstacles(sc):  # noqa: ANN001, ANN202 - small adapter
 def script() -> None:
     """The `uuvtransport` console script: `main` on sys.argv, then exit with its status.
 
-    Once the command has ended, SIGINT, SIGTERM and SIGHUP stay ignored up to the exit itself.
+    Once the command has ended, SIGINT, SIGTERM and SIGHUP stay ignored up to the exit itself. After
+    `run` (its files written, fsynced and closed by then), the process ends at once, its output
+    flushed: the interpreter's teardown would spend ~0.3 s of CPU freeing numba's compiled code and
+    MuJoCo's models, a third of a short run's cost (issue 23), and has nothing to finish.
     """
-    sys.exit(main(_exiting=True))
+    rc = main(_exiting=True)
+    if sys.argv[1:2] == ["run"]:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(rc)
+    sys.exit(rc)
 
 
 def main(argv: list[str] | None = None, *, _exiting: bool = False) -> int:

@@ -28,7 +28,7 @@ from typing import Literal
 import numpy as np
 
 from uuvtransport.guidance.iff import Obstacle, ObstacleField
-from uuvtransport.kernels import bind
+from uuvtransport.kernels import Bound
 from uuvtransport.kernels.scale import (
     S_GEO_S,
     S_HEAD,
@@ -45,7 +45,6 @@ from uuvtransport.kernels.scale import (
     scaler_update,
 )
 from uuvtransport.kernels.scale import free_half_width as _free_half_width
-from uuvtransport.kernels.scale import warm_up as _warm_scale
 from uuvtransport.reference.geometry import rigidity_matrix
 
 __all__ = [
@@ -386,12 +385,8 @@ class FormationScaler:
         self.buffers = ScaleBuffers(
             np.empty(9), np.empty(9), np.empty((5, 3)), np.empty(9), np.empty(9), np.empty((5, 3))
         )
-        _warm_scale()
-        p3 = np.zeros(3)
-        self._update = bind(scaler_update, self.state_vector, self.consts, self._search, f.centers(0.0), p3,
-                            p3,
-                            0.05, True, self.buffers)  # fmt: skip
-        self._state = bind(scale_state, self.state_vector, self.consts, self.buffers)
+        self._update = Bound(scaler_update)  # bound at the first call (the compiled tick may run it instead)
+        self._state = Bound(scale_state)
         self.reset()
 
     @property

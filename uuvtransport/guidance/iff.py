@@ -56,19 +56,16 @@ from typing import Literal, Protocol
 import numpy as np
 
 from uuvtransport.errors import PlanningError
-from uuvtransport.kernels import bind
+from uuvtransport.kernels import Bound
 from uuvtransport.kernels import geometry as _geometry
 from uuvtransport.kernels.flow import (
     ObstacleArrays,
     PlannerParams,
     flow_kernel,
     flow_terms,
-    project_out_kernel,
-    step_kernel,
     waypoint_step,
 )
 from uuvtransport.kernels.flow import wait_factor as _wait_factor
-from uuvtransport.kernels.flow import warm_up as _warm_flow
 from uuvtransport.reference import geometry as _ref_geometry
 from uuvtransport.reference import guidance as _ref
 
@@ -503,13 +500,10 @@ class IFFPlanner:
             shell=self.guard_shell_m,
             tiny=_TINY,
         )
-        # The kernels' entry points for exactly these argument types (kernels.flow.bind: no per-call typing).
-        _warm_flow()
-        f, pp, p0, c0 = self.field.arrays, self._params, np.zeros(3), self.field.centers(0.0)
-        self._step_kernel = bind(step_kernel, p0, c0, c0, f, pp, 1.0, 0.05, p0)
-        self._project_out_kernel = bind(project_out_kernel, p0, c0, f, _TINY, p0)
-        self._waypoint_step = bind(waypoint_step, p0, c0, c0, c0, f, pp, 1.0, 0.05, p0, p0)
-        self._wait = bind(_wait_factor, 1.0, 1.0)
+        # The kernels' entry points, bound to their argument types at their first call (no per-call
+        # typing; nothing loaded where the compiled tick steps the waypoint instead)
+        self._waypoint_step = Bound(waypoint_step)
+        self._wait = Bound(_wait_factor)
         self.check_goal(0.0)
 
     # -- refusals ---------------------------------------------------------

@@ -33,7 +33,7 @@ from uuvtransport.guidance.iff import (
     PlannedPath,
     Static,
 )
-from uuvtransport.kernels import bind
+from uuvtransport.kernels import Bound
 from uuvtransport.kernels.guide import GuideArrays, GuideBuffers, guidance_tick
 
 _WIDTH_PERIOD_S = 0.25  # s, how often the scaler re-measures the free width ahead
@@ -182,7 +182,7 @@ class Guidance:
         )
         self.buffers = GuideBuffers(np.empty(3), np.empty(3), np.empty(9), np.empty(9), np.empty((5, 3)),
                                     np.empty(1))  # fmt: skip
-        self._kernel = bind(guidance_tick, self.arrays, 0.05, np.zeros(3), self.buffers)
+        self._kernel = Bound(guidance_tick)  # bound at the first call (the compiled tick runs it itself)
 
     @property
     def p(self) -> np.ndarray:

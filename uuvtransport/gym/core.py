@@ -118,6 +118,7 @@ class Episode:
         u = np.clip(np.asarray(tau_bar, dtype=np.float64).reshape(N_VEHICLES, 3), -self.limits, self.limits)
         tick = self.sim.step(tau_bar=u)
         tick = dataclasses.replace(tick, command=Command(tau_bar=u, tau_hand=tick.command.tau_hand))
+        assert tick.world is not None
         if not tick.done and tick.world.broken.any():
             # a cable broke: the task as posed (tow the payload on four cables) has failed; the run
             # would go on to its duration, the episode ends here

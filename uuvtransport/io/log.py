@@ -260,199 +260,221 @@ def _sub(desc: Any, name: str) -> Any:
     return desc.fields_by_name[name].message_type
 
 
-class _Emit:
-    """A message's fields emitted in field-number order (upb's order), whatever order they are added in."""
+Emitter = Callable[[int], None]  # writes one field's instructions, given its field number
 
-    def __init__(self, p: Program, desc: Any) -> None:
-        self.p, self.desc = p, desc
-        self.items: list[tuple[int, Callable[[], None]]] = []
 
-    def add(self, name: str, emit: Callable[[int], None]) -> None:
-        num = _num(self.desc, name)
-        self.items.append((num, lambda: emit(num)))
+def _message(p: Program, desc: Any, fields: dict[str, Emitter]) -> None:
+    """A message's fields (name -> emitter) in field-number order, as upb writes them."""
+    for num, emit in sorted(((_num(desc, name), emit) for name, emit in fields.items()), key=lambda x: x[0]):
+        emit(num)
 
-    def run(self) -> None:
-        for _, emit in sorted(self.items, key=lambda x: x[0]):
-            emit()
+
+def _nested(p: Program, num: int, body: Callable[[], None]) -> None:
+    """A sub-message field: its fields are what `body` emits."""
+    p.begin(num)
+    body()
+    p.end()
 
 
 def _doubles(p: Program, desc: Any, fields: Sequence[tuple[str, int]]) -> None:
     """A message of double fields (name, slot)."""
-    e = _Emit(p, desc)
-    for name, slot in fields:
-        e.add(name, lambda num, slot=slot: p.double(num, slot))
-    e.run()
 
+    def one(slot: int) -> Emitter:
+        return lambda num: p.double(num, slot)
 
-def _nested(p: Program, num: int, body: Callable[[], None]) -> None:
-    p.begin(num)
-    body()
-    p.end()
+    _message(p, desc, {name: one(slot) for name, slot in fields})
 
 
 def _vec3(p: Program, desc: Any, slot: int) -> None:
     _doubles(p, desc, (("x", slot), ("y", slot + 1), ("z", slot + 2)))
 
 
+def _vec3_field(p: Program, desc: Any, slot: int) -> Emitter:
+    """A Vector3 sub-message field from vals[slot : slot + 3]."""
+    return lambda num: _nested(p, num, lambda: _vec3(p, desc, slot))
+
+
+def _repeated(p: Program, n: int, element: Callable[[int], Callable[[], None]]) -> Emitter:
+    """A repeated message field of n elements, element r's fields emitted by element(r)."""
+
+    def emit(num: int) -> None:
+        for r in range(n):
+            _nested(p, num, element(r))
+
+    return emit
+
+
+def _const(p: Program, data: bytes) -> Emitter:
+    """A field whose whole encoding is constant (upb's bytes)."""
+    return lambda num: p.const(data)
+
+
 def _const_field(cls: Any, **fields: Any) -> bytes:
     """The bytes upb writes for these fields alone (a field's tag, length and value, or nothing)."""
-    return cls(**fields).SerializeToString()
+    return bytes(cls(**fields).SerializeToString())
+
+
+def _stamp_fields(p: Program, desc: Any) -> None:
+    """A google.protobuf.Timestamp from ivals[0] (seconds) and ivals[1] (nanoseconds)."""
+    _message(p, desc, {"seconds": lambda num: p.varint(num, 0), "nanos": lambda num: p.varint(num, 1)})
 
 
 class _FramePrograms:
     """The per-tick topics' programs for one layout, and what writing them needs (`RunLog.write_frame`)."""
 
-    def __init__(self, log: RunLog, layout: FrameLayout, frames: Sequence[str], edges: np.ndarray,
-                 names: Sequence[str], has: tuple[bool, bool, bool]) -> None:  # fmt: skip
+    def __init__(
+        self,
+        log: RunLog,
+        layout: FrameLayout,
+        frames: Sequence[str],
+        edges: np.ndarray,
+        names: Sequence[str],
+        has: tuple[bool, bool, bool],
+    ) -> None:
         L = layout
         at = L.at
-        progs: list[tuple[str, Program]] = []
         has_phi, has_w, has_est = has
+        progs: list[tuple[str, Program]] = []
+
         # /tf: foxglove.FrameTransforms
         p = Program()
-        d_ft = FrameTransforms.DESCRIPTOR
-        d_tr = _sub(d_ft, "transforms")
+        d_tr = _sub(FrameTransforms.DESCRIPTOR, "transforms")
         d_ts, d_v3, d_q = _sub(d_tr, "timestamp"), _sub(d_tr, "translation"), _sub(d_tr, "rotation")
         tr_cls = message_factory.GetMessageClass(d_tr)
-        for i, frame in enumerate(frames):
 
-            def one(i: int = i, frame: str = frame) -> None:
-                e = _Emit(p, d_tr)
-                e.add("timestamp", lambda num: _nested(p, num, lambda: _stamp_fields(p, d_ts)))
-                e.add("parent_frame_id", lambda num: p.const(_const_field(tr_cls, parent_frame_id="world")))
-                e.add("child_frame_id", lambda num: p.const(_const_field(tr_cls, child_frame_id=frame)))
-                e.add(
-                    "translation", lambda num: _nested(p, num, lambda: _vec3(p, d_v3, at("tf_pos") + 3 * i))
-                )
-                q = at("tf_quat") + 4 * i
-                e.add("rotation", lambda num: _nested(p, num, lambda: _doubles(
-                    p, d_q, (("w", q), ("x", q + 1), ("y", q + 2), ("z", q + 3))
-                )))  # fmt: skip
-                e.run()
+        def transform(i: int) -> Callable[[], None]:
+            q = at("tf_quat") + 4 * i
+            return lambda: _message(p, d_tr, {
+                "timestamp": lambda num: _nested(p, num, lambda: _stamp_fields(p, d_ts)),
+                "parent_frame_id": _const(p, _const_field(tr_cls, parent_frame_id="world")),
+                "child_frame_id": _const(p, _const_field(tr_cls, child_frame_id=frames[i])),
+                "translation": _vec3_field(p, d_v3, at("tf_pos") + 3 * i),
+                "rotation": lambda num: _nested(p, num, lambda: _doubles(
+                    p, d_q, (("w", q), ("x", q + 1), ("y", q + 2), ("z", q + 3)))),
+            })  # fmt: skip
 
-            _nested(p, _num(d_ft, "transforms"), one)
+        _repeated(p, len(frames), transform)(_num(FrameTransforms.DESCRIPTOR, "transforms"))
         progs.append(("/tf", p))
+
         # /uuvtransport/state
         p, d = Program(), MESSAGES["State"].DESCRIPTOR
         dv = _sub(d, "payload")
-        e = _Emit(p, d)
-        e.add("t", lambda num: p.double(num, at("t")))
-        for name, key in (("hand", "hand"), ("body", "body"), ("hand_velocity", "hand_velocity")):
-            e.add(name, lambda num, key=key: [
-                _nested(p, num, lambda r=r: _vec3(p, dv, at(key) + 3 * r)) for r in range(L.n)
-            ])  # fmt: skip
-        for name in ("payload", "payload_velocity", "waypoint", "waypoint_velocity", "current"):
-            e.add(name, lambda num, name=name: _nested(p, num, lambda: _vec3(p, dv, at(name))))
-        for name in ("pitch", "heading", "roll"):
-            e.add(name, lambda num, name=name: p.packed(num, at(name), L.n))
-        e.add("payload_swing_deg", lambda num: p.double(num, at("swing")))
-        e.run()
+
+        def vectors(key: str) -> Emitter:
+            return _repeated(p, L.n, lambda r: lambda: _vec3(p, dv, at(key) + 3 * r))
+
+        def packed(key: str, n: int) -> Emitter:
+            return lambda num: p.packed(num, at(key), n)
+
+        _message(p, d, {
+            "t": lambda num: p.double(num, at("t")),
+            "hand": vectors("hand"), "body": vectors("body"), "hand_velocity": vectors("hand_velocity"),
+            **{k: _vec3_field(p, dv, at(k))
+               for k in ("payload", "payload_velocity", "waypoint", "waypoint_velocity", "current")},
+            "pitch": packed("pitch", L.n), "heading": packed("heading", L.n), "roll": packed("roll", L.n),
+            "payload_swing_deg": lambda num: p.double(num, at("swing")),
+        })  # fmt: skip
         progs.append(("/uuvtransport/state", p))
-        # /uuvtransport/formation
+
+        # /uuvtransport/formation (the edge set is constant: upb's bytes of it)
         p, d = Program(), MESSAGES["Formation"].DESCRIPTOR
-        e = _Emit(p, d)
         pairs = [{"i": int(i), "j": int(j)} for i, j in np.asarray(edges).tolist()]
-        e.add("t", lambda num: p.double(num, at("t")))
-        e.add("edges", lambda num: p.const(_const_field(MESSAGES["Formation"], edges=pairs)))
-        for name in ("desired", "actual", "error"):
-            e.add(name, lambda num, name=name: p.packed(num, at(name), L.m))
-        e.add("scale", lambda num: p.double(num, at("scale")))
-        e.run()
+        _message(p, d, {
+            "t": lambda num: p.double(num, at("t")),
+            "edges": _const(p, _const_field(MESSAGES["Formation"], edges=pairs)),
+            "desired": packed("desired", L.m), "actual": packed("actual", L.m), "error": packed("error", L.m),
+            "scale": lambda num: p.double(num, at("scale")),
+        })  # fmt: skip
         progs.append(("/uuvtransport/formation", p))
+
         # /uuvtransport/cables
         p, d = Program(), MESSAGES["Cables"].DESCRIPTOR
-        e = _Emit(p, d)
-        e.add("t", lambda num: p.double(num, at("t")))
-        for name in ("tension", "length", "rest_length", "peak_tension"):
-            e.add(name, lambda num, name=name: p.packed(num, at(name), L.n))
-        for name in ("taut", "broken"):
-            e.add(name, lambda num, name=name: p.packed_bool(num, at(name), L.n))
-        e.run()
+
+        def bools(key: str) -> Emitter:
+            return lambda num: p.packed_bool(num, at(key), L.n)
+
+        _message(p, d, {
+            "t": lambda num: p.double(num, at("t")),
+            **{k: packed(k, L.n) for k in ("tension", "length", "rest_length", "peak_tension")},
+            "taut": bools("taut"), "broken": bools("broken"),
+        })  # fmt: skip
         progs.append(("/uuvtransport/cables", p))
-        # /uuvtransport/control
+
+        # /uuvtransport/control (a field the command does not carry is left out)
         p, d = Program(), MESSAGES["Control"].DESCRIPTOR
         dv, dval = _sub(d, "tau_bar"), _sub(d, "phi_hat")
-        e = _Emit(p, d)
-        e.add("t", lambda num: p.double(num, at("t")))
-        vec_fields = [("tau_bar", True), ("tau_hand", True), ("disturbance_estimate", has_est),
-                      ("disturbance_true", True)]  # fmt: skip
-        for name, present in vec_fields:
-            if present:
-                e.add(name, lambda num, name=name: [
-                    _nested(p, num, lambda r=r: _vec3(p, dv, at(name) + 3 * r)) for r in range(L.n)
-                ])  # fmt: skip
+        control: dict[str, Emitter] = {
+            "t": lambda num: p.double(num, at("t")),
+            "tau_bar": vectors("tau_bar"), "tau_hand": vectors("tau_hand"),
+            "disturbance_true": vectors("disturbance_true"),
+        }  # fmt: skip
+        if has_est:
+            control["disturbance_estimate"] = vectors("disturbance_estimate")
         if has_phi:
-            e.add("phi_hat", lambda num: [
-                _nested(p, num, lambda r=r: p.packed(_num(dval, "values"), at("phi_hat") + 12 * r, 12))
-                for r in range(L.n)
-            ])  # fmt: skip
+            values = _num(dval, "values")
+            control["phi_hat"] = _repeated(
+                p, L.n, lambda r: lambda: p.packed(values, at("phi_hat") + 12 * r, 12)
+            )
         if has_w:
-            e.add("w_hat_norm", lambda num: p.packed(num, at("w_hat_norm"), L.n))
-        e.run()
+            control["w_hat_norm"] = packed("w_hat_norm", L.n)
+        _message(p, d, control)
         progs.append(("/uuvtransport/control", p))
+
         # /uuvtransport/obstacles
         if names:
             p, d = Program(), MESSAGES["Obstacles"].DESCRIPTOR
             d_o = _sub(d, "obstacles")
-            dv = _sub(d_o, "center")
-            e = _Emit(p, d)
-            e.add("t", lambda num: p.double(num, at("t")))
+            d_ov = _sub(d_o, "center")
 
-            def obstacles(num: int) -> None:
-                for j, name in enumerate(names):
+            def obstacle(j: int) -> Callable[[], None]:
+                return lambda: _message(p, d_o, {
+                    "name": _const(p, _const_field(MESSAGES["ObstacleState"], name=names[j])),
+                    "center": _vec3_field(p, d_ov, at("obstacle_center") + 3 * j),
+                    "size": _vec3_field(p, d_ov, at("obstacle_size") + 3 * j),
+                    "exponents": _vec3_field(p, d_ov, at("obstacle_exponents") + 3 * j),
+                    "velocity": _vec3_field(p, d_ov, at("obstacle_velocity") + 3 * j),
+                })  # fmt: skip
 
-                    def one(j: int = j, name: str = name) -> None:
-                        eo = _Emit(p, d_o)
-                        eo.add("name", lambda _: p.const(_const_field(MESSAGES["ObstacleState"], name=name)))
-                        for fld, key in (
-                            ("center", "obstacle_center"),
-                            ("size", "obstacle_size"),
-                            ("exponents", "obstacle_exponents"),
-                            ("velocity", "obstacle_velocity"),
-                        ):
-                            eo.add(fld, lambda n2, key=key: _nested(p, n2, lambda: _vec3(p, dv, at(key) + 3 * j)))  # fmt: skip
-                        eo.run()
-
-                    _nested(p, num, one)
-
-            e.add("obstacles", obstacles)
-            e.run()
+            _message(
+                p,
+                d,
+                {"t": lambda num: p.double(num, at("t")), "obstacles": _repeated(p, len(names), obstacle)},
+            )
             progs.append(("/uuvtransport/obstacles", p))
+
         # /uuvtransport/scene: the cables as one line list (foxglove.SceneUpdate)
         p, d = Program(), SceneUpdate.DESCRIPTOR
         d_en = _sub(d, "entities")
         d_ln = _sub(d_en, "lines")
         d_pt, d_col = _sub(d_ln, "points"), _sub(d_ln, "colors")
         en_cls, ln_cls = message_factory.GetMessageClass(d_en), message_factory.GetMessageClass(d_ln)
+        # the line's type, pose and thickness (fields 1-3) are constant: upb's bytes of them
+        fixed = _const_field(
+            ln_cls, type=LinePrimitive.Type.LINE_LIST, pose={"orientation": {"w": 1.0}}, thickness=0.02
+        )
+        pts, cols = at("cable_points"), at("cable_colors")
+
+        def colour(r: int) -> Callable[[], None]:
+            return lambda: _doubles(p, d_col, tuple((c, cols + 4 * r + q) for q, c in enumerate("rgba")))
+
+        def line() -> None:
+            _message(p, d_ln, {
+                "type": _const(p, fixed),
+                "points": _repeated(p, 2 * L.n, lambda r: lambda: _vec3(p, d_pt, pts + 3 * r)),
+                "colors": _repeated(p, 2 * L.n, colour),
+            })  # fmt: skip
 
         def entity() -> None:
-            ee = _Emit(p, d_en)
-            ee.add(
-                "timestamp", lambda num: _nested(p, num, lambda: _stamp_fields(p, _sub(d_en, "timestamp")))
-            )
-            ee.add("frame_id", lambda num: p.const(_const_field(en_cls, frame_id="world")))
-            ee.add("id", lambda num: p.const(_const_field(en_cls, id="cables")))
-
-            def line() -> None:
-                el = _Emit(p, d_ln)
-                fixed = _const_field(ln_cls, type=LinePrimitive.Type.LINE_LIST, pose={"orientation": {"w": 1.0}},
-                                     thickness=0.02)  # fmt: skip
-                el.add("type", lambda num: p.const(fixed))  # type, pose and thickness: fields 1-3, constant
-                el.add("points", lambda num: [
-                    _nested(p, num, lambda r=r: _vec3(p, d_pt, at("cable_points") + 3 * r)) for r in range(2 * L.n)
-                ])  # fmt: skip
-                el.add("colors", lambda num: [
-                    _nested(p, num, lambda r=r: _doubles(p, d_col, tuple(
-                        (c, at("cable_colors") + 4 * r + q) for q, c in enumerate("rgba")
-                    ))) for r in range(2 * L.n)
-                ])  # fmt: skip
-                el.run()
-
-            ee.add("lines", lambda num: _nested(p, num, line))
-            ee.run()
+            _message(p, d_en, {
+                "timestamp": lambda num: _nested(p, num, lambda: _stamp_fields(p, _sub(d_en, "timestamp"))),
+                "frame_id": _const(p, _const_field(en_cls, frame_id="world")),
+                "id": _const(p, _const_field(en_cls, id="cables")),
+                "lines": lambda num: _nested(p, num, line),
+            })  # fmt: skip
 
         _nested(p, _num(d, "entities"), entity)
         progs.append(("/uuvtransport/scene", p))
+
         self.topics = [t for t, _ in progs]
         self.channels = np.array([log._channels[t] for t, _ in progs], dtype=np.int64)
         codes = [q.code for _, q in progs]
@@ -463,25 +485,14 @@ class _FramePrograms:
         self.const_at = np.cumsum([0] + [len(c) for c in consts])[:-1].astype(np.int64)
         # an upper bound on a tick's bytes: each instruction's largest encoding, and a record per message
         per = {1: 9, 2: 11, 3: 11, 4: 11, 5: 0, 6: 11, 7: 0}
+        extra = {2: 8, 3: 1, 5: 1}  # per element of b: packed doubles, packed bools, constant bytes
         self.max_bytes = int(
-            sum(
-                per[int(op)] + (8 * int(b) if op == 2 else int(b) if op in (3, 5) else 0)
-                for op, _, _, b in self.codes
-            )
-            + 31 * len(progs)
+            sum(per[int(op)] + extra.get(int(op), 0) * int(b) for op, _, _, b in self.codes) + 31 * len(progs)
         )
         self.scratch = np.zeros(self.max_bytes + 64, dtype=np.uint8)
         self.ivals = np.zeros(2, dtype=np.int64)
         self.layout = layout
         self.append: Any = None  # append_frame bound to its argument types at the first frame
-
-
-def _stamp_fields(p: Program, desc: Any) -> None:
-    """A google.protobuf.Timestamp from ivals[0] (seconds) and ivals[1] (nanoseconds)."""
-    e = _Emit(p, desc)
-    e.add("seconds", lambda num: p.varint(num, 0))
-    e.add("nanos", lambda num: p.varint(num, 1))
-    e.run()
 
 
 class RunLog:
@@ -823,8 +834,8 @@ class RunLog:
         fp.append(*args)
         if self._live is not None:
             for k in range(len(fp.channels)):
-                a = int(cb.index[n0 + k, 2])
-                b = int(cb.index[n0 + k + 1, 2]) if k + 1 < len(fp.channels) else int(cb.used[0])
+                a = int(cb.entries[n0 + k, 2])
+                b = int(cb.entries[n0 + k + 1, 2]) if k + 1 < len(fp.channels) else int(cb.used[0])
                 self._live.publish(fp.topics[k], ns, cb.data[a + 31 : b].tobytes(), False)
         del start
         f.maybe_close_chunk()

@@ -70,7 +70,7 @@ class McapFile:
         self.chunk = ChunkBuffer(
             data=np.zeros(cap, dtype=np.uint8),
             used=np.zeros(1, dtype=np.int64),
-            index=np.zeros((4096, 3), dtype=np.int64),
+            entries=np.zeros((4096, 3), dtype=np.int64),
             n_index=np.zeros(1, dtype=np.int64),
             counts=np.zeros(64, dtype=np.int64),
             times=np.full(2, -1, dtype=np.int64),
@@ -128,17 +128,17 @@ class McapFile:
         """Room in the open chunk for n_bytes more of records and n_messages more index entries."""
         cb = self.chunk
         used, n = int(cb.used[0]), int(cb.n_index[0])
-        if used + n_bytes <= len(cb.data) and n + n_messages <= len(cb.index):
+        if used + n_bytes <= len(cb.data) and n + n_messages <= len(cb.entries):
             return
         data = cb.data
         if used + n_bytes > len(data):
             data = np.zeros(max(2 * len(data), used + n_bytes), dtype=np.uint8)
             data[:used] = cb.data[:used]
-        index = cb.index
+        index = cb.entries
         if n + n_messages > len(index):
             index = np.zeros((max(2 * len(index), n + n_messages), 3), dtype=np.int64)
-            index[:n] = cb.index[:n]
-        self.chunk = cb._replace(data=data, index=index)
+            index[:n] = cb.entries[:n]
+        self.chunk = cb._replace(data=data, entries=index)
 
     def add_message(self, channel: int, log_time: int, data: bytes) -> None:
         """One message (publish time = log time)."""
@@ -185,7 +185,7 @@ class McapFile:
         self._flush()
         index_start = self._stream.tell()
         per_channel: OrderedDict[int, list[tuple[int, int]]] = OrderedDict()
-        for ch, lt, off in cb.index[:n].tolist():
+        for ch, lt, off in cb.entries[:n].tolist():
             per_channel.setdefault(ch, []).append((lt, off))
         for ch, records in per_channel.items():
             index.message_index_offsets[ch] = index_start + self._rb.count

@@ -181,14 +181,14 @@ class ChunkBuffer(NamedTuple):
 
     Attributes:
         data: (capacity,) uint8, the chunk's uncompressed records; used: (1,) int64 bytes used.
-        index: (n, 3) int64 (channel, log time ns, offset in data) per message; n_index: (1,) int64.
+        entries: (n, 3) int64 (channel, log time ns, offset in data) per message; n_index: (1,) int64.
         counts: (channels + 1,) int64 messages per channel id, over the whole file.
         times: (2,) int64 the chunk's first and last log time (-1: no message yet).
     """
 
     data: np.ndarray
     used: np.ndarray
-    index: np.ndarray
+    entries: np.ndarray
     n_index: np.ndarray
     counts: np.ndarray
     times: np.ndarray
@@ -216,9 +216,9 @@ def append_record(cb: ChunkBuffer, channel: int, log_time: int, payload: np.ndar
     d[at + 31 : at + 31 + n] = payload[start:]
     cb.used[0] = at + 31 + n
     k = cb.n_index[0]
-    cb.index[k, 0] = channel
-    cb.index[k, 1] = log_time
-    cb.index[k, 2] = at
+    cb.entries[k, 0] = channel
+    cb.entries[k, 1] = log_time
+    cb.entries[k, 2] = at
     cb.n_index[0] = k + 1
     cb.counts[channel] += 1
     if cb.times[0] < 0 or log_time < cb.times[0]:

@@ -17,8 +17,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-
-__all__ = ["warm_up", "is_cached", "bind", "start_numba"]
+__all__ = ["warm_up", "is_cached", "bind", "Bound", "start_numba"]
 
 _WARM = False
 _MODULES = ("law", "measure", "metrics", "flow", "scale", "guide", "tick")  # the others compile into these
@@ -48,7 +47,8 @@ def start_numba() -> None:
     from numba import config
 
     name = "scipy.linalg.cython_blas"
-    if config.DISABLE_JIT or "numba.np.arraymath" in sys.modules or name in sys.modules:
+    disabled = getattr(config, "DISABLE_JIT", False)
+    if disabled or "numba.np.arraymath" in sys.modules or name in sys.modules:
         return
     sys.modules[name] = None  # type: ignore[assignment]  # import fails fast: "halted; None in sys.modules"
     try:
@@ -72,6 +72,23 @@ def bind(kernel: Any, *args: object) -> Any:
     from numba import typeof
 
     return kernel.compile(tuple(typeof(a) for a in args))
+
+
+class Bound:
+    """A kernel bound (`bind`) to the argument types of its first call: a part that may never call it
+    (a planner's Python path, when the compiled tick runs it) pays nothing to load it at start-up."""
+
+    __slots__ = ("kernel", "entry")
+
+    def __init__(self, kernel: Any) -> None:
+        self.kernel = kernel
+        self.entry: Any = None
+
+    def __call__(self, *args: Any) -> Any:
+        entry = self.entry
+        if entry is None:
+            entry = self.entry = bind(self.kernel, *args)
+        return entry(*args)
 
 
 def is_cached() -> bool:

@@ -47,7 +47,7 @@ def _fma_exact(a: float, b: float, c: float) -> float:
     return float(r)
 
 
-if config.DISABLE_JIT:
+if config.DISABLE_JIT:  # type: ignore[attr-defined]
     fma = _fma_exact
 else:
 

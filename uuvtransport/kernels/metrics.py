@@ -25,6 +25,7 @@ __all__ = [
     "MetricsArrays",
     "fold_tick",
     "check_peaks",
+    "coarse_clearance",
 ]
 
 
@@ -272,3 +273,33 @@ def check_peaks(
             if breaks:
                 broken[i] = True
     return any_over
+
+
+@njit(cache=True)
+def coarse_clearance(
+    xpos: np.ndarray,
+    g: np.ndarray,
+    o: np.ndarray,
+    rbound: np.ndarray,
+    below: float,
+    gaps: np.ndarray,
+    near: np.ndarray,
+) -> float:
+    """The clearance's coarse pass (`sim.live.clearance`): the bounding-sphere gaps (`sphere_gaps`) into
+    gaps (G, O), near (G, O) = gaps < min(2, below) (Python's min), and the smallest gap of the pairs
+    not near (numpy's min: NaN wins; inf where every pair is near)."""
+    sphere_gaps(xpos, g, o, rbound, gaps)
+    thr = below if below < 2.0 else 2.0
+    best = math.inf
+    any_far = False
+    for a in range(gaps.shape[0]):
+        for b in range(gaps.shape[1]):
+            x = gaps[a, b]
+            is_near = x < thr
+            near[a, b] = is_near
+            if not is_near:
+                if not any_far:
+                    best, any_far = x, True
+                elif not math.isnan(best) and (math.isnan(x) or x < best):
+                    best = x
+    return best

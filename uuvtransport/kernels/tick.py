@@ -15,10 +15,10 @@ implementation per equation, whichever path a run takes.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import config, njit, types
 
 from uuvtransport.kernels.exact import dist3
 from uuvtransport.kernels.guide import GuideArrays, GuideBuffers, guidance_tick
@@ -39,6 +39,8 @@ __all__ = [
     "measure_tick",
     "post_tick",
     "control_tick",
+    "TickArgs",
+    "run_tick",
     "F_NONFINITE",
     "F_OVERLOAD",
     "F_CABLES",
@@ -372,3 +374,47 @@ def control_tick(
         v.cmd,
     )  # fmt: skip
     return post_tick(row, off, k, edges, ref.d, mj, ids, w, pa)
+
+
+# -- one object for a run's arguments: numba unboxes it in one go ---------------------------------------
+#
+# Calling a compiled function costs ~50 ns per array it is given (numba unboxes each into its native
+# form, every call): control_tick's hundred-odd arrays cost ~5 µs a tick. A StructRef holds them all
+# and is unboxed as one pointer (~0.2 µs); `TickArgs` is made once per run (again where the metrics'
+# or the trace's arrays grow) and `run_tick` unpacks it inside compiled code.
+
+_TICK_ARGS = ("row", "off", "mj", "mids", "L", "guide", "edges", "law", "vf_gain", "ids", "w", "pa")
+
+if config.DISABLE_JIT:  # type: ignore[attr-defined]  # plain Python: a named tuple does
+    from collections import namedtuple
+
+    TickArgs = namedtuple("TickArgs", _TICK_ARGS)  # type: ignore[misc]
+else:
+    from numba.experimental import structref
+
+    @structref.register
+    class _TickArgsType(types.StructRef):
+        def preprocess_fields(self, fields):  # type: ignore[no-untyped-def]
+            return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+    class TickArgs(structref.StructRefProxy):  # type: ignore[no-redef]
+        """A run's arguments to `run_tick` (fields: `_TICK_ARGS`, as `control_tick` takes them)."""
+
+        def __new__(cls, *args: object) -> TickArgs:
+            # made by a cached compiled constructor: the proxy's own is compiled anew in every process
+            return _new_tick_args(*args)  # type: ignore[no-any-return]
+
+    structref.define_proxy(TickArgs, _TickArgsType, list(_TICK_ARGS))
+
+    @njit(cache=True)
+    def _new_tick_args(row, off, mj, mids, L, guide, edges, law, vf_gain, ids, w, pa):  # type: ignore[no-untyped-def]
+        return TickArgs(row, off, mj, mids, L, guide, edges, law, vf_gain, ids, w, pa)
+
+
+@njit(cache=True)
+def run_tick(ta: Any, k: int, t: float, shape_on: bool) -> int:
+    """`control_tick` with a run's arguments from `ta` (`TickArgs`)."""
+    return control_tick(
+        ta.row, ta.off, k, t, ta.mj, ta.mids, ta.L, ta.guide, ta.edges, ta.law, shape_on, ta.vf_gain, ta.ids,
+        ta.w, ta.pa,
+    )  # fmt: skip

@@ -16,6 +16,7 @@ from uuvtransport.control.interface import (
     Measurement,
     Reference,
 )
+from uuvtransport.kernels import Bound
 from uuvtransport.kernels.metrics import (
     A_COLLISIONS,
     A_EFFORT,
@@ -33,8 +34,8 @@ from uuvtransport.kernels.metrics import (
     N_ACC,
     MetricsArrays,
     check_peaks,
+    coarse_clearance,
     fold_tick,
-    sphere_gaps,
 )
 from uuvtransport.model.scene import Scene
 from uuvtransport.versions import versions
@@ -62,6 +63,20 @@ class LiveMetrics:
         limits: (3,) actuator limits (surge N, pitch N·m, yaw N·m).
         n_ticks: the run's ticks, for the first size of the per-tick history.
     """
+
+    # the running scalars, read and written as attributes (properties over `acc`, set below)
+    sq_err_sum: float
+    sq_err_n: int
+    max_tension: float
+    slack_events: int
+    min_clearance: float
+    collisions: int
+    max_swing: float
+    effort: float
+    in_contact: bool
+    overloads: int
+    k: int  # ticks recorded
+    n_peaks: int
 
     # Per-tick history in arrays that double when full (an hour at 20 Hz is ~5 MB): appending to
     # lists grew memory by ~30 MB per simulated hour in the soak run, and sizing them for the whole
@@ -147,17 +162,26 @@ def clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene, below: f
     true distance, and at least 2 m); closer pairs get MuJoCo's exact convex distance. Pairs whose
     gap is already at least `below` count by the gap too: they cannot bring the result under
     `below`, so min(below, result) is the same as with every pair refined (the run's running
-    minimum passes itself).
+    minimum passes itself). The coarse pass is `kernels.metrics.coarse_clearance`.
     """
     g, o = scene.collision_geoms, scene.obstacle_geoms
-    coarse = np.empty((len(g), len(o)))
-    sphere_gaps(data.geom_xpos, g, o, model.geom_rbound, coarse)
-    near = coarse < min(2.0, below)
-    best = float(coarse[~near].min()) if (~near).any() else math.inf
-    fromto = np.zeros(6)
-    for a, b in zip(*np.nonzero(near), strict=True):
-        best = min(best, mujoco.mj_geomDistance(model, data, int(g[a]), int(o[b]), 2.0, fromto))
+    buf = _CLEARANCE.get(id(scene))
+    if buf is None or buf[0] is not scene:
+        buf = (scene, np.ascontiguousarray(g, np.int64), np.ascontiguousarray(o, np.int64),
+               np.empty((len(g), len(o))), np.empty((len(g), len(o)), dtype=np.bool_))  # fmt: skip
+        _CLEARANCE.clear()
+        _CLEARANCE[id(scene)] = buf
+    _, g64, o64, coarse, near = buf
+    best = float(_coarse(data.geom_xpos, g64, o64, model.geom_rbound, float(below), coarse, near))
+    if near.any():
+        fromto = np.zeros(6)
+        for a, b in zip(*np.nonzero(near), strict=True):
+            best = min(best, mujoco.mj_geomDistance(model, data, int(g[a]), int(o[b]), 2.0, fromto))
     return best
+
+
+_CLEARANCE: dict[int, tuple[Any, ...]] = {}  # the scene's ids and buffers for `clearance`, by scene
+_coarse = Bound(coarse_clearance)
 
 
 def update_metrics(

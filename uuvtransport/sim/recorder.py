@@ -23,7 +23,7 @@ from uuvtransport.kernels.metrics import FrameBuffers, FrameInput, log_frame
 from uuvtransport.kernels.tick import TickLayout, row_views
 from uuvtransport.model.scene import superquadric_mesh
 from uuvtransport.sim.live import SLACK_TENSION_N
-from uuvtransport.sim.tick import Tick, w_hat_norm
+from uuvtransport.sim.tick import RowSource, Tick, w_hat_norm
 
 __all__ = ["Recorder", "fill_frame"]
 
@@ -57,8 +57,10 @@ def fill_frame(
     meas, ref, cmd, w = v.meas, v.ref, v.cmd, v.world
     n, m, k = meas.hand_pos.shape[0], edges.shape[0], w.obstacle_center.shape[0]
     swing = log_frame(
-        FrameInput(meas.hand_pos, meas.payload_pos, edges, v.tension, w.tow, w.hook, w.force, w.broken, slack_n,
-                   tension_scale),
+        FrameInput(
+            meas.hand_pos, meas.payload_pos, edges, v.tension, w.tow, w.hook, w.force, w.broken, slack_n,
+            tension_scale,
+        ),
         scratch,
     )  # fmt: skip
     nb = w.pose_pos.shape[0]
@@ -184,7 +186,7 @@ class Recorder:
     def _layout(self, has: tuple[bool, bool, bool]) -> FrameLayout:
         """The frame's layout for a command with these optional fields (the log's programs switched to
         it when it changes)."""
-        if has != self._has:
+        if has != self._has or self._lay is None:
             self._lay = self.log.frame_layout(len(self.edges), self.edges, self.names, has)
             self._has = has
             if len(self._vals) != self._lay.size:
@@ -194,7 +196,7 @@ class Recorder:
     def tick(self, tick: Tick) -> None:
         """The log tick's messages (the tick's state, formation, cables, control, obstacles, /tf and
         cables drawn)."""
-        src = tick.__dict__.get("_source")  # the tick's row (`Tick.from_row`), read without making fields
+        src: RowSource | None = tick.__dict__.get("_source")  # the tick's row (`Tick.from_row`), as it is
         if src is None or src.edges.shape != self.edges.shape:
             src = _source_of(tick, self.edges)
         row, lay_t = src.row, src.layout
@@ -206,18 +208,18 @@ class Recorder:
             wn = w_hat_norm(lay_t.view(row, "w_hat"))
         else:
             wn = np.ascontiguousarray(lay_t.view(row, "w_hat_norm"))
-        args = (row, lay_t.offsets, self._vals, lay.offsets, self.edges, self.moving, self.size, self.exponents,
-                wn, SLACK_TENSION_N, self.tension_scale, self._scratch)  # fmt: skip
+        args = (
+            row, lay_t.offsets, self._vals, lay.offsets, self.edges, self.moving, self.size, self.exponents,
+            wn, SLACK_TENSION_N, self.tension_scale, self._scratch,
+        )  # fmt: skip
         if self._fill is None:
             self._fill = bind(fill_frame, *args)
         self._fill(*args)
         self.log.write_frame(tick.t, self._vals)
 
 
-def _source_of(tick: Tick, edges: np.ndarray) -> object:
+def _source_of(tick: Tick, edges: np.ndarray) -> RowSource:
     """A row for a Tick made by hand (or whose reference has other edges), from its fields."""
-    from uuvtransport.sim.tick import RowSource
-
     w = tick.world
     if w is None:
         raise ValueError("a Tick without a world state cannot be logged (make Ticks with Simulation)")
@@ -228,16 +230,17 @@ def _source_of(tick: Tick, edges: np.ndarray) -> object:
     g = lambda name: lay.view(row, name)  # noqa: E731
     meas, ref, cmd = tick.measurement, tick.reference, tick.command
     g("t")[0] = tick.t
-    for name, val in (("hand_pos", meas.hand_pos), ("hand_vel", meas.hand_vel), ("body_pos", meas.body_pos),
-                      ("theta", meas.theta), ("phi", meas.phi), ("eta", meas.eta), ("payload_pos", meas.payload_pos),
-                      ("payload_vel", meas.payload_vel), ("waypoint", ref.waypoint), ("waypoint_vel", ref.waypoint_vel),
-                      ("d", ref.d), ("d_dot", ref.d_dot), ("shape", ref.shape), ("tau_bar", cmd.tau_bar),
-                      ("tau_hand", cmd.tau_hand), ("tension", tick.tension), ("peak_tension", tick.peak_tension),
-                      ("pose_pos", w.body_pos), ("pose_quat", w.body_quat), ("roll", w.roll),
-                      ("cable_length", w.cable_length), ("tow", w.tow), ("hook", w.hook), ("rest_length", w.rest_length),
-                      ("broken", w.broken), ("thrust_gain", w.thrust_gain), ("force", w.force), ("current", w.current),
-                      ("qpos", w.qpos), ("obstacle_center", w.obstacle_center),
-                      ("obstacle_velocity", w.obstacle_velocity)):  # fmt: skip
+    fields = {
+        "hand_pos": meas.hand_pos, "hand_vel": meas.hand_vel, "body_pos": meas.body_pos, "theta": meas.theta,
+        "phi": meas.phi, "eta": meas.eta, "payload_pos": meas.payload_pos, "payload_vel": meas.payload_vel,
+        "waypoint": ref.waypoint, "waypoint_vel": ref.waypoint_vel, "d": ref.d, "d_dot": ref.d_dot,
+        "shape": ref.shape, "tau_bar": cmd.tau_bar, "tau_hand": cmd.tau_hand, "tension": tick.tension,
+        "peak_tension": tick.peak_tension, "pose_pos": w.body_pos, "pose_quat": w.body_quat, "roll": w.roll,
+        "cable_length": w.cable_length, "tow": w.tow, "hook": w.hook, "rest_length": w.rest_length,
+        "broken": w.broken, "thrust_gain": w.thrust_gain, "force": w.force, "current": w.current,
+        "qpos": w.qpos, "obstacle_center": w.obstacle_center, "obstacle_velocity": w.obstacle_velocity,
+    }  # fmt: skip
+    for name, val in fields.items():
         g(name)[:] = val
     g("scale")[0] = ref.scale
     g("log_peak_tension")[:] = (

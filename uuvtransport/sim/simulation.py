@@ -41,19 +41,20 @@ from uuvtransport import signals
 from uuvtransport.config.schema import Scenario, check_value
 from uuvtransport.control.interface import N_VEHICLES, Command, Controller, Measurement, Reference
 from uuvtransport.guidance.formation import EDGES
-from uuvtransport.kernels import bind, warm_up
+from uuvtransport.kernels import Bound, bind, warm_up
 from uuvtransport.kernels.tick import (
     F_CABLES,
     F_GOAL,
     F_NONFINITE,
     F_OVERLOAD,
     PostArgs,
+    TickArgs,
     TickLayout,
-    control_tick,
     measure_tick,
     post_tick,
     readout,
     row_views,
+    run_tick,
 )
 from uuvtransport.model.scene import Scene
 from uuvtransport.sim.build import initial_state, make_controller, make_planner
@@ -370,6 +371,7 @@ class Simulation:
         sc, w = self.scenario, self.world
         assert w is not None
         ctrl, planner = self.controller, self.planner
+        self.__dict__.pop("_args", None)  # a former run's, packed anew below
         self._compiled = _compiled_planner(planner) and _compiled_controller(ctrl)
         hidden = ctrl.law.nn_hidden if self._compiled else 1  # type: ignore[attr-defined]
         self._edges = np.ascontiguousarray(planner.edges if self._compiled else EDGES, dtype=np.int64)  # type: ignore[attr-defined]
@@ -382,15 +384,16 @@ class Simulation:
         self._log_every = sc.log_every
         self._post_args()
         k0 = np.int64(0)
-        d = lay.view(row, "d")
-        self._post = bind(post_tick, row, lay.offsets, k0, self._edges, d, w.mj, w.ids, w.state, self._pa)
-        self._measure = bind(measure_tick, row, lay.offsets, 0.0, w.mj, self._mids, self._L)
+        self._post = Bound(post_tick)  # the Python path's calls, bound at their first call
+        self._measure = Bound(measure_tick)
+        self._offsets = lay.offsets
+        self._has_obstacles = w.has_obstacles
+        self._moving = w.any_moving or w._obstacles_change or bool(getattr(planner, "_moving", False))
         if self._compiled:
+            self._guide = planner.arrays  # type: ignore[attr-defined]
             self._law, self._vf_gain = ctrl.compiled(self._edges, self.dt)  # type: ignore[attr-defined]
-            self._kernel = bind(
-                control_tick, row, lay.offsets, k0, 0.0, w.mj, self._mids, self._L, planner.arrays,  # type: ignore[attr-defined]
-                self._edges, self._law, True, self._vf_gain, w.ids, w.state, self._pa,
-            )  # fmt: skip
+            self._pack_args()
+            self._kernel = bind(run_tick, self._args, k0, 0.0, True)
 
     def _post_args(self) -> None:
         """`post_tick`'s run settings with the metrics' and the trace's arrays (new after they grow)."""
@@ -402,10 +405,19 @@ class Simulation:
         )  # fmt: skip
         # ticks until a history is full (the metrics' and, if kept, the trace's)
         self._room = min(len(m.times) - m.k, (tr.capacity - tr.n) if self.keep_trace else 1 << 62)
+        if getattr(self, "_compiled", False) and hasattr(self, "_args"):
+            self._pack_args()
+
+    def _pack_args(self) -> None:
+        """The compiled tick's arguments in one object (`kernels.tick.TickArgs`)."""
+        w = self.world
+        assert w is not None
+        self._args = TickArgs(  # type: ignore[call-arg]
+            self._row, self._offsets, w.mj, self._mids, self._L, self._guide, self._edges, self._law,
+            self._vf_gain, w.ids, w.state, self._pa,
+        )  # fmt: skip
 
     def _make_room(self) -> None:
-        if self._room > 0:
-            return
         m, tr = self.metrics, self._trace
         if m.k == len(m.times):
             m.grow()
@@ -553,20 +565,20 @@ class Simulation:
         physics steps)."""
         w = self.world
         assert w is not None
-        t = w.time
+        t = float(w.data.time)
         ev = self._events
-        self._make_room()
+        if self._room <= 0:
+            self._make_room()
         if self._compiled:
             shape_on = not self._any_broken  # orientation keeping needs every cable, at the tick's start
             if self._any_broken:
                 self._views.tethered[:] = ~w.broken
-            self._faults(t)
-            w.track_obstacles(t)
-            self.planner.prepare(t, self.dt)  # type: ignore[attr-defined]
-            flags = self._kernel(
-                self._row, self.layout.offsets, k, t, w.mj, self._mids, self._L, self.planner.arrays,  # type: ignore[attr-defined]
-                self._edges, self._law, shape_on, self._vf_gain, w.ids, w.state, self._pa,
-            )  # fmt: skip
+            if self._schedule_active or self._any_broken:
+                self._faults(t)
+            if self._moving:
+                w.track_obstacles(t)
+                self.planner.prepare(t, self.dt)  # type: ignore[attr-defined]
+            flags = self._kernel(self._args, k, t, shape_on)
             given: dict[str, Any] = {}
         else:
             flags, given = self._observe_parts(k, t)
@@ -582,7 +594,7 @@ class Simulation:
             slack_events(m, t, self._views.tension, ev)
         status, reason = RUNNING, ""
         log = k % self._log_every == 0
-        if w.has_obstacles:
+        if self._has_obstacles:
             self._contacts(t, log)
             if m.collisions:
                 status, reason, log = "collision", f"contact with an obstacle at t = {t:.2f} s", False
@@ -660,7 +672,7 @@ class Simulation:
             return F_NONFINITE, given
         d = np.ascontiguousarray(ref.d, dtype=np.float64)
         edges = np.ascontiguousarray(ref.edges, dtype=np.int64)
-        flags = post_tick(row, lay.offsets, k, edges, d, w.mj, w.ids, w.state, self._pa)
+        flags = self._post(row, lay.offsets, k, edges, d, w.mj, w.ids, w.state, self._pa)
         if len(d) == len(v.ref.d):
             v.ref.d[:] = d
             v.ref.d_dot[:] = ref.d_dot

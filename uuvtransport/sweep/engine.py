@@ -18,6 +18,7 @@ scenarios: (scenario-or-overrides, tag) items, each a `RunRecord`.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import math
 import multiprocessing
@@ -90,6 +91,10 @@ def _init_worker(warm_kernels: bool = True, parent_pid: int = 0) -> None:
     # the one signal policy (uuvtransport.signals): the worker dies with its parent (even one killed
     # with SIGKILL), and a stop signal ends the run it holds as `interrupted` and starts no other
     signals.die_with_parent(parent_pid or os.getppid())
+    # A worker's last step, once the pool has shut it down and multiprocessing has flushed its queues
+    # (`util._exit_function` runs before the exit's atexit handlers): skip the interpreter's teardown,
+    # ~0.3 s of CPU freeing numba's compiled code per worker, a few per cent of a sweep (issue 23).
+    atexit.register(os._exit, 0)
     if warm_kernels and signals.received() is None:  # stopped while starting: no item will run
         warm()
 
