@@ -153,7 +153,7 @@ def _parts(sim) -> dict[str, float]:
         "  guidance": (guidance_tick, (sim.planner.arrays, sim.dt, m.payload_pos, r)),
         "  control": (
             controller_tick,
-            (sim._law, m.hand_pos, m.hand_vel, m.theta, m.phi, m.eta, m.payload_pos, m.payload_vel,
+            (sim._law, m.hand_pos, m.hand_vel, m.theta, m.phi, m.eta, m.roll, m.payload_pos, m.payload_vel,
              r.waypoint, r.waypoint_vel, sim._edges, r.d, r.d_dot, r.shape, True, sim.dt, sim._vf_gain, False,
              v.cmd),
         ),

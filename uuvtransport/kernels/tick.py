@@ -139,13 +139,16 @@ class TickViews(NamedTuple):
 
 @njit(cache=True)
 def row_views(row: np.ndarray, off: np.ndarray) -> TickViews:
-    """The fields of a tick's row as views, in `_FIELDS`' order (`TickLayout.offsets`)."""
+    """The fields of a tick's row as views, in `_FIELDS`' order (`TickLayout.offsets`). The measurement's
+    roll is the world's `roll` field: both are atan2(R₃₂, R₃₃) of the same state (`readout` writes it
+    again after the command, the same value)."""
     m, h, q, k = off[40], off[41], off[42], off[43]
     t = row[off[0] : off[0] + 1]
     meas = MeasureBuffers(
         row[off[1] : off[1] + 12].reshape((4, 3)), row[off[2] : off[2] + 12].reshape((4, 3)),
         row[off[3] : off[3] + 12].reshape((4, 3)), row[off[4] : off[4] + 4], row[off[5] : off[5] + 4],
-        row[off[6] : off[6] + 12].reshape((4, 3)), row[off[7] : off[7] + 3], row[off[8] : off[8] + 3],
+        row[off[6] : off[6] + 12].reshape((4, 3)), row[off[28] : off[28] + 4], row[off[7] : off[7] + 3],
+        row[off[8] : off[8] + 3],
     )  # fmt: skip
     ref = GuideBuffers(
         row[off[9] : off[9] + 3], row[off[10] : off[10] + 3], row[off[11] : off[11] + m],
@@ -369,7 +372,8 @@ def control_tick(
     meas, ref = v.meas, v.ref
     guidance_tick(guide, pa.dt, meas.payload_pos, ref)
     controller_tick(
-        law, meas.hand_pos, meas.hand_vel, meas.theta, meas.phi, meas.eta, meas.payload_pos, meas.payload_vel,
+        law, meas.hand_pos, meas.hand_vel, meas.theta, meas.phi, meas.eta, meas.roll, meas.payload_pos,
+        meas.payload_vel,
         ref.waypoint, ref.waypoint_vel, edges, ref.d, ref.d_dot, ref.shape, shape_on, pa.dt, vf_gain, k == 0,
         v.cmd,
     )  # fmt: skip

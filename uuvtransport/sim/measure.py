@@ -42,7 +42,7 @@ def measure_buffers(k: int = 4) -> MeasureBuffers:
     """Fresh buffers for the measurement of k vehicles."""
     return MeasureBuffers(
         np.empty((k, 3)), np.empty((k, 3)), np.empty((k, 3)), np.empty(k), np.empty(k), np.empty((k, 3)),
-        np.empty(3), np.empty(3),
+        np.empty(k), np.empty(3), np.empty(3),
     )  # fmt: skip
 
 
@@ -77,4 +77,5 @@ class Measurer:
             eta=out.eta,
             payload_pos=out.payload_pos,
             payload_vel=out.payload_vel,
+            roll=out.roll,
         )

@@ -96,7 +96,7 @@ class RowSource:
         return Measurement(
             t=float(self.row[0]), hand_pos=g("hand_pos"), hand_vel=g("hand_vel"), body_pos=g("body_pos"),
             theta=g("theta"), phi=g("phi"), eta=g("eta"), payload_pos=g("payload_pos"),
-            payload_vel=g("payload_vel"),
+            payload_vel=g("payload_vel"), roll=g("roll"),
         )  # fmt: skip
 
     def reference(self) -> Reference:
