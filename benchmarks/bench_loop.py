@@ -86,15 +86,28 @@ def breakdown(sc, duration: float) -> dict[str, float]:
         recorder = McapRecorder(tmp, "")
         sim.observers.append(recorder)
         tick = sim.reset()
-        w = sim.world
-        assert w is not None
-        world_step, kernel = w.step, getattr(sim, "_kernel", None)
+        w = getattr(sim, "world", None)
+        kernel = getattr(sim, "_kernel", None)
+        if w is not None:
+            world_step = w.step
 
-        def step(t: float) -> tuple[float, int]:
-            t0 = clock()
-            r = world_step(t)
-            acc["physics"] += clock() - t0
-            return r
+            def step(t: float) -> tuple[float, int]:
+                t0 = clock()
+                r = world_step(t)
+                acc["physics"] += clock() - t0
+                return r
+
+            w.step = step  # type: ignore[method-assign]
+        else:  # the code before the World (issue 23): its physics step, timed substep by substep
+            del acc["compiled tick"]
+            sub = sim._step
+
+            def substep() -> None:
+                t0 = clock()
+                sub()
+                acc["physics"] += clock() - t0
+
+            sim._step = substep
 
         def compiled(*a: object) -> int:
             t0 = clock()
@@ -102,7 +115,6 @@ def breakdown(sc, duration: float) -> dict[str, float]:
             acc["compiled tick"] += clock() - t0
             return r
 
-        w.step = step  # type: ignore[method-assign]
         if kernel is not None:
             sim._kernel = compiled
 
@@ -131,7 +143,8 @@ def breakdown(sc, duration: float) -> dict[str, float]:
             n += 1
         total = clock() - c0
     out = {k: v / n / 1000 for k, v in acc.items()}
-    out["Python around them"] = (total - sum(acc.values())) / n / 1000
+    rest = "Python around them" if w is not None else "Python: measure, guide, control, checks"
+    out[rest] = (total - sum(acc.values())) / n / 1000
     out["total"] = total / n / 1000
     out.update(_parts(sim))
     return out
@@ -139,13 +152,13 @@ def breakdown(sc, duration: float) -> dict[str, float]:
 
 def _parts(sim) -> dict[str, float]:
     """The compiled tick's parts, each timed alone on the run's last state (µs, median of 2000)."""
+    if not getattr(sim, "_compiled", False):  # a user's part, or the code before issue 23
+        return {}
     from uuvtransport.kernels import bind
     from uuvtransport.kernels.guide import guidance_tick
     from uuvtransport.kernels.law import controller_tick
     from uuvtransport.kernels.tick import measure_tick
 
-    if not getattr(sim, "_compiled", False):
-        return {}
     w, v, row, off = sim.world, sim._views, sim._row, sim.layout.offsets
     m, r = v.meas, v.ref
     calls = {
@@ -210,7 +223,7 @@ def main() -> None:
     print(f"  loop / bare mj_step: {rate['loop'] / rate['bare mj_step']:.2f}")
     print(f"tick broken down ({sc.name}, {min(args.duration, 100.0):g} s, CPU µs per control tick):")
     for k, v in breakdown(sc, min(args.duration, 100.0)).items():
-        print(f"  {k:22s} {v:8.1f}")
+        print(f"  {k:40s} {v:8.1f}")
 
 
 if __name__ == "__main__":

@@ -66,20 +66,21 @@ import uuvtransport.cli; mark("import uuvtransport.cli")
 from uuvtransport.config.schema import load_scenario
 sc = load_scenario("single_lift", overrides={"duration_s": 0.05}); mark("load the scenario")
 from uuvtransport.kernels import warm_up
-warm_up(); mark("numba's BLAS probe (warm_up)")
+warm_up(); mark("kernels.warm_up (numba started)")
 from uuvtransport.sim.observers import McapRecorder
 from uuvtransport.sim.simulation import Simulation
 mark("import the loop (log, observers)")
 sim = Simulation(sc); mark("the parts (numba's target, planner)")
 rec = McapRecorder(sys.argv[1], ""); sim.observers.append(rec)
 from uuvtransport.sim import simulation as S
-setup = S.Simulation._setup_tick
+setup = getattr(S.Simulation, "_setup_tick", None)  # absent before issue 23: reset is one phase
 def timed(self):
     mark("reset: start state, scene, world")
     setup(self)
     mark("reset: compiled tick bound")
-S.Simulation._setup_tick = timed
-tick = sim.reset(); mark("first tick, log opened")
+if setup is not None:
+    S.Simulation._setup_tick = timed
+tick = sim.reset(); mark("first tick, log opened" if setup else "reset: scene, first tick, log opened")
 while not tick.done:
     tick = sim.step()
 mark("the ticks")
