@@ -3,7 +3,7 @@
     .venv/bin/pip install '.[crosscheck]' -c constraints.txt
     .venv/bin/python scripts/crosscheck_doc.py [--doc docs/validation.md]
 
-Runs every cross-check row (`uuvtransport.sim.crosscheck.run_cases`: MoorDyn runs of a few minutes on
+Runs every cross-check row (`uuvtransport.validation.crosscheck.run_cases`: MoorDyn runs of a few minutes on
 2 cores), writes the table between the page's `crosscheck` markers and the Capytaine meshes' trend
 (from uuvtransport/data/capytaine_added_mass.json) between its `capytaine-meshes` markers; exits 1 if a
 row fails (the page is still written, showing which).
@@ -19,8 +19,8 @@ import numpy as np
 from doc_block import replace_block
 
 from uuvtransport.reference.hydro import added_mass
-from uuvtransport.sim.crosscheck import capytaine_data, extrapolated, run_cases
-from uuvtransport.sim.validate import to_markdown
+from uuvtransport.validation.crosscheck import capytaine_data, extrapolated, run_cases
+from uuvtransport.validation.table import to_markdown
 
 _AXES = ("x", "y", "z", "roll", "pitch", "yaw")
 

@@ -2,7 +2,7 @@
 
     python scripts/validation_doc.py [--doc docs/validation.md]
 
-Runs every case (`uuvtransport.sim.validate.run_cases`), prints the table and writes it between the
+Runs every case (`uuvtransport.validation.cases.run_cases`), prints the table and writes it between the
 page's `validate` markers; exits 1 if a case fails (the page is still written, showing which).
 """
 
@@ -14,7 +14,8 @@ from pathlib import Path
 
 from doc_block import replace_block
 
-from uuvtransport.sim.validate import run_cases, to_markdown
+from uuvtransport.validation.cases import run_cases
+from uuvtransport.validation.table import to_markdown
 
 
 def main() -> int:

@@ -15,9 +15,10 @@ from uuvtransport.config.schema import CableConfig, ScenarioError, load_scenario
 from uuvtransport.model import names
 from uuvtransport.model.scene import add_segmented_cable, build_scene, cable_laws, place_cable
 from uuvtransport.reference.cable import catenary, morison, string_frequency
-from uuvtransport.sim import cable_cases, cable_line
+from uuvtransport.sim import cable_line
 from uuvtransport.sim.build import initial_state
-from uuvtransport.sim.validate import _water_spec
+from uuvtransport.validation import cable_cases
+from uuvtransport.validation.setups import water_spec as _water_spec
 
 N = 4
 LINE = CableConfig(segments=10, mass_per_m_kg=0.1, breaks_on_overload=False)  # a wire-cored 4 mm line

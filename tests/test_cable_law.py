@@ -14,8 +14,8 @@ from uuvtransport.model import names
 from uuvtransport.model.scene import add_cable, build_scene
 from uuvtransport.paths import resource_path
 from uuvtransport.reference.cable import snatch_peak, tension
-from uuvtransport.sim import validate
 from uuvtransport.sim.build import initial_state
+from uuvtransport.validation import cases as validate
 
 
 def _two_bodies(cable, gap_m: float, masses=(10.0, 30.0)) -> mujoco.MjModel:

@@ -12,7 +12,7 @@ import pytest
 
 from uuvtransport import cli
 from uuvtransport.reference.hydro import added_mass
-from uuvtransport.sim import crosscheck
+from uuvtransport.validation import crosscheck
 
 
 def test_capytaine_data_converge_on_lambs_added_mass():

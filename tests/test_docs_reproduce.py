@@ -16,7 +16,8 @@ from pathlib import Path
 import pytest
 
 from uuvtransport.config.schema import load_scenario
-from uuvtransport.sim import validate
+from uuvtransport.validation import cases as validate
+from uuvtransport.validation.table import to_markdown
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "scripts"))
@@ -66,7 +67,7 @@ def test_the_validation_table_reproduces_at_the_shipped_step(family):
         "pendulum": lambda: validate._pendulum(sc, dt, on=True) + validate._pendulum(sc, dt, on=False),
     }[family]
     page = _block("validation.md", "validate").splitlines()
-    rows = validate.to_markdown(make()).splitlines()[2:]
+    rows = to_markdown(make()).splitlines()[2:]
     assert rows
     for line in rows:
         assert line in page, f"docs/validation.md no longer reads {line!r}: run scripts/validation_doc.py"

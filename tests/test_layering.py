@@ -55,6 +55,15 @@ ALLOWED = {
         "model",
         "io",
     },
+    # `uuvtransport validate`: the physics against closed forms and other codes, above the simulation
+    "validation": {"config", "paths", "fleet", "errors", "io", "model", "reference", "sim"},
+}
+# the old paths of moved modules, kept for one release: each may import only its new home
+SHIMS = {
+    "sim/validate.py": "validation",
+    "sim/cable_cases.py": "validation",
+    "sim/crosscheck.py": "validation",
+    "sim/remus.py": "validation",
 }
 
 
@@ -98,6 +107,10 @@ def test_layers_import_only_layers_below(layer):
     allowed = ALLOWED[layer]
     for path in _files(layer):
         _, own = _imports(path)
+        shim = SHIMS.get(f"{layer}/{path.name}")
+        if shim is not None:
+            assert own and all(m == shim or m.startswith(shim + ".") for m in own), (path, own)
+            continue
         for mod in own:
             if mod == "":  # `from uuvtransport import __version__`
                 continue

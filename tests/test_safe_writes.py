@@ -246,10 +246,11 @@ def test_regression_refuses_a_linked_run_folder(world, cli, monkeypatch, rel):
 
 
 def test_validate_reports_never_follow_a_link(world, cli, monkeypatch):
-    from uuvtransport.sim import validate
+    from uuvtransport.validation import command as validate
+    from uuvtransport.validation.table import Case
 
     # the writing is under test, not the physics (tests/test_validate.py): two real rows, at once
-    rows = [validate.Case("c", "q", 1.0, 1.0, 0.0, 0.01, 0.001, True)] * 2
+    rows = [Case("c", "q", 1.0, 1.0, 0.0, 0.01, 0.001, True)] * 2
     terms = {"hull": [0.0] * 6, "payload": [0.0] * 6}
     monkeypatch.setattr(validate, "run_cases", lambda fast=False: (rows, terms))
     world.plant("v.json", "new", final=True)

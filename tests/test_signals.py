@@ -259,7 +259,7 @@ def test_sigterm_ends_a_run_with_143_and_a_whole_log(tmp_path):
 # the command's own handling: the exit status, one line, and whole files or none.
 _SLOW = {
     "validate": (
-        "from uuvtransport.sim import validate\n"
+        "from uuvtransport.validation import command as validate\n"
         "def slow(fast=False):\n"
         "    print('working', flush=True); time.sleep(600)\n"
         "validate.run_cases = slow\n"

@@ -234,7 +234,7 @@ def test_validation_shows_a_progress_line_on_a_terminal_and_the_error_stays_one_
 
 
 def test_validate_checks_its_report_paths_before_running_any_case(tmp_path, cli, monkeypatch):
-    from uuvtransport.sim import validate
+    from uuvtransport.validation import command as validate
 
     def never(*a, **k):
         raise AssertionError("a case ran before the report paths were checked")

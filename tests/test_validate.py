@@ -8,7 +8,7 @@ import pytest
 
 from uuvtransport.cli import main
 from uuvtransport.config.schema import load_scenario, trimmed_masses
-from uuvtransport.sim.validate import run_cases
+from uuvtransport.validation.cases import run_cases
 
 KEYS = {"case", "quantity", "simulated", "expected", "rel_error", "band", "timestep_s", "passed"}
 
@@ -62,7 +62,7 @@ def test_without_the_option_the_step_response_misses_by_the_added_mass(report):
 
 
 def test_a_failing_case_fails_the_command(monkeypatch, capsys):
-    import uuvtransport.sim.validate as v
+    import uuvtransport.validation.command as v
 
     rows, terms = run_cases(fast=True)
     bad = [rows[0].__class__(**{**rows[0].__dict__, "passed": False}), *rows[1:]]

@@ -416,7 +416,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     if args.md_file is not None:
         check_out_file(args.md_file, "--md")
     if args.crosscheck:
-        from uuvtransport.sim import crosscheck
+        from uuvtransport.validation import crosscheck
 
         lacking = crosscheck.missing()
         if lacking:
@@ -426,7 +426,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return 2
-    from uuvtransport.sim.validate import main as validate_main
+    from uuvtransport.validation.command import main as validate_main
 
     return validate_main(
         fast=args.fast, json_path=args.json, md_path=args.md_file, crosscheck=args.crosscheck
