@@ -19,6 +19,7 @@ import typing
 from pathlib import Path
 from typing import Any
 
+import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -46,43 +47,9 @@ BASE = _base()
 config.parse_scenario(BASE, "base.toml")  # the starting point is valid
 
 
-# ------------------------------------------------------------------------------ a small TOML writer
+# ------------------------------------------------------------------------------ the TOML writer
 
-
-def _value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, list):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{k} = {_value(x)}" for k, x in v.items()) + "}"
-    raise TypeError(v)
-
-
-def to_toml(data: dict[str, Any]) -> str:
-    def is_tables(v: Any) -> bool:
-        return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
-
-    top = [f"{k} = {_value(v)}" for k, v in data.items() if not isinstance(v, dict) and not is_tables(v)]
-    out = top[:]
-    for k, v in data.items():
-        if isinstance(v, dict):
-            out += ["", f"[{k}]"] + [f"{kk} = {_value(vv)}" for kk, vv in v.items()]
-    for k, v in data.items():
-        if is_tables(v):
-            for item in v:
-                out += ["", f"[[{k}]]"] + [f"{kk} = {_value(vv)}" for kk, vv in item.items()]
-    return "\n".join(out) + "\n"
+to_toml = tomli_w.dumps  # the package's writer too (config.schema, regression.bounds)
 
 
 assert tomllib.loads(to_toml(BASE)) == BASE

@@ -1,13 +1,27 @@
 """The soak run (issue 6, item 6): an hour simulated, no memory drift, no step-time growth, a readable log.
 
-`python -m uuvtransport.regression.suite --soak` (or benchmarks/soak.py) prints the same figures.
+`python benchmarks/soak.py` prints the same figures.
 """
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+
 import pytest
 
-from uuvtransport.regression.suite import format_soak, soak, soak_scenario, step_time_check
+_spec = importlib.util.spec_from_file_location(
+    "soak", Path(__file__).resolve().parent.parent / "benchmarks" / "soak.py"
+)
+assert _spec is not None and _spec.loader is not None
+_soak = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_soak)
+format_soak, soak, soak_scenario, step_time_check = (
+    _soak.format_soak,
+    _soak.soak,
+    _soak.soak_scenario,
+    _soak.step_time_check,
+)
 
 
 class MemoryDrift(AssertionError):

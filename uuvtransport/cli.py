@@ -27,6 +27,7 @@ from uuvtransport.config.outputs import check_out_dir, check_out_file  # noqa: E
 from uuvtransport.config.schema import Scenario, ScenarioError, check_value, load_scenario  # noqa: E402
 from uuvtransport.errors import OutputError, PlanningError, WriteFailed  # noqa: E402
 from uuvtransport.io import safe  # noqa: E402
+from uuvtransport.regression import command as regression_command  # noqa: E402
 
 __all__ = ["main"]
 
@@ -53,9 +54,15 @@ class _Version(argparse.Action):
 
 
 class _Parser(argparse.ArgumentParser):
+    """One line on a bad argument, no usage dump: bad arguments are bad input like any other.
+    `error_prefix`: the line's prefix (default `uuvtransport`)."""
+
+    def __init__(self, *args: Any, error_prefix: str = "uuvtransport", **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._error_prefix = error_prefix
+
     def error(self, message: str) -> NoReturn:
-        # one line, no usage dump: bad arguments are bad input like any other
-        self.exit(2, f"uuvtransport: error: {message}\n")
+        self.exit(2, f"{self._error_prefix}: error: {message}\n")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -491,11 +498,6 @@ def _stopped_status(exc: BaseException) -> int:
 
 def _main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["regression"]:
-        # the suite has its own options (uuvtransport.regression.suite); hand them over whole
-        from uuvtransport.regression.suite import main as regression_main
-
-        return int(regression_main(argv[1:]))
     parser = _Parser(prog="uuvtransport", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action=_Version)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -560,7 +562,14 @@ def _main(argv: list[str] | None = None) -> int:
     p.add_argument("--format", choices=("png", "svg", "pdf"), default="png", help="file format (default png)")
     p.set_defaults(func=_cmd_plot)
 
-    sub.add_parser("regression", help="the cable-tension regression suite (see uuvtransport regression -h)")
+    p = sub.add_parser(
+        "regression",
+        help="the cable-tension regression suite (see uuvtransport regression -h)",
+        description=regression_command.DESCRIPTION,
+        error_prefix=regression_command.PROG,  # its own messages, as when it ran on its own
+    )
+    regression_command.add_arguments(p)
+    p.set_defaults(func=regression_command.run, report_extra=p.error)
 
     p = sub.add_parser(
         "sweep", help="many runs from a sweep file (grid, Monte Carlo) into DIR/results.parquet"
@@ -600,7 +609,9 @@ def _main(argv: list[str] | None = None) -> int:
     )
     p.set_defaults(func=_cmd_validate)
 
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # as parse_args says it, by the subcommand that has its own prefix
+        getattr(args, "report_extra", parser.error)(f"unrecognized arguments: {' '.join(extra)}")
     args.argv = argv  # the run records its own command line, called in-process or not
     try:
         if hasattr(args, "mcap"):

@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import tomli_w
+
 from uuvtransport.fleet import (
     DOUBLE_HOOK_HALF_SPACING_M,
     GRAVITY_M_S2,
@@ -1431,41 +1433,44 @@ def override(sc: Scenario, overrides: Mapping[str, Any]) -> Scenario:
     return dataclasses.replace(out, name=sc.name, source=sc.source)
 
 
-def _toml_value(v: Any) -> str:
+def _shown(v: Any) -> str:
+    """A default as the reference page shows it, in TOML's inline syntax (on one line, unlike
+    tomli-w's arrays): the page is Markdown, not a TOML file."""
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, tuple | list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+        return "[" + ", ".join(_shown(x) for x in v) + "]"
     return repr(v)
 
 
+def _toml_table(obj: Any) -> dict[str, Any]:
+    """A config dataclass's fields as a TOML table, unset (None) ones left out."""
+    return {g.name: getattr(obj, g.name) for g in dataclasses.fields(obj) if getattr(obj, g.name) is not None}
+
+
 def scenario_to_toml(sc: Scenario) -> str:
-    """The resolved scenario (defaults filled in) as TOML, which `parse_scenario` reads back equal."""
-    top, tables, arrays = [], [], []
+    """The resolved scenario (defaults filled in) as TOML, which `parse_scenario` reads back equal.
+
+    Written by tomli-w: top-level keys, then a table per section, then the [[obstacles]] and
+    [[events]] arrays.
+    """
+    top: dict[str, Any] = {}
+    tables: dict[str, Any] = {}
+    arrays: dict[str, Any] = {}
     for f in dataclasses.fields(sc):
         if f.metadata.get("internal"):
             continue
         v = getattr(sc, f.name)
         if dataclasses.is_dataclass(v):
-            body = [
-                f"{g.name} = {_toml_value(getattr(v, g.name))}"
-                for g in dataclasses.fields(v)
-                if getattr(v, g.name) is not None
-            ]
-            tables.append(f"[{f.name}]\n" + "\n".join(body))
+            tables[f.name] = _toml_table(v)
         elif isinstance(v, tuple) and f.name in ("obstacles", "events"):
-            for item in v:
-                body = [
-                    f"{g.name} = {_toml_value(getattr(item, g.name))}"
-                    for g in dataclasses.fields(item)
-                    if getattr(item, g.name) is not None
-                ]
-                arrays.append(f"[[{f.name}]]\n" + "\n".join(body))
+            if v:
+                arrays[f.name] = [_toml_table(item) for item in v]
         else:
-            top.append(f"{f.name} = {_toml_value(v)}")
-    return "\n".join(top) + "\n\n" + "\n\n".join(tables + arrays) + "\n"
+            top[f.name] = v
+    return tomli_w.dumps({**top, **tables, **arrays})
 
 
 _LIMIT_DOCS = {
@@ -1546,7 +1551,7 @@ def reference_markdown() -> str:
                     rng = f"each {rng}"
             # a bare | in a cell (choices, |ṡ|, "N | m") would split it
             unit, rng, doc = (str(x).replace("|", "\\|") for x in (m["unit"], rng, m["doc"]))
-            shown = f"`{_toml_value(default)}`" if default is not None else "`(see meaning)`"
+            shown = f"`{_shown(default)}`" if default is not None else "`(see meaning)`"
             if cls is ControllerConfig and f.name in CONTROLLER_KIND_DEFAULTS["paper"]:
                 shown = "by kind"
             lines.append(f"| `{f.name}` | {shown} | {unit} | {rng} | {doc} |")
