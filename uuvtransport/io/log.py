@@ -32,7 +32,10 @@ from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from google.protobuf.descriptor import FileDescriptor
-from mcap.writer import CompressionType, Writer
+
+from uuvtransport.fleet import N_VEHICLES
+from uuvtransport.io.mcapfile import McapFile
+from uuvtransport.io.wire import Program, append_frame, bound
 
 __all__ = [
     "WALL_CLOCK_FIELDS",
@@ -199,6 +202,299 @@ def _stamp(t: float) -> dict[str, int]:
     return {"seconds": sec, "nanos": nsec}
 
 
+# -- the per-tick topics in bulk (io.wire): one tick's values in one float64 vector -----------------
+
+
+class FrameLayout:
+    """Where a log tick's values lie in the vector `RunLog.write_frame` takes (`slots`: name -> (start,
+    shape); `view(vals, name)`), for n vehicles, f /tf frames, m edges and k obstacles.
+
+    The fields, SI units as the topics': t; tf_pos (f, 3), tf_quat (f, 4) (w, x, y, z); the state's
+    hand, body, payload, payload_velocity, waypoint, waypoint_velocity, hand_velocity, pitch, heading,
+    roll, swing, current; the formation's desired, actual, error (m,) and scale; the cables' tension,
+    length, taut (1.0/0.0), broken, rest_length, peak_tension; the control's tau_bar, tau_hand,
+    phi_hat (n, 12), w_hat_norm (n,), disturbance_estimate, disturbance_true (n, 3); the obstacles'
+    center, size, exponents, velocity (k, 3); the scene's cable points (2n, 3) and colours (2n, 4).
+    """
+
+    def __init__(self, n: int, f: int, m: int, k: int) -> None:
+        shapes: list[tuple[str, tuple[int, ...]]] = [
+            ("t", (1,)), ("tf_pos", (f, 3)), ("tf_quat", (f, 4)),
+            ("hand", (n, 3)), ("body", (n, 3)), ("payload", (3,)), ("payload_velocity", (3,)),
+            ("waypoint", (3,)), ("waypoint_velocity", (3,)), ("hand_velocity", (n, 3)), ("pitch", (n,)),
+            ("heading", (n,)), ("roll", (n,)), ("swing", (1,)), ("current", (3,)),
+            ("desired", (m,)), ("actual", (m,)), ("error", (m,)), ("scale", (1,)),
+            ("tension", (n,)), ("length", (n,)), ("taut", (n,)), ("broken", (n,)), ("rest_length", (n,)),
+            ("peak_tension", (n,)),
+            ("tau_bar", (n, 3)), ("tau_hand", (n, 3)), ("phi_hat", (n, 12)), ("w_hat_norm", (n,)),
+            ("disturbance_estimate", (n, 3)), ("disturbance_true", (n, 3)),
+            ("obstacle_center", (k, 3)), ("obstacle_size", (k, 3)), ("obstacle_exponents", (k, 3)),
+            ("obstacle_velocity", (k, 3)),
+            ("cable_points", (2 * n, 3)), ("cable_colors", (2 * n, 4)),
+        ]  # fmt: skip
+        self.slots: dict[str, tuple[int, tuple[int, ...]]] = {}
+        self._spans: dict[str, tuple[int, int, tuple[int, ...]]] = {}
+        at = 0
+        for name, shape in shapes:
+            size = int(np.prod(shape))
+            self.slots[name] = (at, shape)
+            self._spans[name] = (at, at + size, shape)
+            at += size
+        self.size = at
+        self.offsets = np.array([a for a, _ in self.slots.values()], dtype=np.int64)
+        self.n, self.f, self.m, self.k = n, f, m, k
+
+    def at(self, name: str) -> int:
+        return self.slots[name][0]
+
+    def view(self, vals: np.ndarray, name: str) -> np.ndarray:
+        a, b, shape = self._spans[name]
+        return vals[a:b].reshape(shape)
+
+
+def _num(desc: Any, name: str) -> int:
+    return int(desc.fields_by_name[name].number)
+
+
+def _sub(desc: Any, name: str) -> Any:
+    return desc.fields_by_name[name].message_type
+
+
+Emitter = Callable[[int], None]  # writes one field's instructions, given its field number
+
+
+def _message(p: Program, desc: Any, fields: dict[str, Emitter]) -> None:
+    """A message's fields (name -> emitter) in field-number order, as upb writes them."""
+    for num, emit in sorted(((_num(desc, name), emit) for name, emit in fields.items()), key=lambda x: x[0]):
+        emit(num)
+
+
+def _nested(p: Program, num: int, body: Callable[[], None]) -> None:
+    """A sub-message field: its fields are what `body` emits."""
+    p.begin(num)
+    body()
+    p.end()
+
+
+def _doubles(p: Program, desc: Any, fields: Sequence[tuple[str, int]]) -> None:
+    """A message of double fields (name, slot)."""
+
+    def one(slot: int) -> Emitter:
+        return lambda num: p.double(num, slot)
+
+    _message(p, desc, {name: one(slot) for name, slot in fields})
+
+
+def _vec3(p: Program, desc: Any, slot: int) -> None:
+    _doubles(p, desc, (("x", slot), ("y", slot + 1), ("z", slot + 2)))
+
+
+def _vec3_field(p: Program, desc: Any, slot: int) -> Emitter:
+    """A Vector3 sub-message field from vals[slot : slot + 3]."""
+    return lambda num: _nested(p, num, lambda: _vec3(p, desc, slot))
+
+
+def _repeated(p: Program, n: int, element: Callable[[int], Callable[[], None]]) -> Emitter:
+    """A repeated message field of n elements, element r's fields emitted by element(r)."""
+
+    def emit(num: int) -> None:
+        for r in range(n):
+            _nested(p, num, element(r))
+
+    return emit
+
+
+def _const(p: Program, data: bytes) -> Emitter:
+    """A field whose whole encoding is constant (upb's bytes)."""
+    return lambda num: p.const(data)
+
+
+def _const_field(cls: Any, **fields: Any) -> bytes:
+    """The bytes upb writes for these fields alone (a field's tag, length and value, or nothing)."""
+    return bytes(cls(**fields).SerializeToString())
+
+
+def _stamp_fields(p: Program, desc: Any) -> None:
+    """A google.protobuf.Timestamp from ivals[0] (seconds) and ivals[1] (nanoseconds)."""
+    _message(p, desc, {"seconds": lambda num: p.varint(num, 0), "nanos": lambda num: p.varint(num, 1)})
+
+
+class _FramePrograms:
+    """The per-tick topics' programs for one layout, and what writing them needs (`RunLog.write_frame`)."""
+
+    def __init__(
+        self,
+        log: RunLog,
+        layout: FrameLayout,
+        frames: Sequence[str],
+        edges: np.ndarray,
+        names: Sequence[str],
+        has: tuple[bool, bool, bool],
+    ) -> None:
+        L = layout
+        at = L.at
+        has_phi, has_w, has_est = has
+        progs: list[tuple[str, Program]] = []
+
+        # /tf: foxglove.FrameTransforms
+        p = Program()
+        d_tr = _sub(FrameTransforms.DESCRIPTOR, "transforms")
+        d_ts, d_v3, d_q = _sub(d_tr, "timestamp"), _sub(d_tr, "translation"), _sub(d_tr, "rotation")
+        tr_cls = message_factory.GetMessageClass(d_tr)
+
+        def transform(i: int) -> Callable[[], None]:
+            q = at("tf_quat") + 4 * i
+            return lambda: _message(p, d_tr, {
+                "timestamp": lambda num: _nested(p, num, lambda: _stamp_fields(p, d_ts)),
+                "parent_frame_id": _const(p, _const_field(tr_cls, parent_frame_id="world")),
+                "child_frame_id": _const(p, _const_field(tr_cls, child_frame_id=frames[i])),
+                "translation": _vec3_field(p, d_v3, at("tf_pos") + 3 * i),
+                "rotation": lambda num: _nested(p, num, lambda: _doubles(
+                    p, d_q, (("w", q), ("x", q + 1), ("y", q + 2), ("z", q + 3)))),
+            })  # fmt: skip
+
+        _repeated(p, len(frames), transform)(_num(FrameTransforms.DESCRIPTOR, "transforms"))
+        progs.append(("/tf", p))
+
+        # /uuvtransport/state
+        p, d = Program(), MESSAGES["State"].DESCRIPTOR
+        dv = _sub(d, "payload")
+
+        def vectors(key: str) -> Emitter:
+            return _repeated(p, L.n, lambda r: lambda: _vec3(p, dv, at(key) + 3 * r))
+
+        def packed(key: str, n: int) -> Emitter:
+            return lambda num: p.packed(num, at(key), n)
+
+        _message(p, d, {
+            "t": lambda num: p.double(num, at("t")),
+            "hand": vectors("hand"), "body": vectors("body"), "hand_velocity": vectors("hand_velocity"),
+            **{k: _vec3_field(p, dv, at(k))
+               for k in ("payload", "payload_velocity", "waypoint", "waypoint_velocity", "current")},
+            "pitch": packed("pitch", L.n), "heading": packed("heading", L.n), "roll": packed("roll", L.n),
+            "payload_swing_deg": lambda num: p.double(num, at("swing")),
+        })  # fmt: skip
+        progs.append(("/uuvtransport/state", p))
+
+        # /uuvtransport/formation (the edge set is constant: upb's bytes of it)
+        p, d = Program(), MESSAGES["Formation"].DESCRIPTOR
+        pairs = [{"i": int(i), "j": int(j)} for i, j in np.asarray(edges).tolist()]
+        _message(p, d, {
+            "t": lambda num: p.double(num, at("t")),
+            "edges": _const(p, _const_field(MESSAGES["Formation"], edges=pairs)),
+            "desired": packed("desired", L.m), "actual": packed("actual", L.m), "error": packed("error", L.m),
+            "scale": lambda num: p.double(num, at("scale")),
+        })  # fmt: skip
+        progs.append(("/uuvtransport/formation", p))
+
+        # /uuvtransport/cables
+        p, d = Program(), MESSAGES["Cables"].DESCRIPTOR
+
+        def bools(key: str) -> Emitter:
+            return lambda num: p.packed_bool(num, at(key), L.n)
+
+        _message(p, d, {
+            "t": lambda num: p.double(num, at("t")),
+            **{k: packed(k, L.n) for k in ("tension", "length", "rest_length", "peak_tension")},
+            "taut": bools("taut"), "broken": bools("broken"),
+        })  # fmt: skip
+        progs.append(("/uuvtransport/cables", p))
+
+        # /uuvtransport/control (a field the command does not carry is left out)
+        p, d = Program(), MESSAGES["Control"].DESCRIPTOR
+        dv, dval = _sub(d, "tau_bar"), _sub(d, "phi_hat")
+        control: dict[str, Emitter] = {
+            "t": lambda num: p.double(num, at("t")),
+            "tau_bar": vectors("tau_bar"), "tau_hand": vectors("tau_hand"),
+            "disturbance_true": vectors("disturbance_true"),
+        }  # fmt: skip
+        if has_est:
+            control["disturbance_estimate"] = vectors("disturbance_estimate")
+        if has_phi:
+            values = _num(dval, "values")
+            control["phi_hat"] = _repeated(
+                p, L.n, lambda r: lambda: p.packed(values, at("phi_hat") + 12 * r, 12)
+            )
+        if has_w:
+            control["w_hat_norm"] = packed("w_hat_norm", L.n)
+        _message(p, d, control)
+        progs.append(("/uuvtransport/control", p))
+
+        # /uuvtransport/obstacles
+        if names:
+            p, d = Program(), MESSAGES["Obstacles"].DESCRIPTOR
+            d_o = _sub(d, "obstacles")
+            d_ov = _sub(d_o, "center")
+
+            def obstacle(j: int) -> Callable[[], None]:
+                return lambda: _message(p, d_o, {
+                    "name": _const(p, _const_field(MESSAGES["ObstacleState"], name=names[j])),
+                    "center": _vec3_field(p, d_ov, at("obstacle_center") + 3 * j),
+                    "size": _vec3_field(p, d_ov, at("obstacle_size") + 3 * j),
+                    "exponents": _vec3_field(p, d_ov, at("obstacle_exponents") + 3 * j),
+                    "velocity": _vec3_field(p, d_ov, at("obstacle_velocity") + 3 * j),
+                })  # fmt: skip
+
+            _message(
+                p,
+                d,
+                {"t": lambda num: p.double(num, at("t")), "obstacles": _repeated(p, len(names), obstacle)},
+            )
+            progs.append(("/uuvtransport/obstacles", p))
+
+        # /uuvtransport/scene: the cables as one line list (foxglove.SceneUpdate)
+        p, d = Program(), SceneUpdate.DESCRIPTOR
+        d_en = _sub(d, "entities")
+        d_ln = _sub(d_en, "lines")
+        d_pt, d_col = _sub(d_ln, "points"), _sub(d_ln, "colors")
+        en_cls, ln_cls = message_factory.GetMessageClass(d_en), message_factory.GetMessageClass(d_ln)
+        # the line's type, pose and thickness (fields 1-3) are constant: upb's bytes of them
+        fixed = _const_field(
+            ln_cls, type=LinePrimitive.Type.LINE_LIST, pose={"orientation": {"w": 1.0}}, thickness=0.02
+        )
+        pts, cols = at("cable_points"), at("cable_colors")
+
+        def colour(r: int) -> Callable[[], None]:
+            return lambda: _doubles(p, d_col, tuple((c, cols + 4 * r + q) for q, c in enumerate("rgba")))
+
+        def line() -> None:
+            _message(p, d_ln, {
+                "type": _const(p, fixed),
+                "points": _repeated(p, 2 * L.n, lambda r: lambda: _vec3(p, d_pt, pts + 3 * r)),
+                "colors": _repeated(p, 2 * L.n, colour),
+            })  # fmt: skip
+
+        def entity() -> None:
+            _message(p, d_en, {
+                "timestamp": lambda num: _nested(p, num, lambda: _stamp_fields(p, _sub(d_en, "timestamp"))),
+                "frame_id": _const(p, _const_field(en_cls, frame_id="world")),
+                "id": _const(p, _const_field(en_cls, id="cables")),
+                "lines": lambda num: _nested(p, num, line),
+            })  # fmt: skip
+
+        _nested(p, _num(d, "entities"), entity)
+        progs.append(("/uuvtransport/scene", p))
+
+        self.topics = [t for t, _ in progs]
+        self.channels = np.array([log._channels[t] for t, _ in progs], dtype=np.int64)
+        codes = [q.code for _, q in progs]
+        consts = [q.consts for _, q in progs]
+        self.codes = np.ascontiguousarray(np.concatenate(codes), dtype=np.int64)
+        self.code_at = np.cumsum([0] + [len(c) for c in codes]).astype(np.int64)
+        self.consts = np.concatenate(consts)
+        self.const_at = np.cumsum([0] + [len(c) for c in consts])[:-1].astype(np.int64)
+        # an upper bound on a tick's bytes: each instruction's largest encoding, and a record per message
+        per = {1: 9, 2: 11, 3: 11, 4: 11, 5: 0, 6: 11, 7: 0}
+        extra = {2: 8, 3: 1, 5: 1}  # per element of b: packed doubles, packed bools, constant bytes
+        self.max_bytes = int(
+            sum(per[int(op)] + extra.get(int(op), 0) * int(b) for op, _, _, b in self.codes) + 31 * len(progs)
+        )
+        self.scratch = np.zeros(self.max_bytes + 64, dtype=np.uint8)
+        self.ivals = np.zeros(2, dtype=np.int64)
+        self.layout = layout
+        self.append: Any = None  # append_frame bound to its argument types at the first frame
+
+
 class RunLog:
     """Writes one run's MCAP. A context manager: closing writes the summary and index.
 
@@ -232,33 +528,33 @@ class RunLog:
             self._own_stream = True
         else:
             self.path, self._stream, self._own_stream = None, path, False
-        self._writer = Writer(self._stream, compression=CompressionType.ZSTD, chunk_size=1 << 20)
-        self._writer.start(profile="", library=f"uuvtransport {run_meta.get('package_version', '')}")
+        self._file = McapFile(
+            self._stream, profile="", library=f"uuvtransport {run_meta.get('package_version', '')}"
+        )
         self._channels: dict[str, int] = {}
-        self._counts: dict[str, int] = {}
         self._live = live
         for topic, cls in TOPICS.items():
             schema = _descriptor_set(cls.DESCRIPTOR.file)
-            sid = self._writer.register_schema(
-                name=cls.DESCRIPTOR.full_name, encoding="protobuf", data=schema
-            )
-            self._channels[topic] = self._writer.register_channel(
+            sid = self._file.register_schema(name=cls.DESCRIPTOR.full_name, encoding="protobuf", data=schema)
+            self._channels[topic] = self._file.register_channel(
                 topic=topic, message_encoding="protobuf", schema_id=sid
             )
-            self._counts[topic] = 0
             if live is not None:
                 live.channel(topic, cls.DESCRIPTOR.full_name, schema)
-        self._writer.add_metadata("run", {k: str(v) for k, v in run_meta.items()})
-        self._writer.add_metadata("scenario", {"toml": scenario_toml})
+        self._file.add_metadata("run", {k: str(v) for k, v in run_meta.items()})
+        self._file.add_metadata("scenario", {"toml": scenario_toml})
         self._frames = list(frames)
         self._closed = False
         self._obstacle_cache: dict[str, tuple[tuple[Any, ...], bytes]] = {}
         self._templates: dict[tuple[Any, ...], Any] = {}  # (topic, layout...) -> the message to fill
+        self._frame: _FramePrograms | None = None
+        self._frame_programs: dict[tuple[Any, ...], _FramePrograms] = {}
 
     @property
     def counts(self) -> dict[str, int]:
         """Messages written per topic."""
-        return dict(self._counts)
+        per = self._file.counts()
+        return {topic: per[cid] for topic, cid in self._channels.items()}
 
     def _template(self, key: tuple[Any, ...], make: Callable[[], Any]) -> Any:
         """The template for `key` (its topic and layout), made by `make()` the first time."""
@@ -272,8 +568,7 @@ class RunLog:
 
     def _write_bytes(self, topic: str, t: float, data: bytes, keep: bool = False) -> None:
         ns = int(round(t * 1e9))
-        self._writer.add_message(self._channels[topic], log_time=ns, data=data, publish_time=ns)
-        self._counts[topic] += 1
+        self._file.add_message(self._channels[topic], ns, data)
         if self._live is not None:
             # keep: a message written once (the scene's shapes), sent again to each later subscriber
             self._live.publish(topic, ns, data, keep)
@@ -507,6 +802,44 @@ class RunLog:
             c.r, c.g, c.b, c.a = r, g, b, a
         self._write("/uuvtransport/scene", t, msg)
 
+    def frame_layout(
+        self, n_edges: int, edges: np.ndarray, names: Sequence[str], has: tuple[bool, bool, bool]
+    ) -> FrameLayout:
+        """Set up the per-tick topics for bulk writing (`write_frame`): m = n_edges edges (their node
+        pairs `edges`), the obstacles `names`, and which of ϕ̂, ‖Ŵ‖ and τ̂_w the control carries; the
+        layout of the values each `write_frame` takes."""
+        key = (n_edges, np.asarray(edges).tobytes(), tuple(names), tuple(has))
+        fp = self._frame_programs.get(key)
+        if fp is None:
+            layout = FrameLayout(N_VEHICLES, len(self._frames), n_edges, len(names))
+            fp = self._frame_programs[key] = _FramePrograms(self, layout, self._frames, edges, names, has)
+        self._frame = fp
+        return fp.layout
+
+    def write_frame(self, t: float, vals: np.ndarray) -> None:
+        """A log tick's state, formation, cables, control, obstacles (if any), /tf and the scene's
+        cables, all at time t, s, from `vals` (laid out as `frame_layout` said): the same messages,
+        byte for byte, as `tf`, `state`, ... `scene_cables` write one by one."""
+        fp = self._frame
+        assert fp is not None, "call frame_layout first"
+        ns = int(round(t * 1e9))
+        fp.ivals[0], fp.ivals[1] = divmod(ns, 1_000_000_000)
+        f = self._file
+        f.reserve(fp.max_bytes, len(fp.channels))
+        cb = f.chunk
+        start, n0 = int(cb.used[0]), int(cb.n_index[0])
+        args = (cb, fp.channels, fp.codes, fp.code_at, fp.consts, fp.const_at, vals, fp.ivals, ns, fp.scratch)
+        if fp.append is None:
+            fp.append = bound(append_frame, *args)
+        fp.append(*args)
+        if self._live is not None:
+            for k in range(len(fp.channels)):
+                a = int(cb.entries[n0 + k, 2])
+                b = int(cb.entries[n0 + k + 1, 2]) if k + 1 < len(fp.channels) else int(cb.used[0])
+                self._live.publish(fp.topics[k], ns, cb.data[a + 31 : b].tobytes(), False)
+        del start
+        f.maybe_close_chunk()
+
     def event(self, t: float, message: str, level: str = "info", name: str = "uuvtransport") -> None:
         """`/uuvtransport/events`: a `foxglove.Log` line."""
         self._write(
@@ -522,8 +855,8 @@ class RunLog:
         self._closed = True
         try:
             if summary is not None:
-                self._writer.add_metadata("summary", {"json": json.dumps(summary, default=float)})
-            self._writer.finish()
+                self._file.add_metadata("summary", {"json": json.dumps(summary, default=float)})
+            self._file.finish()
         finally:
             if self._own_stream:
                 self._stream.close()

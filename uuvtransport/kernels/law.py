@@ -16,7 +16,19 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-__all__ = ["LawGains", "LawInput", "LawMemory", "LawBuffers", "tick_kernel", "reference_velocity_kernel"]
+from uuvtransport.kernels.blas import matmul, matmul_tn, matvec, vecmat
+
+__all__ = [
+    "LawGains",
+    "LawInput",
+    "LawMemory",
+    "LawBuffers",
+    "LawArgs",
+    "ControlBuffers",
+    "tick_kernel",
+    "controller_tick",
+    "reference_velocity_kernel",
+]
 
 
 class LawGains(NamedTuple):
@@ -202,7 +214,7 @@ def _solve_gram(G: np.ndarray, x: np.ndarray, rcond: float, y: np.ndarray) -> bo
             for b in range(m):
                 fro += Gi[a, b] * Gi[a, b]
         if fro * (bound * bound) < 1.0:  # NaN and inf fail
-            y[:] = Gi @ x
+            matvec(Gi, x, y)
             return False
     lo, hi = _eig_extremes(G)
     degenerate = lo <= rcond * max(hi, 1e-300)
@@ -235,7 +247,12 @@ def reference_velocity_kernel(g: LawGains, inp: LawInput, out: LawBuffers) -> No
         out.edge_error[k] = math.sqrt(s2) - d[k]
         x[k] = d[k] * inp.d_dot[k] - g.k_v * z[k]
     y = np.zeros(m)
-    out.degenerate[0] = _solve_gram(R @ R.T, x, g.rcond, y) if m > 0 else False
+    if m > 0:
+        G = np.empty((m, m))
+        matmul(R, R.T, G)
+        out.degenerate[0] = _solve_gram(G, x, g.rcond, y)
+    else:
+        out.degenerate[0] = False
     # R⁺x = Rᵀ y, plus v_d (eq. 48)
     for i in range(n):
         for c in range(3):
@@ -265,8 +282,10 @@ def _add_orientation(p: np.ndarray, shape: np.ndarray, leader: int, k_o: float, 
         for c in range(3):
             r[i, c] = p[i, c] - mean[c]
             u[i, c] = k_o * (p[leader, c] + shape[i, c] - p[i, c])
-    a = r.T @ r
-    mm = r.T @ u
+    a = np.empty((3, 3))
+    mm = np.empty((3, 3))
+    matmul_tn(r, r, a)
+    matmul_tn(r, u, mm)
     bx, by, bz = mm[1, 2] - mm[2, 1], mm[2, 0] - mm[0, 2], mm[0, 1] - mm[1, 0]
     tr = a[0, 0] + a[1, 1] + a[2, 2]
     i00, i11, i22, i01, i02, i12 = tr - a[0, 0], tr - a[1, 1], tr - a[2, 2], -a[0, 1], -a[0, 2], -a[1, 2]
@@ -299,7 +318,8 @@ def _law_kernel(g: LawGains, inp: LawInput, mem: LawMemory, out: LawBuffers) -> 
     k = theta.shape[0]
     n_hidden = V.shape[2]
     # Rᵀz per node, eq. 46's distance term
-    rz = out.z @ out.R
+    rz = np.empty(out.R.shape[1])
+    vecmat(out.z, out.R, rz)
     F = np.empty((3, 3))
     J = np.empty((3, 3))
     Jd = np.empty((3, 3))
@@ -471,3 +491,85 @@ def tick_kernel(g: LawGains, inp: LawInput, mem: LawMemory, out: LawBuffers) -> 
                 vf_y[i, c] = vf_y[i, c] + alpha * delta
                 v_f_dot[i, c] = delta * rate
     _law_kernel(g, inp, mem, out)
+
+
+class LawArgs(NamedTuple):
+    """A law's settings, memory and scratch for `controller_tick` (`control.adaptive_nn.AdaptiveNNController.
+    compiled`): n = 5 nodes (four hand points, then the payload node), k = 4 actuated."""
+
+    gains: LawGains
+    memory: LawMemory
+    buffers: LawBuffers
+    p: np.ndarray  # (n, 3) scratch: node positions
+    v: np.ndarray  # (n, 3) scratch: node velocities
+    enabled: np.ndarray  # (k,) bool, all True: the shipped guidance keeps every vehicle in the formation
+    no_shape: np.ndarray  # (0, 3): the orientation term off
+
+
+class ControlBuffers(NamedTuple):
+    """What a controller's tick writes: the fields of `control.interface.Command` (k vehicles, L hidden)."""
+
+    tau_bar: np.ndarray  # (k, 3) surge N, pitch N·m, yaw N·m
+    tau_hand: np.ndarray  # (k, 3) N
+    phi_hat: np.ndarray  # (k, 12) ϕ̂ after the tick
+    w_hat: np.ndarray  # (k, L, 3) Ŵ after the tick (its norms: `Command.w_hat_norm`)
+    w_hat_norm: np.ndarray  # (k,) ‖Ŵ_i‖_F where a controller gives them directly
+    disturbance: np.ndarray  # (k, 3) τ̂_w, N
+    has: np.ndarray  # (3,) 1.0 where the command has ϕ̂, Ŵ (as w_hat, 2.0: as w_hat_norm), τ̂_w
+
+
+@njit(cache=True)
+def controller_tick(
+    la: LawArgs,
+    hand_pos: np.ndarray,
+    hand_vel: np.ndarray,
+    theta: np.ndarray,
+    phi: np.ndarray,
+    eta: np.ndarray,
+    roll: np.ndarray,
+    payload_pos: np.ndarray,
+    payload_vel: np.ndarray,
+    waypoint: np.ndarray,
+    waypoint_vel: np.ndarray,
+    edges: np.ndarray,
+    d: np.ndarray,
+    d_dot: np.ndarray,
+    shape: np.ndarray,
+    shape_on: bool,
+    dt: float,
+    vf_gain: float,
+    vf_seed: bool,
+    out: ControlBuffers,
+) -> None:
+    """`AdaptiveNNController.__call__` for the shipped guidance (every vehicle enabled, the edge set
+    fixed): the nodes from the measurement (hand points, then the payload node), `tick_kernel`, and the
+    command into `out`. shape_on: orientation keeping (all cables intact); vf_seed: the v̇_f filter's
+    first sample (the first tick), else its gain vf_gain = 1 − exp(−dt/T)."""
+    p, v = la.p, la.v
+    k = hand_pos.shape[0]
+    for i in range(k):
+        for c in range(3):
+            p[i, c] = hand_pos[i, c]
+            v[i, c] = hand_vel[i, c]
+    for c in range(3):
+        p[k, c] = payload_pos[c]
+        v[k, c] = payload_vel[c]
+    inp = LawInput(
+        p, v, theta, phi, eta, roll, la.enabled, edges, d, d_dot, waypoint, waypoint_vel,
+        shape if shape_on else la.no_shape, dt, vf_gain, vf_seed,
+    )  # fmt: skip
+    tick_kernel(la.gains, inp, la.memory, la.buffers)
+    b, mem = la.buffers, la.memory
+    for i in range(k):
+        for c in range(3):
+            out.tau_bar[i, c] = b.tau_bar[i, c]
+            out.tau_hand[i, c] = b.tau_hand[i, c]
+            out.disturbance[i, c] = b.disturbance[i, c]
+        for j in range(mem.phi_hat.shape[1]):
+            out.phi_hat[i, j] = mem.phi_hat[i, j]
+        for j in range(mem.w_hat.shape[1]):
+            for c in range(3):
+                out.w_hat[i, j, c] = mem.w_hat[i, j, c]
+    out.has[0] = 1.0
+    out.has[1] = 1.0
+    out.has[2] = 1.0

@@ -1,7 +1,7 @@
 """The sim loop's per-tick figures and log frame as numba kernels: arrays in, floats and buffers out.
 
 They know nothing of MuJoCo or MCAP (they take its data arrays as numpy arrays). The one implementation
-of `sim.live.update_metrics`'s figures and `sim.recorder.Recorder.tick`'s derived values;
+of `sim.live.update_metrics`'s figures and the log frame's derived values (`sim.recorder`);
 `reference.control.tick_figures`, `cable_figures` and `swing_deg` write them plainly, and tests hold
 the two together.
 """
@@ -15,35 +15,18 @@ import numpy as np
 from numba import njit
 
 __all__ = [
-    "FrameArrays",
-    "FrameIds",
     "FrameInput",
     "FrameBuffers",
     "tick_figures",
     "swing_deg",
     "sphere_gaps",
     "log_frame",
+    "N_ACC",
+    "MetricsArrays",
+    "fold_tick",
+    "check_peaks",
+    "coarse_clearance",
 ]
-
-
-class FrameArrays(NamedTuple):
-    """The MuJoCo data arrays a log frame reads (`mujoco.MjData` fields of the same names)."""
-
-    xpos: np.ndarray  # (nbody, 3) m
-    xquat: np.ndarray  # (nbody, 4)
-    xmat: np.ndarray  # (nbody, 9) row-major
-    site_xpos: np.ndarray  # (nsite, 3) m
-    ten_length: np.ndarray  # (ntendon,) m
-
-
-class FrameIds(NamedTuple):
-    """The ids a log frame reads them by (int64)."""
-
-    tf_bodies: np.ndarray  # (nb,) the bodies on /tf
-    vehicle_bodies: np.ndarray  # (4,)
-    tow_sites: np.ndarray  # (4,) cable ends on the vehicles
-    hook_sites: np.ndarray  # (4,) cable ends on the payload
-    cables: np.ndarray  # (4,) tendons
 
 
 class FrameInput(NamedTuple):
@@ -53,8 +36,10 @@ class FrameInput(NamedTuple):
     payload: np.ndarray  # (3,) payload node (node 4 of edges), m
     edges: np.ndarray  # (m, 2) int64
     tension: np.ndarray  # (4,) N
+    tow: np.ndarray  # (4, 3) the cables' ends on the vehicles, m
+    hook: np.ndarray  # (4, 3) and on the payload, m
     force: np.ndarray  # (4, 3) the random force on each vehicle, N
-    broken: np.ndarray  # (4,) bool
+    broken: np.ndarray  # (4,) nonzero where broken
     slack_n: float  # taut threshold, N
     tension_scale: float  # the tension shown red, N
 
@@ -62,15 +47,9 @@ class FrameInput(NamedTuple):
 class FrameBuffers(NamedTuple):
     """What `log_frame` writes."""
 
-    pos: np.ndarray  # (>= nb, 3) rows 0..nb-1: the bodies' positions, m
-    quat: np.ndarray  # (>= nb, 4) their quaternions
-    roll: np.ndarray  # (4,) rad
     actual: np.ndarray  # (m,) edge lengths, m
-    length: np.ndarray  # (4,) cable lengths, m
     taut: np.ndarray  # (4,) bool
     dist_true: np.ndarray  # (4, 3) the cable's pull plus the random force, N
-    tow: np.ndarray  # (4, 3) m
-    hook: np.ndarray  # (4, 3) m
     rgba: np.ndarray  # (4, 4) the cables' colours
 
 
@@ -156,35 +135,21 @@ def sphere_gaps(xpos: np.ndarray, g: np.ndarray, o: np.ndarray, rbound: np.ndarr
 
 
 @njit(cache=True)
-def log_frame(mj: FrameArrays, ids: FrameIds, inp: FrameInput, out: FrameBuffers) -> float:
-    """What a log tick derives from the MuJoCo arrays (`sim.recorder.Recorder.tick`), into `out`; returns
-    the payload's swing from the vertical, deg (`swing_deg`).
+def log_frame(inp: FrameInput, out: FrameBuffers) -> float:
+    """What a log tick derives from the tick's values (`sim.recorder`), into `out`; returns the payload's
+    swing from the vertical, deg (`swing_deg`).
 
-    out.pos, out.quat: rows 0..len(ids.tf_bodies)-1 get the bodies' positions and quaternions; roll:
-    the rotation of each vehicle's z axis about its forward axis; actual: the edge lengths over the
-    hand points and the payload node; length: the cables' lengths; taut: tension > slack_n; dist_true:
-    the cable's pull along the cable plus the random force; tow, hook: the cable ends; rgba: the
-    cables' colours (blue to red with tension / tension_scale, grey slack, faint red broken).
+    actual: the edge lengths over the hand points and the payload node; taut: tension > slack_n;
+    dist_true: the cable's pull along the cable plus the random force; rgba: the cables' colours (blue
+    to red with tension / tension_scale, grey slack, faint red broken).
     """
-    tension, tow, hook, rgba, taut = inp.tension, out.tow, out.hook, out.rgba, out.taut
-    for r in range(ids.tf_bodies.shape[0]):
-        b = ids.tf_bodies[r]
-        for c in range(3):
-            out.pos[r, c] = mj.xpos[b, c]
-        for c in range(4):
-            out.quat[r, c] = mj.xquat[b, c]
-    for i in range(ids.vehicle_bodies.shape[0]):
-        b = ids.vehicle_bodies[i]
-        out.roll[i] = math.atan2(mj.xmat[b, 7], mj.xmat[b, 8])
+    tension, tow, hook, rgba, taut = inp.tension, inp.tow, inp.hook, out.rgba, out.taut
     for k in range(inp.edges.shape[0]):
         out.actual[k] = _node_distance(inp.hand, inp.payload, inp.edges[k, 0], inp.edges[k, 1])
     for i in range(tension.shape[0]):
-        out.length[i] = mj.ten_length[ids.cables[i]]
         taut[i] = tension[i] > inp.slack_n
         s = 0.0
         for c in range(3):
-            tow[i, c] = mj.site_xpos[ids.tow_sites[i], c]
-            hook[i, c] = mj.site_xpos[ids.hook_sites[i], c]
             u = hook[i, c] - tow[i, c]
             s += u * u
         n = max(math.sqrt(s), 1e-9)
@@ -198,3 +163,143 @@ def log_frame(mj: FrameArrays, ids: FrameIds, inp: FrameInput, out: FrameBuffers
         else:
             rgba[i, 0], rgba[i, 1], rgba[i, 2], rgba[i, 3] = x, 0.2, 1.0 - x, 1.0
     return swing_deg(inp.hand, inp.payload)
+
+
+# `sim.live.LiveMetrics`'s running scalars, one float64 vector (counts are exact integers in it)
+(A_SQ_ERR_SUM, A_SQ_ERR_N, A_MAX_TENSION, A_SLACK_EVENTS, A_MIN_CLEARANCE, A_COLLISIONS, A_MAX_SWING,
+ A_EFFORT, A_IN_CONTACT, A_OVERLOADS, A_K, A_N_PEAKS, A_HAS_TAUT) = range(13)  # fmt: skip
+N_ACC = 13
+
+
+class MetricsArrays(NamedTuple):
+    """`sim.live.LiveMetrics` as the kernels see it (n rows of per-tick history, grown by the caller).
+
+    Attributes:
+        acc: (N_ACC,) the running scalars (A_* above).
+        limits: (3,) actuator limits, for the effort.
+        times, max_err, scales: (n,) per tick: s, the largest |edge error| m, the formation scale.
+        peaks: (n, 4) the largest tension of each physics step after each tick, N.
+        tauts: (n, 4) bool, taut flags per tick.
+        taut: (4,) bool, the last tick's taut flags; taut_buf: (4,) this tick's (scratch).
+        went_slack, taut_again: (4,) bool, written: the cables that changed this tick.
+        overloaded: (4,) bool, written: the cables whose peak passed the breaking strength this tick.
+    """
+
+    acc: np.ndarray
+    limits: np.ndarray
+    times: np.ndarray
+    max_err: np.ndarray
+    scales: np.ndarray
+    peaks: np.ndarray
+    tauts: np.ndarray
+    taut: np.ndarray
+    taut_buf: np.ndarray
+    went_slack: np.ndarray
+    taut_again: np.ndarray
+    overloaded: np.ndarray
+
+
+@njit(cache=True)
+def fold_tick(
+    m: MetricsArrays,
+    t: float,
+    hand: np.ndarray,
+    payload: np.ndarray,
+    edges: np.ndarray,
+    d: np.ndarray,
+    tension: np.ndarray,
+    slack_n: float,
+    tau_bar: np.ndarray,
+    dt: float,
+    scale: float,
+) -> bool:
+    """Fold one control tick's figures (`tick_figures`) into the running ones (`sim.live.update_metrics`):
+    row A_K of the history, the sums and maxima, the slack events; marks the cables that went slack or
+    taut again (True if any did). The caller has made room for the row."""
+    acc = m.acc
+    k = int(acc[A_K])
+    taut = m.taut_buf
+    emax, sq, tmax, effort, swing = tick_figures(
+        hand, payload, edges, d, tension, slack_n, tau_bar, m.limits, taut
+    )
+    m.times[k] = t
+    m.max_err[k] = emax
+    acc[A_SQ_ERR_SUM] += sq
+    acc[A_SQ_ERR_N] += d.shape[0]
+    if tmax > acc[A_MAX_TENSION]:
+        acc[A_MAX_TENSION] = tmax
+    changed = False
+    for i in range(taut.shape[0]):
+        slack = acc[A_HAS_TAUT] != 0.0 and m.taut[i] and not taut[i]
+        again = acc[A_HAS_TAUT] != 0.0 and not m.taut[i] and taut[i]
+        m.went_slack[i] = slack
+        m.taut_again[i] = again
+        if slack:
+            acc[A_SLACK_EVENTS] += 1.0
+        changed = changed or slack or again
+    for i in range(taut.shape[0]):
+        m.taut[i] = taut[i]
+        m.tauts[k, i] = taut[i]
+    acc[A_HAS_TAUT] = 1.0
+    m.scales[k] = scale
+    acc[A_K] = k + 1
+    if swing > acc[A_MAX_SWING]:
+        acc[A_MAX_SWING] = swing
+    acc[A_EFFORT] += effort * dt
+    return changed
+
+
+@njit(cache=True)
+def check_peaks(
+    m: MetricsArrays, peak: np.ndarray, broken: np.ndarray, strength: float, breaks: bool
+) -> bool:
+    """The tension peaks of the last tick (`sim.live.check_breaks`): the running maximum, and each intact
+    cable whose peak passed `strength` N marked in m.overloaded (and broken, if `breaks`); True if any."""
+    pmax = peak[0]
+    for i in range(1, peak.shape[0]):  # numpy's max: NaN wins
+        x = peak[i]
+        if x > pmax or math.isnan(x):
+            pmax = x if not math.isnan(pmax) else pmax
+    acc = m.acc
+    if pmax > acc[A_MAX_TENSION]:
+        acc[A_MAX_TENSION] = pmax
+    any_over = False
+    for i in range(peak.shape[0]):
+        over = (pmax > strength) and (peak[i] > strength) and not broken[i]
+        m.overloaded[i] = over
+        if over:
+            acc[A_OVERLOADS] += 1.0
+            any_over = True
+            if breaks:
+                broken[i] = True
+    return any_over
+
+
+@njit(cache=True)
+def coarse_clearance(
+    xpos: np.ndarray,
+    g: np.ndarray,
+    o: np.ndarray,
+    rbound: np.ndarray,
+    below: float,
+    gaps: np.ndarray,
+    near: np.ndarray,
+) -> float:
+    """The clearance's coarse pass (`sim.live.clearance`): the bounding-sphere gaps (`sphere_gaps`) into
+    gaps (G, O), near (G, O) = gaps < min(2, below) (Python's min), and the smallest gap of the pairs
+    not near (numpy's min: NaN wins; inf where every pair is near)."""
+    sphere_gaps(xpos, g, o, rbound, gaps)
+    thr = below if below < 2.0 else 2.0
+    best = math.inf
+    any_far = False
+    for a in range(gaps.shape[0]):
+        for b in range(gaps.shape[1]):
+            x = gaps[a, b]
+            is_near = x < thr
+            near[a, b] = is_near
+            if not is_near:
+                if not any_far:
+                    best, any_far = x, True
+                elif not math.isnan(best) and (math.isnan(x) or x < best):
+                    best = x
+    return best
