@@ -190,3 +190,28 @@ def test_the_exported_scene_carries_the_terms_and_says_mujoco_cannot_apply_them(
         model.numeric("added_mass:uuv_1/uuv").data, added_mass(HULL, 1000.0), rtol=1e-5
     )
     assert model.numeric("added_mass:payload/payload").data[2] == pytest.approx(32.66, abs=0.01)
+
+
+def test_an_exported_scene_with_cables_with_mass_says_plain_mujoco_runs_them_dry(tmp_path):
+    """The lumped line's drag, added mass and implicit stiffness live outside MJCF (issue 22): the file
+    must say so, and only when the scenario has such lines."""
+    from uuvtransport.cli import main
+    from uuvtransport.config.schema import load_scenario
+    from uuvtransport.paths import scenario_path
+
+    sc = tmp_path / "segmented.toml"
+    text = scenario_path("single_lift").read_text()
+    sc.write_text(text.replace("[cable]\n", "[cable]\nsegments = 4\n", 1))
+    assert load_scenario(str(sc)).cable.segments == 4
+    out, plain = tmp_path / "seg.xml", tmp_path / "plain.xml"
+    assert main(["export-model", str(sc), "-o", str(out)]) == 0
+    assert main(["export-model", "single_lift", "-o", str(plain)]) == 0
+    assert "lumped-mass lines" in out.read_text().split("<mujoco")[0]
+    assert "lumped-mass lines" not in plain.read_text()
+    # it loads (MuJoCo's writer drops a geomless body's explicit inertial unless told to save them),
+    # with the masses the scene was built with: the file is the scene, not a look-alike
+    loaded = mujoco.MjModel.from_xml_path(str(out))
+    scene = build_scene(
+        load_scenario(str(sc)), initial_state(load_scenario(str(sc)), np.random.default_rng(0))
+    )
+    np.testing.assert_allclose(loaded.body_mass, scene.model.body_mass, rtol=1e-5)

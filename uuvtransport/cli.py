@@ -298,6 +298,13 @@ def _cmd_export(args: argparse.Namespace) -> int:
     spec = build_spec(sc, init)
     physics.export_terms(spec, build_scene(sc, init), sc)
     text = f"<!-- {physics.EXPORT_NOTE} -->\n"
+    if sc.cable.segments:  # plain MuJoCo runs the lines without their water (issue 22)
+        from uuvtransport.sim import cable_line
+
+        text += f"<!-- {cable_line.EXPORT_NOTE} -->\n"
+    # every body's inertial written as compiled: MuJoCo's writer otherwise drops an explicit inertial
+    # of a body without geoms (the cable nodes), and the file would not load (mujoco#2370)
+    spec.compiler.saveinertial = True
     spec.compile()
     out = Path(args.output)
     safe.write_text(out, text + spec.to_xml())  # a new exclusive temporary, renamed when whole

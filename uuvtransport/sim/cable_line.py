@@ -56,7 +56,15 @@ from uuvtransport.model import names
 from uuvtransport.model.scene import Scene, cable_segment
 from uuvtransport.sim.physics import m_index
 
-__all__ = ["MORISON", "LineTerms", "for_scene", "stepper", "Terms"]
+__all__ = ["MORISON", "LineTerms", "for_scene", "stepper", "Terms", "EXPORT_NOTE"]
+
+EXPORT_NOTE = (
+    "uuvtransport: the cables are lumped-mass lines (cable.segments >= 2). This file carries their nodes' "
+    "mass and buoyancy and their segments' tension law, but not the lines' Morison drag, their added mass "
+    "or the implicit segment stiffness that uuvtransport adds every step (uuvtransport/sim/cable_line.py): "
+    "plain MuJoCo stepping it runs the lines without water and with explicit stiffness, which is unstable "
+    "at the scenario's timestep."
+)
 
 # The line's hydrodynamic coefficients (MoorDyn's Cd, CdAx, Ca, CaAx): a smooth cylinder in cross-flow
 # at the line's Reynolds numbers (1e2-1e4: C_dn ≈ 1.2), skin friction along it (C_dt ≈ 0.008 on the
