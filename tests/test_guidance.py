@@ -8,8 +8,9 @@ import pytest
 from uuvtransport.cli import main
 from uuvtransport.config.schema import load_scenario, parse_scenario
 from uuvtransport.guidance.iff import PlanningError
-from uuvtransport.guidance.planner import Guidance, plan_offline, planner_obstacle
 from uuvtransport.io.log import read_run
+from uuvtransport.sim.build import make_planner as Guidance  # a scenario -> its Guidance
+from uuvtransport.sim.build import plan_offline, planner_obstacle
 from uuvtransport.sim.loop import run
 
 PAPER = ["single_lift", "double_lift", "dense_disturbance", "dynamic_obstacles"]

@@ -87,7 +87,7 @@ _EXP, _SIZE = (0.1, 10.0), (0.01, 1e4)
 def test_guidance_stays_finite_anywhere_within_the_limits(e, a, corner, moving):
     """The farthest waypoint from the smallest obstacle, at the largest exponent the schema allows
     (and a linear obstacle at the largest speed after the longest run): every reference is finite."""
-    from uuvtransport.guidance.planner import Guidance
+    from uuvtransport.sim.build import make_planner as Guidance  # a scenario -> its Guidance
 
     start = [corner * _LIM] * 3
     obstacle: dict[str, Any] = {
@@ -141,9 +141,9 @@ def test_an_accepted_obstacle_builds_in_mujoco_and_plans_finite(size, exps, cent
         [size, exps, centre][wild[0] // 3][wild[0] % 3] = wild[1]
     import mujoco
 
-    from uuvtransport.guidance.planner import Guidance
     from uuvtransport.model.scene import build_scene
     from uuvtransport.sim.build import initial_state
+    from uuvtransport.sim.build import make_planner as Guidance  # a scenario -> its Guidance
 
     ob = {"name": "b", "shape": "custom", "size_m": size, "exponents": exps, "center_m": centre}
     try:

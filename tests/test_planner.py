@@ -185,12 +185,12 @@ def test_surface_mesh_lies_on_the_surface() -> None:
         np.testing.assert_allclose(g, 1.0, atol=1e-9)
 
 
-def test_scene_mesh_is_the_oracle_mesh_on_the_kernels_surface() -> None:
-    """The scene's (and the plots' and replay's) obstacle mesh is reference.geometry's: its vertices lie
-    on Γ = 1 as the kernels compute it, and its faces close the surface (each edge in two faces)."""
+def test_scene_mesh_lies_on_the_kernels_surface() -> None:
+    """The scene's (and the plots' and replay's) obstacle mesh (`kernels.surface`): its vertices lie on
+    Γ = 1 as the compiled kernels compute it (another implementation of eq. 12 than the mesh's
+    vectorised bisection), and its faces close the surface (each edge in two faces)."""
     from uuvtransport.model.scene import superquadric_mesh
 
-    assert superquadric_mesh is rgeo.superquadric_mesh
     rng = np.random.default_rng(4)
     c, size, expo = random_obstacles(rng, 6)
     for k in range(len(c)):

@@ -164,7 +164,7 @@ def test_plan_figure_one_title_and_movers_labelled(tmp_path):
     import matplotlib.pyplot as plt
 
     from uuvtransport.config.schema import load_scenario
-    from uuvtransport.guidance.planner import plan_offline, planner_obstacle
+    from uuvtransport.sim.build import plan_offline, planner_obstacle
     from uuvtransport.viz import plan_figure
 
     sc = load_scenario("dynamic_obstacles")

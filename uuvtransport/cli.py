@@ -322,7 +322,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
 def _cmd_plan(args: argparse.Namespace) -> int:
     check_out_file(args.output, "--output")
     sc = load_scenario(args.scenario)
-    from uuvtransport.guidance.planner import plan_offline
+    from uuvtransport.sim.build import plan_offline
     from uuvtransport.viz.plan_figure import draw_plan
 
     # the offline plan keeps every waypoint: bound it (a far goal grew ~60 MiB/s)
@@ -353,6 +353,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         f"scale down to {scales.min():.2f}; wrote {out}"
     )
     return 0
+
+
+def _cmd_regression(args: argparse.Namespace) -> int:
+    from uuvtransport.regression.suite import run as run_regression
+
+    return run_regression(args)
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
@@ -455,7 +461,7 @@ def _log_path(value: str) -> str:
 
 
 def _planner_obstacles(sc):  # noqa: ANN001, ANN202 - small adapter
-    from uuvtransport.guidance.planner import planner_obstacle
+    from uuvtransport.sim.build import planner_obstacle
 
     return [planner_obstacle(o) for o in sc.obstacles]
 
@@ -576,7 +582,7 @@ def _main(argv: list[str] | None = None) -> int:
         error_prefix=regression_command.PROG,  # its own messages, as when it ran on its own
     )
     regression_command.add_arguments(p)
-    p.set_defaults(func=regression_command.run, report_extra=p.error)
+    p.set_defaults(func=_cmd_regression, report_extra=p.error)
 
     p = sub.add_parser(
         "sweep", help="many runs from a sweep file (grid, Monte Carlo) into DIR/results.parquet"

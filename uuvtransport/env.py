@@ -38,6 +38,7 @@ from dm_env import specs  # noqa: E402
 from uuvtransport.config.schema import Scenario, load_scenario  # noqa: E402
 from uuvtransport.control.interface import N_VEHICLES, Command, Measurement, Reference  # noqa: E402
 from uuvtransport.model import names  # noqa: E402
+from uuvtransport.sim.build import actuator_limits  # noqa: E402
 from uuvtransport.sim.simulation import Simulation, Tick, check_tau_bar  # noqa: E402
 
 __all__ = ["load", "UUVTransportTask", "TransportPhysics", "formation_reward"]
@@ -51,7 +52,7 @@ def formation_reward(tick: Tick, sc: Scenario) -> float:
     meas, ref = tick.measurement, tick.reference
     p = np.vstack([meas.hand_pos, meas.payload_pos])
     err = np.linalg.norm(p[ref.edges[:, 0]] - p[ref.edges[:, 1]], axis=1) - ref.d
-    limits = np.array([sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm])
+    limits = actuator_limits(sc)
     u = tick.command.tau_bar / limits
     return float(-(err @ err) - 0.01 * float((u * u).sum()))
 
@@ -120,9 +121,7 @@ class UUVTransportTask(control.Task):
         self.scenario = scenario
         self.reward_fn = reward
         self._random = random if isinstance(random, np.random.RandomState) else np.random.RandomState(random)
-        self.limits = np.array(
-            [scenario.vehicle.max_surge_n, scenario.vehicle.max_pitch_nm, scenario.vehicle.max_yaw_nm]
-        )
+        self.limits = actuator_limits(scenario)
         self._cables = [names.cable_sensor(i) for i in range(N_VEHICLES)]
 
     @property

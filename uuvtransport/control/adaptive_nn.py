@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from uuvtransport.config.schema import CONTROLLER_KIND_DEFAULTS
 from uuvtransport.control.interface import (
     ALL_VEHICLES,
     N_VEHICLES,
@@ -23,6 +24,8 @@ from uuvtransport.control.interface import (
 )
 from uuvtransport.kernels import bind
 from uuvtransport.kernels.law import LawArgs, LawBuffers, LawGains, LawInput, LawMemory, tick_kernel
+
+_PAPER = CONTROLLER_KIND_DEFAULTS["paper"]
 
 __all__ = [
     "PHI_COORDINATES",
@@ -76,16 +79,17 @@ class PaperGains:
             'unscaled' (ϕ in SI units, as `reference.control.design_phi`); see `phi_gain_diagonal`.
     """
 
-    k_a: float = 5.0
-    k_v: float = 1.0
-    k_m: float = 0.5
-    k_c: float = 1.0
-    lam: float = 10.0
+    # the paper's Sec. 5 gains are written once, as the `paper` kind's defaults (config.schema)
+    k_a: float = _PAPER["k_a"]
+    k_v: float = _PAPER["k_v"]
+    k_m: float = _PAPER["k_m"]
+    k_c: float = _PAPER["k_c"]
+    lam: float = _PAPER["adapt_gain"]
     s: float = 1.0
     phi_hat0: float = 0.0
     w_hat0: float = 0.0
-    k_o: float = 0.0
-    coordinates: str = "paper"
+    k_o: float = _PAPER["k_o"]
+    coordinates: str = _PAPER["adapt_coordinates"]
 
 
 @dataclass(slots=True)

@@ -27,6 +27,7 @@ __all__ = [
     "VehicleDesign",
     "Measurement",
     "Reference",
+    "Planner",
     "Command",
     "Controller",
     "hand_point_frame",
@@ -158,6 +159,19 @@ class Command:
     phi_hat: np.ndarray | None = None
     w_hat_norm: np.ndarray | None = None
     disturbance_estimate: np.ndarray | None = None
+
+
+@runtime_checkable
+class Planner(Protocol):
+    """Makes each tick's `Reference` (waypoint and desired formation) from the measured payload.
+
+    `Simulation(planner=...)` takes one; `uuvtransport.guidance.planner.Guidance` (IFF + formation
+    scaler, `sim.build.make_planner`) is the default.
+    """
+
+    def __call__(self, t: float, dt: float, payload: np.ndarray) -> Reference:
+        """The reference at time t (s) over a tick dt (s), given the payload node (3,) m."""
+        ...
 
 
 @runtime_checkable

@@ -45,7 +45,6 @@ from uuvtransport.kernels.scale import (
     scaler_update,
 )
 from uuvtransport.kernels.scale import free_half_width as _free_half_width
-from uuvtransport.reference.geometry import rigidity_matrix
 
 __all__ = [
     "EDGES",
@@ -71,6 +70,17 @@ EDGES.setflags(write=False)
 
 # Unit square corners (x, y) in the node order above; multiply by a = s·side/2.
 _CORNERS = np.array([[1.0, -1.0], [1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0]])
+
+
+def rigidity_matrix(p: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """R(p) of eq. 11: (m, 3n), row k = (i, j) holds (p_i - p_j)ᵀ at node i and -(p_i - p_j)ᵀ at node j
+    (`reference.geometry.rigidity_matrix` is its oracle)."""
+    n, m = p.shape[0], edges.shape[0]
+    R = np.zeros((m, 3 * n))
+    for k, (i, j) in enumerate(edges):
+        R[k, 3 * i : 3 * i + 3] = p[i] - p[j]
+        R[k, 3 * j : 3 * j + 3] = p[j] - p[i]
+    return R
 
 
 def _clip(x: float, lo: float, hi: float) -> float:

@@ -66,6 +66,7 @@ from uuvtransport.kernels.flow import (
     waypoint_step,
 )
 from uuvtransport.kernels.flow import wait_factor as _wait_factor
+from uuvtransport.kernels.surface import superquadric_grid
 from uuvtransport.reference import geometry as _ref_geometry
 from uuvtransport.reference import guidance as _ref
 
@@ -79,6 +80,7 @@ __all__ = [
     "Obstacle",
     "ObstacleField",
     "PlannedPath",
+    "WaypointStepper",
     "Planner",
     "IFFPlanner",
     "wait_factor",
@@ -294,10 +296,8 @@ class Obstacle:
 
     def surface_mesh(self, t: float = 0.0, n: int = 24) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Points of the Γ = 1 surface at time t for plotting: grids x, y, z (n, 2n) m
-        (`reference.geometry.superquadric_grid`, the scene's mesh vertices)."""
-        x, y, z = _ref_geometry.superquadric_grid(
-            np.asarray(self.size), np.asarray(self.exponents), n - 1, 2 * n - 1
-        )
+        (`kernels.surface.superquadric_grid`, the scene's mesh vertices)."""
+        x, y, z = superquadric_grid(np.asarray(self.size), np.asarray(self.exponents), n - 1, 2 * n - 1)
         cx, cy, cz = self.position(t)
         return x + cx, y + cy, z + cz
 
@@ -422,12 +422,28 @@ class PlannedPath:
     reason: str
 
 
-class Planner(Protocol):
-    """A waypoint planner stepped once per control tick."""
+class WaypointStepper(Protocol):
+    """A waypoint planner stepped once per control tick (`IFFPlanner`); the tick-level planner that
+    makes a `Reference` is `control.interface.Planner`."""
 
     def step(self, p_v: np.ndarray, t: float, dt: float, lag_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Advance waypoint p_v (3,) m from time t by dt s; return (p_v next (3,) m, v_v (3,) m/s)."""
         ...
+
+
+# the stepper's name until issue 24 (`control.interface.Planner` is the tick-level protocol): one release
+Planner = WaypointStepper
+
+
+def sink(p: np.ndarray, goal: np.ndarray, speed: float, arrival_radius: float = 0.0) -> np.ndarray:
+    """u(p) = -C0 (p - p_g) / |p - p_g| (eq. 14), (3,) m/s; C0 falls linearly to 0 inside arrival_radius
+    m (0: the paper's constant speed); zero at the goal (`reference.guidance.sink` is its oracle)."""
+    d = np.asarray(p, dtype=float) - goal
+    n = float(np.linalg.norm(d))
+    if n == 0.0:
+        return np.zeros(3)
+    c0 = speed * min(1.0, n / arrival_radius) if arrival_radius > 0.0 else speed
+    return -c0 * d / n
 
 
 def wait_factor(lag_m: float, lag_ref_m: float) -> float:
@@ -542,7 +558,7 @@ class IFFPlanner:
 
     def sink(self, p: np.ndarray) -> np.ndarray:
         """Initial flow u(p) = -C0 (p - p_g) / |p - p_g| (eq. 14), (3,) m/s; zero at the goal."""
-        return _ref.sink(np.asarray(p, dtype=float), self.goal, self.speed, self.arrival_radius_m)
+        return sink(np.asarray(p, dtype=float), self.goal, self.speed, self.arrival_radius_m)
 
     def flow(self, p: np.ndarray, t: float = 0.0) -> np.ndarray:
         """The modulated flow ū at p (3,) m, time t s (eq. 24; eq. 26-27 with moving obstacles), (3,) m/s

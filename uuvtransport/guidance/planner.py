@@ -1,8 +1,9 @@
-"""Guidance: the IFF planner and the formation scaler together, per control tick, from a scenario.
+"""Guidance: the IFF planner and the formation scaler together, per control tick, from its parts.
 
-Plain numpy: this is where the scenario's tables become the planner's obstacles and the
-formation's geometry, and where each tick's `Reference` (waypoint, desired edges, shape, scale)
-is made for the controller.
+Plain numpy: each tick's `Reference` (waypoint, desired edges, shape, scale) is made here for the
+controller, from `GuidanceParts` (the formation's geometry, the obstacles, the planner's and the
+scaler's parameters). The scenario's tables become these parts in one place, `sim/build.py`
+(`guidance_parts`, `make_planner`, `plan_offline`); this room never reads a scenario.
 
 The formation's size, for the planner: obstacles are inflated by the formation's radius at the
 smallest scale plus `planner.margin_m` (planner.py explains why s_min). The radius is the hand
@@ -15,61 +16,21 @@ the planner keeps open is one the shrunk formation fits through.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
-from uuvtransport.config.schema import ObstacleConfig, Scenario
 from uuvtransport.control.interface import Reference
-from uuvtransport.fleet import DOUBLE_HOOK_HALF_SPACING_M, HULL_RADIUS_M
+from uuvtransport.fleet import HULL_RADIUS_M
 from uuvtransport.guidance.formation import EDGES, FormationGeometry, FormationScaler
-from uuvtransport.guidance.iff import (
-    Circular,
-    IFFPlanner,
-    Linear,
-    Obstacle,
-    ObstacleField,
-    PiecewiseLinear,
-    PlannedPath,
-    Static,
-)
+from uuvtransport.guidance.iff import IFFPlanner, Obstacle, ObstacleField, PiecewiseLinear, PlannedPath
 from uuvtransport.kernels import Bound
 from uuvtransport.kernels.guide import GuideArrays, GuideBuffers, guidance_tick
 
 _WIDTH_PERIOD_S = 0.25  # s, how often the scaler re-measures the free width ahead
 
-__all__ = [
-    "planner_obstacle",
-    "reach_down",
-    "formation_geometry",
-    "formation_radius",
-    "Guidance",
-    "plan_offline",
-]
-
-
-def planner_obstacle(o: ObstacleConfig) -> Obstacle:
-    """The planner's obstacle for a scenario's [[obstacles]] entry."""
-    if o.motion == "linear":
-        motion: Static | Linear | Circular | PiecewiseLinear = Linear(o.velocity_m_s)
-    elif o.motion == "circular":
-        motion = Circular(o.orbit_center_m, o.angular_rate_rad_s)
-    elif o.motion == "path":
-        motion = PiecewiseLinear(o.path_times_s, o.path_points_m)
-    else:
-        motion = Static()
-    assert o.exponents is not None and o.rho0 is not None and o.sigma0 is not None  # filled by config
-    assert o.reaction_lambda is not None
-    return Obstacle(
-        name=o.name,
-        center=o.center_m,
-        size=o.size_m,
-        exponents=o.exponents,
-        rho0=o.rho0,
-        sigma0=o.sigma0,
-        lam=o.reaction_lambda,
-        motion=motion,
-    )
+__all__ = ["GuidanceParts", "reach_down", "Guidance", "plan_offline"]
 
 
 def reach_down(o: Obstacle, depth_m: float) -> Obstacle:
@@ -99,22 +60,34 @@ def reach_down(o: Obstacle, depth_m: float) -> Obstacle:
     )
 
 
-def formation_geometry(sc: Scenario) -> FormationGeometry:
-    """The desired framework from the scenario's formation, cable and payload tables."""
-    h = DOUBLE_HOOK_HALF_SPACING_M if sc.payload.variant == "double" else 0.0
-    return FormationGeometry(
-        side_m=sc.formation.side_m,
-        cable_length_m=sc.cable.length_m,
-        variant="double" if sc.payload.variant == "double" else "single",  # the config allows only these
-        hook_half_spacing_m=h,
-        min_scale=min(sc.formation.scale_min, 1.0),
-    )
+@dataclass(frozen=True)
+class GuidanceParts:
+    """What guidance is made of (`sim.build.guidance_parts` makes it from a scenario).
 
+    Attributes:
+        geometry: the desired framework (formation.FormationGeometry).
+        obstacles: the real (not inflated) obstacles, with their motion.
+        start_m, goal_m: (3,) the payload node's start and goal, m.
+        speed_m_s: the planner's cruise speed C0, m/s.
+        goal_tolerance_m: within this of the goal the path has arrived, m.
+        margin_m: the planner's and the scaler's clearance beyond the formation's radius, m.
+        lag_ref_m: the waypoint waits for a payload lagging this far, m.
+        scale_min: the smallest formation scale.
+        scale_rate_max: the scale's largest rate, 1/s.
+        control_rate_hz: the control ticks per second.
+    """
 
-def formation_radius(sc: Scenario, geometry: FormationGeometry | None = None) -> float:
-    """Horizontal radius of the formation about the payload node at scale 1, m (see module docstring)."""
-    g = geometry or formation_geometry(sc)
-    return g.horizontal_radius(1.0)
+    geometry: FormationGeometry
+    obstacles: tuple[Obstacle, ...]
+    start_m: tuple[float, float, float]
+    goal_m: tuple[float, float, float]
+    speed_m_s: float
+    goal_tolerance_m: float
+    margin_m: float
+    lag_ref_m: float
+    scale_min: float
+    scale_rate_max: float
+    control_rate_hz: float
 
 
 class Guidance:
@@ -125,26 +98,26 @@ class Guidance:
     (formation.FormationScaler).
 
     Args:
-        sc: the scenario.
+        parts: the geometry, obstacles and parameters (`GuidanceParts`).
 
     Raises:
         planner.PlanningError: the start or the goal lies inside an (inflated) obstacle.
     """
 
-    def __init__(self, sc: Scenario) -> None:
-        self.geometry = formation_geometry(sc)
-        obstacles = tuple(planner_obstacle(o) for o in sc.obstacles)
+    def __init__(self, parts: GuidanceParts) -> None:
+        p = parts
+        self.geometry = p.geometry
+        obstacles = tuple(p.obstacles)
         # the vehicles ride above the node: at most the square's height at the smallest scale, plus a hull
-        depth = self.geometry.height(sc.formation.scale_min) + HULL_RADIUS_M
+        depth = self.geometry.height(p.scale_min) + HULL_RADIUS_M
         planning = tuple(reach_down(o, depth) for o in obstacles)
-        p = sc.planner
         self.planner = IFFPlanner(
             goal=np.asarray(p.goal_m, dtype=float),
             obstacles=planning,
             speed_m_s=p.speed_m_s,
             goal_tolerance_m=min(0.05, p.goal_tolerance_m),
-            formation_radius_m=formation_radius(sc, self.geometry),
-            min_scale=sc.formation.scale_min,
+            formation_radius_m=self.geometry.horizontal_radius(1.0),  # see the module docstring
+            min_scale=p.scale_min,
             margin_m=p.margin_m,
             lag_ref_m=p.lag_ref_m,
         )
@@ -153,8 +126,8 @@ class Guidance:
             self.geometry,
             planning,
             margin_m=p.margin_m,
-            s_min=sc.formation.scale_min,
-            max_rate_per_s=sc.formation.scale_rate_max,
+            s_min=p.scale_min,
+            max_rate_per_s=p.scale_rate_max,
         )
         self.edges = EDGES.copy()
         self.obstacles = obstacles
@@ -167,7 +140,7 @@ class Guidance:
             waypoint=np.asarray(p.start_m, dtype=float).copy(),
             velocity=np.zeros(3),
             counter=np.zeros(1, dtype=np.int64),
-            width_every=max(1, round(_WIDTH_PERIOD_S * sc.sim.control_rate_hz)),
+            width_every=max(1, round(_WIDTH_PERIOD_S * p.control_rate_hz)),
             lag_ref=float(self.planner.lag_ref_m),
             field=pf.arrays,
             params=self.planner._params,
@@ -242,27 +215,27 @@ class Guidance:
 
 
 def plan_offline(
-    sc: Scenario, dt: float | None = None, max_time_s: float | None = None
+    parts: GuidanceParts, max_time_s: float, dt: float | None = None
 ) -> tuple[PlannedPath, np.ndarray, np.ndarray]:
     """The whole planned path, as the run's guidance would make it for a formation that keeps up.
 
     Steps the same `Guidance` the loop uses, with the payload on its waypoint (no lag), at the
-    scenario's control tick.
+    control tick (`sim.build.plan_offline` does it for a scenario).
 
     Args:
-        sc: the scenario.
+        parts: the guidance's parts.
+        max_time_s: give up after this long, s.
         dt: step, s (default: the control tick).
-        max_time_s: give up after this long (default: the scenario's duration).
 
     Returns:
         The path (status "reached_goal" or "timeout"), the scale per point (k,) and the desired
         shape per point (k, 5, 3), m relative to the payload node.
     """
-    g = Guidance(sc)
-    dt = dt if dt is not None else 1.0 / sc.sim.control_rate_hz
-    n = int(math.ceil((max_time_s if max_time_s is not None else sc.duration_s) / dt))
+    g = Guidance(parts)
+    dt = dt if dt is not None else 1.0 / parts.control_rate_hz
+    n = int(math.ceil(max_time_s / dt))
     times, pts, vels, scales, shapes = [], [], [], [], []
-    goal = np.asarray(sc.planner.goal_m, dtype=float)
+    goal = np.asarray(parts.goal_m, dtype=float)
     status: Literal["reached_goal", "refused", "timeout"] = "timeout"
     reason = f"the goal was not reached within {n * dt:g} s"
     for k in range(n + 1):
@@ -273,10 +246,10 @@ def plan_offline(
         vels.append(ref.waypoint_vel)
         scales.append(ref.scale)
         shapes.append(ref.shape)
-        if float(np.linalg.norm(ref.waypoint - goal)) <= sc.planner.goal_tolerance_m:
+        if float(np.linalg.norm(ref.waypoint - goal)) <= parts.goal_tolerance_m:
             status, reason = (
                 "reached_goal",
-                f"within {sc.planner.goal_tolerance_m} m of the goal at t = {t:.1f} s",
+                f"within {parts.goal_tolerance_m} m of the goal at t = {t:.1f} s",
             )
             break
     path = PlannedPath(np.array(times), np.array(pts), np.array(vels), status, reason)

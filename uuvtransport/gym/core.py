@@ -20,6 +20,7 @@ import numpy as np
 from uuvtransport.config.schema import Scenario, load_scenario
 from uuvtransport.control.interface import N_VEHICLES, Command
 from uuvtransport.env import _Passive
+from uuvtransport.sim.build import actuator_limits
 from uuvtransport.sim.simulation import Observer, Simulation, Tick
 
 __all__ = ["Episode", "TERMINAL", "TRUNCATING", "OBS_FIELDS", "observe", "obs_size", "scenario_of"]
@@ -93,7 +94,7 @@ class Episode:
     def __init__(self, sc: Scenario, observers: Sequence[Observer] = ()) -> None:
         self.scenario = sc
         self.sim = Simulation(sc, controller=_Passive(), observers=observers, trace=False)
-        self.limits = np.array([sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm])
+        self.limits = actuator_limits(sc)
         self.tick: Tick | None = None
 
     def reset(self, seed: int) -> Tick:

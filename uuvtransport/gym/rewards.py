@@ -16,6 +16,7 @@ import numpy as np
 from uuvtransport.config.schema import Scenario
 from uuvtransport.control.interface import N_VEHICLES, PAYLOAD_NODE
 from uuvtransport.env import formation_reward
+from uuvtransport.sim.build import actuator_limits
 from uuvtransport.sim.simulation import Tick
 
 __all__ = ["formation_reward", "agent_rewards", "RewardFn", "AgentRewardFn", "EFFORT_WEIGHT"]
@@ -43,6 +44,6 @@ def agent_rewards(tick: Tick, sc: Scenario) -> np.ndarray:
         v = edges[:, col]
         mine = v != PAYLOAD_NODE
         np.add.at(r, v[mine], -(share * sq)[mine])
-    limits = np.array([sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm])
+    limits = actuator_limits(sc)
     u = tick.command.tau_bar / limits
     return r - EFFORT_WEIGHT * (u * u).sum(axis=1)

@@ -16,9 +16,9 @@ from numpy.typing import ArrayLike
 
 from uuvtransport.config.schema import CableConfig, ObstacleConfig, Scenario, trimmed_masses
 from uuvtransport.fleet import GRAVITY_M_S2, HULL_VOLUME_M3, PAYLOAD_VOLUME_M3
+from uuvtransport.kernels.surface import superquadric_mesh  # the one Γ = 1 mesh: scene, plots, replay
 from uuvtransport.model import names
 from uuvtransport.paths import resource_path
-from uuvtransport.reference.geometry import superquadric_mesh  # the one Γ = 1 mesh: scene, plots, replay
 
 __all__ = [
     "GRAVITY",

@@ -42,9 +42,11 @@ still reported as a failure (edit `[expect]` by hand if the new outcome is inten
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import datetime
 import json
+import signal
 import sys
 import tempfile
 import time
@@ -55,6 +57,7 @@ from typing import Any
 
 from uuvtransport import signals
 from uuvtransport.config.schema import Scenario, ScenarioError
+from uuvtransport.errors import OutputError, WriteFailed
 from uuvtransport.io import safe
 
 # the room's public names, importable from here as before the split (issue 24)
@@ -73,9 +76,11 @@ from uuvtransport.regression.cases import (
     bounds_path,
     case_settings,
     cases_dir,
+    installed,
     is_fast,
     list_cases,
 )
+from uuvtransport.regression.command import DESCRIPTION, PROG, Parser, add_arguments
 from uuvtransport.regression.figures import SUSTAIN_WINDOW_S, measure
 
 __all__ = [
@@ -96,6 +101,7 @@ __all__ = [
     "run_case",
     "run_suite",
     "format_table",
+    "run",
     "main",
 ]
 
@@ -336,11 +342,69 @@ def format_table(suite: SuiteResult) -> str:
     return "\n".join(out)
 
 
-def main(argv: list[str] | None = None, *, _exiting: bool = False) -> int:
-    """`uuvtransport regression` on `argv` (`regression.command.main`)."""
-    from uuvtransport.regression.command import main as command_main
+# -------------------------------------------------------------------------------------------- command
 
-    return command_main(argv, _exiting=_exiting)
+
+def run(args: argparse.Namespace) -> int:
+    """Run the parsed command: the cases, the table on stdout, the results file; the exit status."""
+    from uuvtransport.config.outputs import check_out_dir, check_out_file
+
+    try:
+        if args.json is not None:
+            check_out_file(args.json, "--json")
+        if args.out is not None:
+            check_out_dir(args.out, "--out")
+        if args.jobs < 1:
+            raise ScenarioError("--jobs", "", f"expected at least 1 worker, got {args.jobs}")
+        if args.update_bounds and installed(cases_dir()):
+            raise ScenarioError(
+                cases_dir(),
+                "",
+                "--update-bounds rewrites the shipped bounds files, and these are in an installed "
+                "package; expected a source checkout (run it from the repository)",
+            )
+        suite = run_suite(
+            args.cases or None,
+            fast_only=args.fast,
+            update_bounds=args.update_bounds,
+            out_dir=args.out,
+            json_path=args.json,
+            jobs=args.jobs,
+            quiet=False,
+        )
+    except ScenarioError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    except OutputError as exc:
+        # a folder that cannot be used is bad input (2); a write that failed midway is not (1)
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 1 if isinstance(exc, WriteFailed) else 2
+    except KeyboardInterrupt as exc:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        if isinstance(exc, signals.Interrupted):
+            return exc.exit_status
+        got = signals.received()
+        return signals.exit_status(got if got is not None else signal.SIGINT)
+    print(format_table(suite))
+    if args.json:
+        print(f"wrote {args.json}")
+    return 0 if suite.passed else 1
+
+
+def main(argv: list[str] | None = None, *, _exiting: bool = False) -> int:
+    """The command on its own, on `argv` (default sys.argv[1:]); returns the exit status.
+
+    It holds the one signal policy (`uuvtransport.signals`): SIGINT, SIGTERM or SIGHUP stops it
+    with 130, 143 or 129, the runs in flight closed whole, no results or bounds file written.
+    """
+    with signals.policy(keep_ignoring=_exiting):
+        p = Parser(prog=PROG, description=DESCRIPTION)
+        add_arguments(p)
+        try:
+            args = p.parse_args(argv)
+        except SystemExit as exc:  # --help, or a bad argument (already reported in one line)
+            return int(exc.code or 0)
+        return run(args)
 
 
 if __name__ == "__main__":

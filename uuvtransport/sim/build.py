@@ -1,6 +1,8 @@
 """Turn a Scenario into the parts of a simulation: controller, planner, obstacles' motion, start state.
 
-The one place where the scenario's tables become the parts `Simulation` is given or builds.
+The one place where the scenario's tables become the parts `Simulation` is given or builds: the
+controllers' design model and gains, the guidance's geometry, obstacles and parameters
+(`guidance_parts`; guidance/ itself never reads a scenario), the start state and its statics.
 """
 
 from __future__ import annotations
@@ -10,7 +12,13 @@ import math
 import mujoco
 import numpy as np
 
-from uuvtransport.config.schema import CONTROLLER_KINDS, CONTROLLER_KINDS_RENAMED, Scenario, trimmed_masses
+from uuvtransport.config.schema import (
+    CONTROLLER_KINDS,
+    CONTROLLER_KINDS_RENAMED,
+    ObstacleConfig,
+    Scenario,
+    trimmed_masses,
+)
 from uuvtransport.control.interface import (
     N_VEHICLES,
     BaselinePD,
@@ -18,20 +26,37 @@ from uuvtransport.control.interface import (
     VehicleDesign,
 )
 from uuvtransport.fleet import (
+    DOUBLE_HOOK_HALF_SPACING_M,
     GRAVITY_M_S2,
     PAYLOAD_BUOYANCY_HEIGHT_M,
     PAYLOAD_HOOK_HEIGHT_M,
     PAYLOAD_VOLUME_M3,
 )
-from uuvtransport.guidance.iff import ObstacleField
-from uuvtransport.guidance.planner import Guidance, formation_geometry, planner_obstacle
+from uuvtransport.guidance import planner as _guidance
+from uuvtransport.guidance.formation import FormationGeometry
+from uuvtransport.guidance.iff import (
+    Circular,
+    Linear,
+    Obstacle,
+    ObstacleField,
+    PiecewiseLinear,
+    PlannedPath,
+    Static,
+)
+from uuvtransport.guidance.planner import Guidance, GuidanceParts
 from uuvtransport.model.scene import CHILD_MASS, InitialState
 from uuvtransport.sim.statics import Hanging, solve_hanging
 
 __all__ = [
     "vehicle_design",
+    "actuator_limits",
     "make_controller",
+    "planner_obstacle",
+    "formation_geometry",
+    "formation_radius",
+    "guidance_parts",
     "make_planner",
+    "plan_offline",
     "obstacle_field",
     "initial_state",
     "hanging_problem",
@@ -53,6 +78,11 @@ def vehicle_design(sc: Scenario) -> VehicleDesign:
         max_yaw_nm=v.max_yaw_nm,
         max_pitch_rad=math.radians(v.max_pitch_deg),
     )
+
+
+def actuator_limits(sc: Scenario) -> np.ndarray:
+    """(3,) the actuator limits τ̄_max (surge N, pitch N·m, yaw N·m): the design model's, the one copy."""
+    return vehicle_design(sc).limits
 
 
 def make_controller(sc: Scenario) -> Controller:
@@ -153,13 +183,82 @@ def hanging_problem(sc: Scenario, tow: np.ndarray) -> Hanging:
     )
 
 
+def planner_obstacle(o: ObstacleConfig) -> Obstacle:
+    """The planner's obstacle for a scenario's [[obstacles]] entry."""
+    if o.motion == "linear":
+        motion: Static | Linear | Circular | PiecewiseLinear = Linear(o.velocity_m_s)
+    elif o.motion == "circular":
+        motion = Circular(o.orbit_center_m, o.angular_rate_rad_s)
+    elif o.motion == "path":
+        motion = PiecewiseLinear(o.path_times_s, o.path_points_m)
+    else:
+        motion = Static()
+    assert o.exponents is not None and o.rho0 is not None and o.sigma0 is not None  # filled by config
+    assert o.reaction_lambda is not None
+    return Obstacle(
+        name=o.name,
+        center=o.center_m,
+        size=o.size_m,
+        exponents=o.exponents,
+        rho0=o.rho0,
+        sigma0=o.sigma0,
+        lam=o.reaction_lambda,
+        motion=motion,
+    )
+
+
+def formation_geometry(sc: Scenario) -> FormationGeometry:
+    """The desired framework from the scenario's formation, cable and payload tables."""
+    h = DOUBLE_HOOK_HALF_SPACING_M if sc.payload.variant == "double" else 0.0
+    return FormationGeometry(
+        side_m=sc.formation.side_m,
+        cable_length_m=sc.cable.length_m,
+        variant="double" if sc.payload.variant == "double" else "single",  # the config allows only these
+        hook_half_spacing_m=h,
+        min_scale=min(sc.formation.scale_min, 1.0),
+    )
+
+
+def formation_radius(sc: Scenario, geometry: FormationGeometry | None = None) -> float:
+    """Horizontal radius of the formation about the payload node at scale 1, m (guidance/planner.py)."""
+    g = geometry or formation_geometry(sc)
+    return g.horizontal_radius(1.0)
+
+
+def guidance_parts(sc: Scenario) -> GuidanceParts:
+    """The guidance's parts from the scenario's formation, cable, payload, planner and obstacle tables."""
+    p = sc.planner
+    return GuidanceParts(
+        geometry=formation_geometry(sc),
+        obstacles=tuple(planner_obstacle(o) for o in sc.obstacles),
+        start_m=p.start_m,
+        goal_m=p.goal_m,
+        speed_m_s=p.speed_m_s,
+        goal_tolerance_m=p.goal_tolerance_m,
+        margin_m=p.margin_m,
+        lag_ref_m=p.lag_ref_m,
+        scale_min=sc.formation.scale_min,
+        scale_rate_max=sc.formation.scale_rate_max,
+        control_rate_hz=sc.sim.control_rate_hz,
+    )
+
+
 def make_planner(sc: Scenario) -> Guidance:
     """The default planner: IFF guidance and the formation scaler from the scenario.
 
     Raises:
         PlanningError: the start or the goal lies inside an (inflated) obstacle.
     """
-    return Guidance(sc)
+    return Guidance(guidance_parts(sc))
+
+
+def plan_offline(
+    sc: Scenario, dt: float | None = None, max_time_s: float | None = None
+) -> tuple[PlannedPath, np.ndarray, np.ndarray]:
+    """The scenario's whole planned path (`guidance.planner.plan_offline`): the path, the scale per
+    point (k,) and the desired shape per point (k, 5, 3); `max_time_s` default: the duration."""
+    limit = max_time_s if max_time_s is not None else sc.duration_s
+    return _guidance.plan_offline(guidance_parts(sc), limit, dt)
 
 
 def obstacle_field(sc: Scenario) -> ObstacleField:

@@ -39,7 +39,14 @@ import numpy as np
 
 from uuvtransport import signals
 from uuvtransport.config.schema import Scenario, check_value
-from uuvtransport.control.interface import N_VEHICLES, Command, Controller, Measurement, Reference
+from uuvtransport.control.interface import (  # Planner: the one protocol, beside Reference
+    N_VEHICLES,
+    Command,
+    Controller,
+    Measurement,
+    Planner,
+    Reference,
+)
 from uuvtransport.guidance.formation import EDGES
 from uuvtransport.kernels import Bound, bind, warm_up
 from uuvtransport.kernels.tick import (
@@ -57,7 +64,7 @@ from uuvtransport.kernels.tick import (
     run_tick,
 )
 from uuvtransport.model.scene import Scene
-from uuvtransport.sim.build import initial_state, make_controller, make_planner
+from uuvtransport.sim.build import actuator_limits, initial_state, make_controller, make_planner
 from uuvtransport.sim.faults import describe
 from uuvtransport.sim.live import (
     SLACK_TENSION_N,
@@ -102,18 +109,6 @@ class Observer(Protocol):
 
     def on_close(self, sim: Simulation, result: SimResult) -> None:
         """Once, when the run has ended (whatever ended it)."""
-
-
-@runtime_checkable
-class Planner(Protocol):
-    """Makes each tick's `Reference` (waypoint and desired formation) from the measured payload.
-
-    `uuvtransport.guidance.planner.Guidance` (IFF + formation scaler) is the default.
-    """
-
-    def __call__(self, t: float, dt: float, payload: np.ndarray) -> Reference:
-        """The reference at time t (s) over a tick dt (s), given the payload node (3,) m."""
-        ...
 
 
 def _first_nonfinite(meas: Measurement, ref: Reference, cmd: Command) -> str:
@@ -345,9 +340,7 @@ class Simulation:
         self.controller.reset(self.seed)
         scene = w.scene
         self.measure = Measurer(scene, sc.vehicle.hand_offset_m)
-        self._limits = limits = np.array(
-            [sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm]
-        )
+        self._limits = limits = actuator_limits(sc)
         self.metrics = LiveMetrics(tolerance=sc.formation.tolerance_m, limits=limits, n_ticks=self.n_ticks)
         self._events = _Events()
         self._any_broken = False  # world.broken.any(), kept up to date where broken changes
