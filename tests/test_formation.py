@@ -235,11 +235,3 @@ def test_scaler_rejects_bad_limits() -> None:
     with pytest.raises(ValueError):
         FormationScaler(g, [], max_rate_per_s=0.0)
     assert math.isinf(FormationScaler(g, []).free_half_width(np.zeros(3), np.zeros(3), 0.0))
-
-
-def test_formation_imports_no_physics() -> None:
-    import uuvtransport.guidance.formation as m
-
-    src = open(m.__file__, encoding="utf-8").read()
-    for bad in ("mujoco", "mcap", "rerun", "dm_control"):
-        assert f"import {bad}" not in src and f"from {bad}" not in src

@@ -627,11 +627,3 @@ def test_draw_plan_writes_a_png(tmp_path) -> None:  # noqa: ANN001
     shapes = np.repeat(g.shape(1.0)[None], len(path.times), axis=0)
     out = draw_plan(path, obs, tmp_path / "plan.png", scales=np.ones(len(path.times)), shapes=shapes)
     assert out.exists() and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-
-
-def test_planner_imports_no_physics() -> None:
-    import uuvtransport.guidance.iff as m
-
-    src = open(m.__file__, encoding="utf-8").read()
-    for bad in ("mujoco", "mcap", "rerun", "dm_control"):
-        assert f"import {bad}" not in src and f"from {bad}" not in src

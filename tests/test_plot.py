@@ -3,7 +3,6 @@ drawn is checked on the figures' artists (lines, shaded spans, event lines), not
 
 from __future__ import annotations
 
-import ast
 import dataclasses
 from pathlib import Path
 
@@ -198,20 +197,3 @@ def test_figures_without_data_are_skipped_and_reported(runs, tmp_path, capsys):
         assert f"skipped {k}.png" in err
     with pytest.raises(ValueError, match="nn_weights"):
         make_figure(record, "nn_weights")
-
-
-def _imports(path: Path) -> set[str]:
-    out: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            out |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module:
-            out.add(("." * node.level) + node.module)
-    return out
-
-
-@pytest.mark.parametrize("path", sorted((PKG / "viz").glob("*.py")), ids=lambda p: p.name)
-def test_readers_never_import_the_sim_loop_or_mcap(path):
-    imports = _imports(path)
-    assert not {i for i in imports if i == "uuvtransport.sim" or i.startswith("uuvtransport.sim.")}
-    assert not {i for i in imports if i.split(".")[0] in ("mcap", "mcap_protobuf")}

@@ -15,7 +15,7 @@ in MuJoCo:
 from __future__ import annotations
 
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
@@ -28,7 +28,7 @@ _EXPORTS = {
     "Simulation": "sim.simulation",
     "Tick": "sim.simulation",
     "Observer": "sim.simulation",
-    "Planner": "sim.simulation",
+    "Planner": "control.interface",
     "SimResult": "sim.summary",
     "Summary": "sim.summary",
     "Trace": "sim.summary",
@@ -51,7 +51,58 @@ _EXPORTS = {
     "PaperGains": "control.adaptive_nn",
 }
 
-__all__ = ["__version__", *_EXPORTS]
+if TYPE_CHECKING:  # what a type checker sees; at run time the names load lazily (__getattr__)
+    from uuvtransport.config.schema import Scenario, ScenarioError, load_scenario, override, parse_scenario
+    from uuvtransport.control.adaptive_nn import AdaptiveNNController, PaperGains
+    from uuvtransport.control.interface import (
+        BaselinePD,
+        Command,
+        Controller,
+        Measurement,
+        Planner,
+        Reference,
+    )
+    from uuvtransport.guidance.formation import FormationGeometry, FormationScaler
+    from uuvtransport.guidance.iff import IFFPlanner, PlanningError
+    from uuvtransport.io.log import RunRecord, read_run
+    from uuvtransport.model.scene import build_scene
+    from uuvtransport.sim.loop import RunResult, run
+    from uuvtransport.sim.observers import McapRecorder
+    from uuvtransport.sim.simulation import Observer, Simulation, Tick
+    from uuvtransport.sim.summary import SimResult, Summary, Trace
+
+__all__ = [  # the same names as _EXPORTS (tests/test_layering.py), a literal for type checkers
+    "__version__",
+    "Scenario",
+    "ScenarioError",
+    "load_scenario",
+    "parse_scenario",
+    "override",
+    "Simulation",
+    "Tick",
+    "Observer",
+    "Planner",
+    "SimResult",
+    "Summary",
+    "Trace",
+    "McapRecorder",
+    "run",
+    "RunResult",
+    "build_scene",
+    "read_run",
+    "RunRecord",
+    "IFFPlanner",
+    "PlanningError",
+    "FormationGeometry",
+    "FormationScaler",
+    "Controller",
+    "Measurement",
+    "Reference",
+    "Command",
+    "BaselinePD",
+    "AdaptiveNNController",
+    "PaperGains",
+]
 
 
 def __getattr__(name: str) -> Any:
