@@ -256,12 +256,11 @@ def test_video_writer_renders_a_live_run_like_render(tmp_path):
 def test_egl_missing_is_one_clear_line(monkeypatch):
     import mujoco
 
-    from uuvtransport.viz import render as rmod
+    from uuvtransport.viz import gl as rmod
 
     def boom(*a, **k):
         raise RuntimeError("eglInitialize failed\nmore detail")
 
-    monkeypatch.setattr(rmod, "_gl_context_class", lambda: None)
     monkeypatch.setattr(mujoco, "Renderer", boom)
     model = mujoco.MjModel.from_xml_string("<mujoco/>")
     with pytest.raises(rmod.RenderError) as err:

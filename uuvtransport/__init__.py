@@ -15,7 +15,12 @@ in MuJoCo:
 from __future__ import annotations
 
 import importlib
+import os
 from typing import TYPE_CHECKING, Any
+
+# MuJoCo picks its OpenGL backend from MUJOCO_GL when `mujoco` is first imported (through any of the
+# package's modules): off-screen EGL for the video writer and the renderer (viz/gl.py), unless chosen
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 __version__ = "0.1.0"
 

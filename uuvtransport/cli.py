@@ -13,6 +13,9 @@ import os
 # and less CPU (a 200 s run: 22 % less CPU, issue 23), and the kernels' matrices are a few dozen
 # entries. Set here, before numpy loads OpenBLAS; a user's own OPENBLAS_NUM_THREADS wins.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# MuJoCo picks its OpenGL backend from MUJOCO_GL when `mujoco` is first imported: off-screen EGL for
+# render and run --video, before anything imports mujoco (viz/gl.py); a user's own choice wins
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse  # noqa: E402
 import math  # noqa: E402

@@ -167,10 +167,8 @@ def figure(
     """DIR/summary.png: per axis (a row of panels), per value: the success rate (reached goal) and
     the recovery rate (`recovered`), and box plots of the settling time, the RMS edge error and the
     peak tension over the runs."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     axes = list(axes) or ["(all runs)"]
     metrics = [
@@ -178,7 +176,9 @@ def figure(
         ("rms_edge_error_m", "RMS edge error (m)"),
         ("max_cable_tension_n", "peak tension (N)"),
     ]
-    fig, grid = plt.subplots(len(axes), 4, figsize=(16, 3.2 * len(axes)), squeeze=False)
+    fig = Figure(figsize=(16, 3.2 * len(axes)))  # the Agg canvas, without pyplot's global state
+    FigureCanvasAgg(fig)
+    grid = fig.subplots(len(axes), 4, squeeze=False)
     for a, key in enumerate(axes):
         if key == "(all runs)":
             labels, order = ["all"] * len(rows), ["all"]
@@ -215,11 +215,8 @@ def figure(
             ax.set_xlim(-0.6, len(order) - 0.4)
     fig.tight_layout()
     p = Path(path)
-    try:
-        with safe.atomic_file(p) as f:  # whole or not at all, never through a planted link
-            fig.savefig(f, dpi=90, format=p.suffix.lstrip(".") or "png")
-    finally:
-        plt.close(fig)
+    with safe.atomic_file(p) as f:  # whole or not at all, never through a planted link
+        fig.savefig(f, dpi=90, format=p.suffix.lstrip(".") or "png")
     return p
 
 

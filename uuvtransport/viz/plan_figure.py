@@ -10,16 +10,15 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
+from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
-matplotlib.use("Agg")  # headless: no display is needed or used
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
-from mpl_toolkits.mplot3d.art3d import Line3DCollection  # noqa: E402
-
-from uuvtransport.guidance.iff import Obstacle, PlannedPath  # noqa: E402
-from uuvtransport.io import safe  # noqa: E402
+from uuvtransport.guidance.iff import Obstacle, PlannedPath
+from uuvtransport.io import safe
 
 __all__ = ["draw_plan", "make_plan_figure"]
 
@@ -61,11 +60,8 @@ def draw_plan(
     """
     fig = make_plan_figure(path, obstacles, scales, shapes, title, formation_every_s, moving_instants)
     out = Path(out_png)
-    try:
-        with safe.atomic_file(out) as f:  # whole or not at all, never through a planted link
-            fig.savefig(f, dpi=110, format=fmt or out.suffix.lstrip(".") or "png", bbox_inches="tight")
-    finally:
-        plt.close(fig)
+    with safe.atomic_file(out) as f:  # whole or not at all, never through a planted link
+        fig.savefig(f, dpi=110, format=fmt or out.suffix.lstrip(".") or "png", bbox_inches="tight")
     return out
 
 
@@ -78,12 +74,14 @@ def make_plan_figure(
     formation_every_s: float = 5.0,
     moving_instants: int = 3,
 ) -> Any:
-    """The figure `draw_plan` saves (a pyplot Figure: close it with `plt.close`); arguments as there."""
-    fig = plt.figure(figsize=(13, 6))
+    """The figure `draw_plan` saves, on the Agg canvas without pyplot's global state (no backend is
+    chosen, nothing to close); arguments as there."""
+    fig = Figure(figsize=(13, 6))
+    FigureCanvasAgg(fig)
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     ax2 = fig.add_subplot(1, 2, 2)
     pts, t = np.asarray(path.points), np.asarray(path.times)
-    norm = plt.Normalize(float(t[0]), float(t[-1]) if t[-1] > t[0] else float(t[0]) + 1.0)
+    norm = Normalize(float(t[0]), float(t[-1]) if t[-1] > t[0] else float(t[0]) + 1.0)
 
     for ob in obstacles:
         times = [0.0] if ob.is_static else list(_instants(path, moving_instants))
@@ -120,7 +118,7 @@ def make_plan_figure(
         every = max(1, int(round(formation_every_s / dt)))
         for k in range(0, len(pts), every):
             nodes = pts[k][None, :] + shapes[k]
-            col = plt.get_cmap("viridis")(norm(t[k]))
+            col = matplotlib.colormaps["viridis"](norm(t[k]))
             ax3.plot(*nodes[_SQUARE].T, color=col, lw=1)
             for i in range(4):
                 ax3.plot(*np.stack([nodes[i], nodes[4]]).T, color=col, lw=0.6, ls=":")

@@ -8,7 +8,6 @@ marks the scenario's events (and errors: breaks, contacts) from the log's events
 from __future__ import annotations
 
 import sys
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,9 +16,10 @@ from typing import Any
 import numpy as np
 
 from uuvtransport.analysis import reconfiguring
-from uuvtransport.config.schema import Scenario, parse_scenario
+from uuvtransport.config.schema import Scenario
 from uuvtransport.io import safe
 from uuvtransport.io.log import RunRecord, read_run
+from uuvtransport.io.scenario import read_scenario
 from uuvtransport.model import names
 from uuvtransport.model.scene import superquadric_mesh
 from uuvtransport.viz.overlay import notable_event
@@ -430,10 +430,7 @@ _MAKERS: dict[str, Callable[[RunRecord, Scenario, TimeMarks], Any]] = {
 
 
 def _scenario(record: RunRecord, source: str | Path) -> Scenario:
-    toml = record.metadata.get("scenario", {}).get("toml")
-    if not toml:
-        raise ValueError(f"{source}: the log has no 'scenario' metadata record")
-    return parse_scenario(tomllib.loads(toml), f"{source}#scenario")
+    return read_scenario(record, source)
 
 
 def make_figure(record: RunRecord, stem: str, sc: Scenario | None = None) -> Any:

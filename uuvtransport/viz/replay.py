@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import os
 import sys
-import tomllib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uuvtransport.config.schema import Scenario, parse_scenario
+from uuvtransport.config.schema import Scenario
 from uuvtransport.io import safe
 from uuvtransport.io.log import RunRecord, read_run
+from uuvtransport.io.scenario import read_scenario
 from uuvtransport.model import names
 from uuvtransport.model.scene import Scene, build_scene, superquadric_mesh
 from uuvtransport.viz.style import PAYLOAD_RGBA, VEHICLE_RGBA, tension_colors, tension_scale
@@ -33,10 +33,7 @@ def record_scene(record: RunRecord, source: str | Path = "<log>") -> tuple[Scena
     Raises:
         ValueError: if the log holds no scenario record (it cannot be drawn with the real geometry).
     """
-    toml = record.metadata.get("scenario", {}).get("toml")
-    if not toml:
-        raise ValueError(f"{source}: the log has no 'scenario' metadata record; cannot rebuild the scene")
-    sc = parse_scenario(tomllib.loads(toml), f"{source}#scenario")
+    sc = read_scenario(record, source, "; cannot rebuild the scene")
     return sc, build_scene(sc)
 
 
