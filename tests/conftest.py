@@ -8,6 +8,8 @@ need a process of their own (signals, the console script's exit status, a fresh 
 from __future__ import annotations
 
 import functools
+import subprocess
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +20,61 @@ from uuvtransport.cli import main
 from uuvtransport.config.schema import Scenario, load_scenario, scenario_to_toml
 from uuvtransport.io.log import RunRecord, read_run
 from uuvtransport.sim.loop import RunResult, run
+
+# Every test file's kind (a marker, registered in pyproject.toml): `-m unit`, `-m kernels`, `-m contract`
+# (the command line, the MCAP log, Rerun, dm_env and Gymnasium, files and signals), `-m regression`
+# (closed-loop figures held to bounds or documents); `slow` marks the long runs within any kind. A new
+# file gets its kind here: collection fails for a file with none.
+KINDS: dict[str, str] = {
+    **dict.fromkeys(
+        ("test_adaptive_nn", "test_added_mass", "test_analysis", "test_cable", "test_cable_law",
+         "test_config", "test_events", "test_formation", "test_guidance", "test_layering", "test_physics",
+         "test_planner", "test_versions", "test_world_readouts", "test_docs_prose"),
+        "unit",
+    ),
+    **dict.fromkeys(("test_blas", "test_kernels_control", "test_log_fast", "test_tick"), "kernels"),
+    **dict.fromkeys(
+        ("test_api_inputs", "test_bad_input", "test_benchmarks", "test_cli", "test_crosscheck",
+         "test_examples", "test_gym", "test_hostile", "test_live", "test_plot", "test_render",
+         "test_replay", "test_run", "test_run_endings", "test_safe_writes", "test_same_bytes",
+         "test_signals", "test_simulation", "test_sweep", "test_sweep_bounds", "test_validate"),
+        "contract",
+    ),
+    **dict.fromkeys(
+        ("test_closed_loop", "test_docs_reproduce", "test_kinds", "test_regression", "test_soak"),
+        "regression",
+    ),
+}  # fmt: skip
+
+
+# A fresh clone's first closed-loop run compiles the kernels (~90 s of CPU, once: numba's disk cache
+# keeps them). Done here once, before pytest-xdist starts its workers, rather than by every worker at
+# once; a no-op when the cache is warm. A subprocess, so that this process stays as it was.
+_WARM_UP = """
+import tempfile
+from uuvtransport import load_scenario, run
+for name, extra in (("single_lift", {}), ("dynamic_obstacles", {}), ("single_lift", {"cable.segments": 4})):
+    sc = load_scenario(name, overrides={"duration_s": 0.3, **extra})
+    with tempfile.TemporaryDirectory(prefix="uuvtransport-warm-") as out:
+        run(sc, out, progress=False)
+"""
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    if hasattr(config, "workerinput") or config.option.collectonly:
+        return  # a worker: the controller warmed the cache before starting it
+    from uuvtransport.kernels import is_cached
+
+    if not is_cached():
+        subprocess.run([sys.executable, "-c", _WARM_UP], check=True, timeout=1800)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    missing = sorted({item.path.stem for item in items if item.path.stem not in KINDS})
+    if missing:
+        raise pytest.UsageError(f"tests/conftest.py KINDS has no kind for {', '.join(missing)}")
+    for item in items:
+        item.add_marker(getattr(pytest.mark, KINDS[item.path.stem]))
 
 
 @pytest.fixture(scope="session")

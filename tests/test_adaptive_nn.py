@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 import pytest
@@ -296,23 +297,25 @@ def _idealised_run(
 
 
 @pytest.fixture(scope="module")
-def paper_runs() -> dict[tuple[int, bool], dict]:
-    return {
-        (seed, nn): _idealised_run(seed, use_nn=nn, duration=10.0)
-        for seed in (0, 1, 2)
-        for nn in (True, False)
-    }
+def paper_runs():
+    """`paper_runs(seed, use_nn)`: the 10 s idealised run, made once per module and key."""
+    return functools.cache(lambda seed, nn: _idealised_run(seed, use_nn=nn, duration=10.0))
+
+
+# seed 0 in the default suite, one representative with and without the NN; seeds 1 and 2 (each 10 s
+# of the law at 1 kHz, ~3 s of CPU a run) with the slow runs
+SEEDS = [0, pytest.param(1, marks=pytest.mark.slow), pytest.param(2, marks=pytest.mark.slow)]
 
 
 @pytest.mark.parametrize("use_nn", [True, False])
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("seed", SEEDS)
 def test_idealised_plant_converges(paper_runs, seed: int, use_nn: bool) -> None:
     """Every |e_ij| below 0.1 m within 7 s and staying there (paper Fig. 9a: about 4 s).
 
     Measured 2.0-5.8 s with the NN and 2.2-6.4 s without on these seeds; over 20 seeds (the slow
     `test_idealised_plant_settling_over_seeds`) the NN's median is 3.5 s and its worst 6.3 s.
     """
-    run = paper_runs[(seed, use_nn)]
+    run = paper_runs(seed, use_nn)
     assert run["settle"] is not None and run["settle"] < 7.0, run["settle"]
     assert run["err"][-1] < 0.05
 
@@ -332,7 +335,7 @@ def test_idealised_plant_settling_over_seeds() -> None:
 
 
 @pytest.mark.parametrize("use_nn", [True, False])
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("seed", SEEDS)
 def test_idealised_plant_lyapunov_decreases(paper_runs, seed: int, use_nn: bool) -> None:
     """W_total of eq. 43 falls over the run.
 
@@ -343,7 +346,7 @@ def test_idealised_plant_lyapunov_decreases(paper_runs, seed: int, use_nn: bool)
     5 % of its start. ϕ̃ need not vanish (no persistent excitation), so the total settles
     at its ½ϕ̃ᵀΛ⁻¹ϕ̃ floor rather than at zero.
     """
-    run = paper_runs[(seed, use_nn)]
+    run = paper_runs(seed, use_nn)
     lyap, track, sat = run["lyap"], run["track"], run["sat"]
     assert np.isfinite(lyap).all()
     n = lyap.size // 250 * 250
@@ -357,16 +360,17 @@ def test_idealised_plant_lyapunov_decreases(paper_runs, seed: int, use_nn: bool)
 
 
 @pytest.mark.parametrize("use_nn", [True, False])
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("seed", SEEDS)
 def test_idealised_plant_phi_hat_slows(paper_runs, seed: int, use_nn: bool) -> None:
     """ϕ̂'s rate falls as ṽ goes: over the 10 s run its last second's is under a fifth of its first's
     (measured 2-10 %)."""
-    ph = paper_runs[(seed, use_nn)]["phi_hat_t"]  # (T, 5, 12), 1 ms apart
+    ph = paper_runs(seed, use_nn)["phi_hat_t"]  # (T, 5, 12), 1 ms apart
     rate = np.abs(np.diff(ph, axis=0)).sum(axis=(1, 2))
     assert np.isfinite(ph).all()
     assert rate[-1000:].mean() < 0.2 * rate[:1000].mean()
 
 
+@pytest.mark.slow  # a 30 s run; the default suite's `test_idealised_plant_phi_hat_slows` shows the trend
 def test_idealised_plant_phi_hat_settles() -> None:
     """ϕ̂ settles to constants (paper Fig. 9b), not to the true ϕ (no persistent excitation).
 

@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import importlib.util
+import sys
 from pathlib import Path
 
 import pytest
@@ -15,6 +16,7 @@ _spec = importlib.util.spec_from_file_location(
 )
 assert _spec is not None and _spec.loader is not None
 _soak = importlib.util.module_from_spec(_spec)
+sys.modules["soak"] = _soak  # dataclasses look their module up there
 _spec.loader.exec_module(_soak)
 format_soak, soak, soak_scenario, step_time_check = (
     _soak.format_soak,

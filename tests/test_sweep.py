@@ -272,6 +272,7 @@ def test_the_shipped_sweep_files_validate():
 # ------------------------------------------------------------------------------------------- Ray
 
 
+@pytest.mark.slow  # a local Ray cluster starts in ~20-50 s of CPU; the pool test covers the engine
 def test_ray_gives_the_pool_figures(pooled, tmp_path):
     ray = pytest.importorskip("ray", reason="ray is not installed (pip install 'uuvtransport[ray]')")
     assert not ray.is_initialized()
