@@ -21,7 +21,7 @@ import numpy as np
 __all__ = ["warm_up", "is_cached", "bind"]
 
 _WARM = False
-_MODULES = ("law", "measure", "metrics", "flow", "scale")  # geometry.py compiles into its callers
+_MODULES = ("law", "measure", "metrics", "flow", "scale", "nav")  # geometry.py compiles into its callers
 
 
 def bind(kernel: Any, *args: object) -> Any:
@@ -72,7 +72,7 @@ def warm_up(notify: Callable[[str], None] | None = None) -> None:
         return
     if notify is not None and not is_cached():
         notify("compiling kernels (first run only, ~10-25 s)")
-    from uuvtransport.kernels import flow, scale
+    from uuvtransport.kernels import flow, nav, scale
     from uuvtransport.kernels.law import LawBuffers, LawGains, LawInput, LawMemory, tick_kernel
     from uuvtransport.kernels.measure import Kinematics, vehicle_kinematics
     from uuvtransport.kernels.metrics import (
@@ -133,7 +133,8 @@ def warm_up(notify: Callable[[str], None] | None = None) -> None:
         ),
     )  # fmt: skip
 
-    # the planner's kernels (their dummy inputs live with them)
+    # the planner's and the navigation filter's kernels (their dummy inputs live with them)
     flow.warm_up()
     scale.warm_up()
+    nav.warm_up()
     _WARM = True
