@@ -93,6 +93,14 @@ class Measurement:
         payload_pos: (3,) payload node position, m (the lifting point, or the
             midpoint of the two lifting points).
         payload_vel: (3,) payload node velocity, m/s.
+        cable_tension: (4,) the cables' load-cell readings, N, or None where the rig has none (the
+            default: the exact state and no load cells, `navigation.kind = "ideal"`).
+        age: (5,) how old what this measurement says of each node is, s (0: as of t), or None where
+            every node is as of t. With acoustic links (`comms.enabled`) a vehicle's own row is fresh
+            and its neighbours' and the payload's rows are as last received, extrapolated over their age.
+
+    With `navigation.kind = "filter"` every quantity is an estimate (docs/model.md, "Sensing, links and
+    thrusters"); the truth goes to the observers only (`Tick.measurement`).
     """
 
     t: float
@@ -104,6 +112,8 @@ class Measurement:
     eta: np.ndarray
     payload_pos: np.ndarray
     payload_vel: np.ndarray
+    cable_tension: np.ndarray | None = None
+    age: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
