@@ -35,6 +35,7 @@ from uuvtransport.guidance.formation import EDGES
 from uuvtransport.kernels import warm_up
 from uuvtransport.model import names
 from uuvtransport.model.scene import CHILD_MASS, GRAVITY, Scene, build_scene, cable_laws
+from uuvtransport.sensing.pipeline import Sensing, SensingTick, make_sensing
 from uuvtransport.sim import cable_line, physics
 from uuvtransport.sim.build import initial_state, make_controller, make_planner, obstacle_field
 from uuvtransport.sim.faults import Schedule, describe
@@ -99,6 +100,9 @@ class Tick:
         done: True once the run has ended; `step()` then raises.
         events: what happened at this tick (also written to the log's events by the recorder).
         log: True where the recorder writes the tick's state (the log rate).
+        sensing: with sensing, links or thrusters on (`uuvtransport.sensing`), what they made of the
+            tick: the fleet's estimate (which the planner and controllers got; `measurement` stays the
+            truth), each vehicle's view with links; None when all are off.
     """
 
     index: int
@@ -113,6 +117,7 @@ class Tick:
     done: bool
     events: tuple[LogEvent, ...] = ()
     log: bool = False
+    sensing: SensingTick | None = None
 
 
 @runtime_checkable
@@ -269,6 +274,7 @@ class Simulation:
         warm_up()  # every kernel loaded before the first tick (a run's wall time excludes compiling)
         self.controller: Controller = controller if controller is not None else make_controller(sc)
         self.controller_name = sc.controller.kind if controller is None else type(controller).__name__
+        self._own_controller = controller is None
         self._own_planner = planner is None
         self.planner: Planner = planner if planner is not None else make_planner(sc)
         self.observers: list[Observer] = list(observers)
@@ -314,6 +320,14 @@ class Simulation:
             self.planner.reset()
         self.controller.reset(self.seed)
         self.measure = Measurer(scene, sc.vehicle.hand_offset_m)
+        # sensing, links and thrusters (uuvtransport.sensing): None when all are off, the exact-state loop
+        self.sensing: Sensing | None = make_sensing(sc, sc.substeps)
+        self._paths = self.sensing is not None and self.sensing.wants_paths
+        if self.sensing is not None:  # with links, one controller per vehicle, each on its own view
+            own = (lambda: make_controller(sc)) if self._own_controller else None
+            self._controllers = self.sensing.controllers(self.controller, self.seed, make=own)
+            if self._paths:
+                self.measure.start_path(sc.substeps)
         self._limits = limits = np.array(
             [sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm]
         )
@@ -440,6 +454,8 @@ class Simulation:
         else:
             u = np.clip(tau_bar, -self._limits, self._limits)
             data.ctrl[self._act] = (u * self._gain[:, None]).ravel()
+        # with thrusters, the τ̄ they give at each physics step (None: the command acts as given)
+        given = None if self.sensing is None else self.sensing.thrust(data.ctrl[self._act].reshape(-1, 3))
         if self._any_moving:
             centers = self.obstacles.centers(tick.t + self.dt)
             data.mocap_pos[self.scene.obstacle_mocap[self._moving]] = centers[self._moving]
@@ -447,9 +463,19 @@ class Simulation:
         peak, tension = self._peak, self._sens_view
         peak[:] = 0.0
         step = self._step
-        for _ in range(sc.substeps):
-            step()
-            np.maximum(peak, tension, out=peak)
+        if self.sensing is None:
+            for _ in range(sc.substeps):
+                step()
+                np.maximum(peak, tension, out=peak)
+        else:  # thrusters: what they give, step by step; the IMU: the vehicles' motion at each step
+            ctrl, act, record = data.ctrl, self._act, self.measure.record if self._paths else None
+            for j in range(sc.substeps):
+                if given is not None:
+                    ctrl[act] = given[j].ravel()
+                step()
+                np.maximum(peak, tension, out=peak)
+                if record is not None:
+                    record(data, j)
         m = self.metrics
         m.peaks[m.n_peaks] = peak
         m.n_peaks += 1
@@ -504,10 +530,18 @@ class Simulation:
         scene, broken = self.scene, self.broken
         meas = self.measure(data)
         t = meas.t
-        ref = self.planner(t, self.dt, meas.payload_pos)
+        sens = None
+        if self.sensing is not None:  # the planner and the controllers get the estimate, not the truth
+            truth = self.measure.truth(data, meas, self._sens_view)
+            sens = self.sensing.reset(truth, self.seed) if k == 0 else self.sensing.observe(truth)
+        ref = self.planner(t, self.dt, meas.payload_pos if sens is None else sens.estimate.payload_pos)
         if self._any_broken:
             ref = dataclasses.replace(ref, tethered=~broken)
-        cmd = self.controller(meas, ref, self.dt)
+        if sens is None:
+            cmd = self.controller(meas, ref, self.dt)
+        else:
+            assert self.sensing is not None
+            cmd = self.sensing.command(self._controllers, sens, ref, self.dt)
         ev = self._events
         if self.schedule.active:
             st = self.schedule.at(t)
@@ -535,13 +569,14 @@ class Simulation:
             # a degraded or failed thruster: what is logged and applied is what it gives
             cmd = dataclasses.replace(cmd, tau_bar=cmd.tau_bar * self._gain[:, None])
         tension = self._sens_view.copy()
-        bad = _first_nonfinite(meas, ref, cmd)
+        bad = _first_nonfinite(meas if sens is None else sens.estimate, ref, cmd)
         if bad:
             ev.event(t, f"non-finite {bad} at t = {t:.3f} s", "error")
             return Tick(
                 index=k, t=t, measurement=meas, reference=ref, command=cmd, tension=tension,
                 peak_tension=self._peak.copy(), status="diverged",
                 reason=f"non-finite {bad} at t = {t:.3f} s", done=True, events=ev.take(t), log=False,
+                sensing=sens,
             )  # fmt: skip
         if k and check_breaks(m, sc, t, self._peak, broken, ev):
             self._any_broken = True
@@ -572,6 +607,7 @@ class Simulation:
             done=status != RUNNING,
             events=ev.take(t),
             log=log,
+            sensing=sens,
         )
 
     def _record_trace(self, meas: Measurement, ref: Reference, cmd: Command, tension: np.ndarray) -> None:
