@@ -2,7 +2,8 @@
 case fails here instead of leaving the published table silently stale.
 
 Each check re-makes a documented figure the way its script does and compares it with the page to the
-printed digits: the hydrodynamic coefficients block of docs/model.md (scripts/hydro_table.py) and the
+printed digits: the hydrodynamic coefficients block of docs/model.md (scripts/hydro_table.py), its
+sensor statistics (scripts/sensing_table.py) and the
 shipped-timestep rows of docs/validation.md (scripts/validation_doc.py) of every family cheap enough
 for the default suite.
 """
@@ -27,6 +28,12 @@ def _block(doc: str, marker: str) -> str:
     m = re.search(rf"<!-- {marker}:start -->\n(.*?)\n<!-- {marker}:end -->", text, flags=re.S)
     assert m, f"docs/{doc} has no {marker} block"
     return m.group(1)
+
+
+def test_the_sensor_statistics_of_model_md_reproduce():
+    import sensing_table
+
+    assert _block("model.md", "sensing-stats") == sensing_table.table()
 
 
 def test_the_hydrodynamics_table_of_model_md_reproduces():

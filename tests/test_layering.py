@@ -13,7 +13,7 @@ PKG = Path(__file__).resolve().parent.parent / "uuvtransport"
 SIMULATOR = {"mujoco", "dm_control", "dm_env"}
 LOG = {"mcap", "mcap_protobuf", "foxglove_schemas_protobuf", "foxglove", "rerun"}
 # the subpackages that must stay plain numpy: the planner, formation, controllers and their kernels
-PURE = ("kernels", "reference", "control", "guidance", "config")
+PURE = ("kernels", "reference", "control", "guidance", "config", "sensing")
 # which of the package's own layers each layer may import (a layer always may import itself)
 ALLOWED = {
     "kernels": set(),
@@ -22,6 +22,8 @@ ALLOWED = {
     "control": {"kernels", "reference", "config", "fleet"},
     "guidance": {"kernels", "reference", "config", "control", "fleet"},
     "model": {"config", "paths", "kernels", "reference", "fleet"},
+    # sensors, navigation filters, acoustic links and thrusters: plain numpy on the controllers' interface
+    "sensing": {"config", "fleet", "kernels", "reference", "control"},
     "io": {"config", "model", "fleet", "errors", "signals"},
     "sim": {
         "config",
@@ -37,6 +39,7 @@ ALLOWED = {
         "model",
         "io",
         "versions",
+        "sensing",
     },
     # the Gymnasium and PettingZoo environments: on the simulation, with the dm_env environment's rewards
     "gym": {"config", "paths", "fleet", "errors", "kernels", "control", "guidance", "model", "sim", "env"},
