@@ -95,8 +95,8 @@ def _rate(name: str) -> float:
 def table() -> str:
     """The sensors' block: measured against configured, per device."""
     rows = [
-        "| device | noise std measured / configured | dropout at 0.3 | latency: measured lag / configured (s) "
-        "| rate measured / configured (Hz) |",
+        "| device | noise std measured / configured | dropout at 0.3 "
+        "| latency: measured lag / configured (s) | rate measured / configured (Hz) |",
         "|---|---|---|---|---|",
     ]
     units = {"heading": "rad", "depth": "m", "dvl": "m/s", "usbl": "m at 30 m", "load_cell": "N"}
@@ -105,8 +105,8 @@ def table() -> str:
         lag, lwant = _lag(name)
         rate = _rate(name)
         rows.append(
-            f"| {name} | {got:.4g} / {want:.4g} {units[name]} | {_dropout(name):.3f} | {lag:.3f} / {lwant:.3f} "
-            f"| {rate:.3g} / {getattr(SC.sensors, name).rate_hz:g} |"
+            f"| {name} | {got:.4g} / {want:.4g} {units[name]} | {_dropout(name):.3f} "
+            f"| {lag:.3f} / {lwant:.3f} | {rate:.3g} / {getattr(SC.sensors, name).rate_hz:g} |"
         )
     cfg = SC.sensors.imu
     imu = Imu(dataclasses.replace(cfg, gyro_bias_std=0.0, accel_bias_std=0.0, gyro_bias_walk=0.0,
@@ -127,7 +127,8 @@ def table() -> str:
     gb = math.sqrt(cfg.gyro_bias_std**2 + 300 * cfg.gyro_bias_walk**2)
     ab = math.sqrt(cfg.accel_bias_std**2 + 300 * cfg.accel_bias_walk**2)
     rows.append(
-        f"| imu gyro | {v[..., :3].std():.4g} / {g_want:.4g} rad/s | — | — | {cfg.rate_hz:g} / {cfg.rate_hz:g} |"
+        f"| imu gyro | {v[..., :3].std():.4g} / {g_want:.4g} rad/s | — | — "
+        f"| {cfg.rate_hz:g} / {cfg.rate_hz:g} |"
     )
     rows.append(f"| imu accelerometer | {(v[..., 3:] - f).std():.4g} / {a_want:.4g} m/s² | — | — | — |")
     rows.append(
