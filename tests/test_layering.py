@@ -20,10 +20,11 @@ ALLOWED = {
     "reference": set(),
     "config": {"paths", "fleet"},
     "control": {"kernels", "reference", "config", "fleet"},
-    "guidance": {"kernels", "reference", "config", "control", "fleet"},
+    "guidance": {"kernels", "reference", "config", "control", "fleet", "errors"},
     "model": {"config", "paths", "kernels", "reference", "fleet"},
     # sensors, navigation filters, acoustic links and thrusters: plain numpy on the controllers' interface
     "sensing": {"config", "fleet", "kernels", "reference", "control"},
+    # io/wire.py compiles the log's encoder with numba itself (io may not import the kernels)
     "io": {"config", "model", "fleet", "errors", "signals"},
     "sim": {
         "config",

@@ -146,7 +146,7 @@ def test_thrusters_lag_the_command_and_step_with_tau_bar_still_works():
         4 * sc.thrusters.max_thrust_forward_n * (n_c * (1 - math.exp(-t / sc.thrusters.time_constant_s))) ** 2
     )
     assert np.allclose(given.thrust(given.speed) @ given.B.T, [expected, 0, 0], atol=1e-9)
-    assert np.allclose(sim.data.ctrl[sim._act].reshape(4, 3)[:, 0], expected)
+    assert np.allclose(sim.data.ctrl[sim.world.act].reshape(4, 3)[:, 0], expected)
     assert (given.energy_wh > 0).all()
     with pytest.raises(ValueError, match="shape"):
         sim.step(tau_bar=np.zeros((3, 4)))

@@ -60,8 +60,9 @@ __all__ = [
 ]
 
 SEED_SALT = 0x5E25  # the sensing's random streams: SeedSequence([seed, SEED_SALT]), apart from the run's own
-# a vehicle's packet: its row of the Measurement (hand_pos 3, hand_vel 3, body_pos 3, θ, φ, η 3, tension)
-PACKET_FIELDS = 15
+# a vehicle's packet: its row of the Measurement (hand_pos 3, hand_vel 3, body_pos 3, θ, φ, η 3, tension,
+# roll)
+PACKET_FIELDS = 16
 _STATION = N_VEHICLES  # the surface station's sender index (it sends the payload's track)
 
 
@@ -483,6 +484,8 @@ class Sensing:
         out[:n, 11:14] = est.eta
         if est.cable_tension is not None:
             out[:n, 14] = est.cable_tension
+        if est.roll is not None:
+            out[:n, 15] = est.roll
         out[n, 0:3] = est.payload_pos
         out[n, 3:6] = est.payload_vel
         return out
@@ -523,6 +526,7 @@ class Sensing:
                 eta=k[i, :n, 11:14],
                 payload_pos=k[i, n, 0:3],
                 payload_vel=k[i, n, 3:6],
+                roll=k[i, :n, 15],
                 cable_tension=k[i, :n, 14] if tension else None,
                 age=age[i],
             )

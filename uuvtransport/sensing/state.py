@@ -99,12 +99,12 @@ class MeasurementMaker:
         q = self._qvel.reshape(n, 6)
         q[:, :3] = s.velocity
         q[:, 3:] = s.angular_velocity
-        out = Kinematics(np.empty((n, 3)), np.empty(n), np.empty(n), np.empty((n, 3)))
+        out = Kinematics(np.empty((n, 3)), np.empty(n), np.empty(n), np.empty((n, 3)), np.empty(n))
         args = (self._xmat, self._qvel, self._bodies, self._dofs, self.L, out)
         if self._entry is None:
             self._entry = bind(vehicle_kinematics, *args)
         self._entry(*args)
-        hand_vel, theta, phi, eta = out
+        hand_vel, theta, phi, eta, roll = out
         return Measurement(
             t=float(s.t),
             hand_pos=s.position + self.L * s.rotation[:, :, 0],
@@ -115,5 +115,6 @@ class MeasurementMaker:
             eta=eta,
             payload_pos=np.array(s.payload_position, dtype=float),
             payload_vel=np.array(s.payload_velocity, dtype=float),
+            roll=roll,
             cable_tension=None if tension is None else np.array(tension, dtype=float),
         )

@@ -1,4 +1,4 @@
-"""The controllers' `Measurement`, read from MuJoCo data by ids looked up by name."""
+"""The controllers' `Measurement`, read from MuJoCo data by ids looked up by name (`kernels.measure`)."""
 
 from __future__ import annotations
 
@@ -7,97 +7,140 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from uuvtransport.control.interface import (
-    Measurement,
-)
+from uuvtransport.control.interface import Measurement
 from uuvtransport.kernels import bind
-from uuvtransport.kernels.measure import Kinematics, vehicle_kinematics
+from uuvtransport.kernels.measure import MeasureBuffers, MeasureIds, MjArrays, measure_kernel
 from uuvtransport.model.scene import Scene
 from uuvtransport.sensing.state import Truth
 
+__all__ = ["Measurer", "MotionPath", "mj_arrays", "measure_ids", "measure_buffers"]
+
+
+def mj_arrays(data: mujoco.MjData) -> MjArrays:
+    """Views of the MuJoCo data arrays the compiled tick reads (they follow every step of `data`)."""
+    return MjArrays(
+        data.xpos, data.xquat, data.xmat, data.site_xpos, data.qpos, data.qvel, data.cvel, data.subtree_com,
+        data.ten_length, data.sensordata,
+    )  # fmt: skip
+
+
+def measure_ids(scene: Scene) -> MeasureIds:
+    """The ids `kernels.measure.measure_kernel` reads a scene's world by."""
+    m = scene.model
+    node_body = int(m.site_bodyid[scene.node_site])
+    i64 = np.int64
+    return MeasureIds(
+        vehicle_bodies=np.ascontiguousarray(scene.vehicle_bodies, dtype=i64),
+        vehicle_dofs=np.ascontiguousarray(scene.vehicle_dof, dtype=i64),
+        hand_sites=np.ascontiguousarray(scene.hand_sites, dtype=i64),
+        node_site=int(scene.node_site),
+        node_body=node_body,
+        node_root=int(m.body_rootid[node_body]),
+    )
+
+
+def measure_buffers(k: int = 4) -> MeasureBuffers:
+    """Fresh buffers for the measurement of k vehicles."""
+    return MeasureBuffers(
+        np.empty((k, 3)), np.empty((k, 3)), np.empty((k, 3)), np.empty(k), np.empty(k), np.empty((k, 3)),
+        np.empty(k), np.empty(3), np.empty(3),
+    )  # fmt: skip
+
 
 class Measurer:
-    """Reads the plain-array `Measurement` from MuJoCo data, by the ids the scene looked up by name."""
+    """Reads the plain-array `Measurement` from MuJoCo data, by the ids the scene looked up by name.
+
+    Each call returns new arrays (a controller may keep them).
+    """
 
     def __init__(self, scene: Scene, hand_offset_m: float) -> None:
         self.s = scene
-        self.L = hand_offset_m
-        self._node_vel = np.zeros(6)  # mj_objectVelocity's (angular, linear) at the payload node, world frame
-        self._bodies = np.ascontiguousarray(scene.vehicle_bodies, dtype=np.int64)
-        self._dofs = np.ascontiguousarray(scene.vehicle_dof, dtype=np.int64)
+        self.L = float(hand_offset_m)
+        self.ids = measure_ids(scene)
+        self._data: Any = None
+        self._mj: MjArrays | None = None
         self._entry: Any = None
-        self._rot_path: np.ndarray | None = None  # `start_path`: the motion at a tick's physics steps
-        self._vel_path: np.ndarray | None = None
-        self._recorded = False
 
     def __call__(self, data: mujoco.MjData) -> Measurement:
-        s = self.s
-        hand_vel, theta, phi, eta = self._kinematics(data)
-        mujoco.mj_objectVelocity(s.model, data, mujoco.mjtObj.mjOBJ_SITE, s.node_site, self._node_vel, 0)
+        if data is not self._data:
+            self._data, self._mj = data, mj_arrays(data)
+        out = measure_buffers(len(self.ids.vehicle_bodies))
+        if self._entry is None:  # bound once to these argument types: no per-call typing
+            self._entry = bind(measure_kernel, self._mj, self.ids, self.L, out)
+        self._entry(self._mj, self.ids, self.L, out)
         return Measurement(
             t=float(data.time),
-            hand_pos=data.site_xpos[s.hand_sites],
-            hand_vel=hand_vel,
-            body_pos=data.xpos[s.vehicle_bodies],
-            theta=theta,
-            phi=phi,
-            eta=eta,
-            payload_pos=data.site_xpos[s.node_site].copy(),
-            payload_vel=self._node_vel[3:].copy(),
+            hand_pos=out.hand_pos,
+            hand_vel=out.hand_vel,
+            body_pos=out.body_pos,
+            theta=out.theta,
+            phi=out.phi,
+            eta=out.eta,
+            payload_pos=out.payload_pos,
+            payload_vel=out.payload_vel,
+            roll=out.roll,
         )
 
-    def start_path(self, substeps: int) -> None:
-        """Keep the vehicles' rotations and velocities at each of a tick's `substeps` physics steps (for
-        the IMU: `record` after each step, `truth` hands them over)."""
-        k = len(self._bodies)
-        self._rot_path = np.zeros((substeps + 1, k, 3, 3))
-        self._vel_path = np.zeros((substeps + 1, k, 3))
-        self._lin = (self._dofs[:, None] + np.arange(3)[None, :]).ravel()
+
+class MotionPath:
+    """The vehicles' rotations and velocities at each physics step of a control tick, for the IMU's
+    samples (the World fills it after each step, `Measurer.truth` hands it over).
+
+    Args:
+        scene: the compiled scene.
+        substeps: physics steps per control tick.
+
+    Attributes:
+        rot: (substeps + 1, k, 3, 3) body-to-world rotations; row 0 the last tick's, row j + 1 after step j.
+        vel: (substeps + 1, k, 3) linear velocities, m/s, world frame.
+    """
+
+    def __init__(self, scene: Scene, substeps: int) -> None:
+        self.bodies = np.ascontiguousarray(scene.vehicle_bodies, dtype=np.int64)
+        dofs = np.ascontiguousarray(scene.vehicle_dof, dtype=np.int64)
+        k = len(self.bodies)
+        self.lin = (dofs[:, None] + np.arange(3)[None, :]).ravel()
+        self.rot = np.zeros((substeps + 1, k, 3, 3))
+        self.vel = np.zeros((substeps + 1, k, 3))
+        self.recorded = False
 
     def record(self, data: mujoco.MjData, j: int) -> None:
         """After physics step j (0-based) of the tick: the vehicles' rotations and velocities."""
-        assert self._rot_path is not None and self._vel_path is not None
-        self._rot_path[j + 1] = data.xmat[self._bodies].reshape(-1, 3, 3)
-        self._vel_path[j + 1] = data.qvel[self._lin].reshape(-1, 3)
-        self._recorded = True
+        self.rot[j + 1] = data.xmat[self.bodies].reshape(-1, 3, 3)
+        self.vel[j + 1] = data.qvel[self.lin].reshape(-1, 3)
+        self.recorded = True
 
-    def truth(self, data: mujoco.MjData, meas: Measurement, tension: np.ndarray) -> Truth:
-        """The sensing's true state (`sensing.state.Truth`), beside this tick's measurement `meas`.
 
-        Positions and rotations of the vehicles' bodies (their origins are their centres of mass), their
-        free joints' velocities (linear in the world frame, angular in the body frame), the payload node
-        as `meas` has it, the cables' tensions (4,) N.
-        """
-        b = self._bodies
-        qvel = data.qvel.reshape(-1)
-        lin = np.stack([qvel[self._dofs + i] for i in range(3)], axis=1)
-        ang = np.stack([qvel[self._dofs + 3 + i] for i in range(3)], axis=1)
-        rot = data.xmat[b].reshape(-1, 3, 3).copy()
-        rp = vp = None
-        if self._rot_path is not None and self._vel_path is not None:
-            if self._recorded:  # the tick's path: its first point the last tick's, its last this one's
-                rp, vp = self._rot_path.copy(), self._vel_path.copy()
-            self._rot_path[0], self._vel_path[0] = rot, lin
-            self._recorded = False
-        return Truth(
-            t=meas.t,
-            position=data.xpos[b].copy(),
-            velocity=lin,
-            rotation=rot,
-            angular_velocity=ang,
-            payload_position=meas.payload_pos,
-            payload_velocity=meas.payload_vel,
-            tension=np.array(tension, dtype=float),
-            rotation_path=rp,
-            velocity_path=vp,
-        )
+def truth(
+    data: mujoco.MjData, meas: Measurement, tension: np.ndarray, ids: MeasureIds, path: MotionPath | None
+) -> Truth:
+    """The sensing's true state (`sensing.state.Truth`), beside this tick's true measurement `meas`.
 
-    def _kinematics(self, data: mujoco.MjData) -> Kinematics:
-        """Hand velocities (k, 3) m/s, θ, φ (k,) rad and η (k, 3) of the vehicles (`vehicle_kinematics`)."""
-        k = len(self._bodies)
-        out = Kinematics(np.empty((k, 3)), np.empty(k), np.empty(k), np.empty((k, 3)))
-        args = (data.xmat, data.qvel, self._bodies, self._dofs, self.L, out)
-        if self._entry is None:  # bound once to these argument types: no per-call typing
-            self._entry = bind(vehicle_kinematics, *args)
-        self._entry(*args)
-        return out
+    Positions and rotations of the vehicles' bodies (their origins are their centres of mass), their
+    free joints' velocities (linear in the world frame, angular in the body frame), the payload node as
+    `meas` has it, the cables' tensions (4,) N; with `path`, the tick's motion step by step (its first
+    point the last tick's, its last this one's), and `path` restarted at this tick.
+    """
+    b, dofs = ids.vehicle_bodies, ids.vehicle_dofs
+    qvel = data.qvel.reshape(-1)
+    lin = np.stack([qvel[dofs + i] for i in range(3)], axis=1)
+    ang = np.stack([qvel[dofs + 3 + i] for i in range(3)], axis=1)
+    rot = data.xmat[b].reshape(-1, 3, 3).copy()
+    rp = vp = None
+    if path is not None:
+        if path.recorded:
+            rp, vp = path.rot.copy(), path.vel.copy()
+        path.rot[0], path.vel[0] = rot, lin
+        path.recorded = False
+    return Truth(
+        t=meas.t,
+        position=data.xpos[b].copy(),
+        velocity=lin,
+        rotation=rot,
+        angular_velocity=ang,
+        payload_position=np.array(meas.payload_pos, dtype=float),
+        payload_velocity=np.array(meas.payload_vel, dtype=float),
+        tension=np.array(tension, dtype=float),
+        rotation_path=rp,
+        velocity_path=vp,
+    )
