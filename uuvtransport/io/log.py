@@ -40,10 +40,12 @@ from uuvtransport.io.wire import Program, append_frame, bound
 __all__ = [
     "WALL_CLOCK_FIELDS",
     "TOPICS",
+    "SENSING_TOPICS",
     "MESSAGES",
     "RunLog",
     "LOG_LEVEL",
     "RunRecord",
+    "SensingRecord",
     "read_run",
 ]
 
@@ -133,6 +135,76 @@ MESSAGES: dict[str, Any] = {
     name: message_factory.GetMessageClass(_FILE.message_types_by_name[name]) for name in _SCHEMA
 }
 
+# The sensing's messages (`uuvtransport.sensing`: navigation, acoustic links, thrusters), in a file of
+# their own that imports uuvtransport.proto's Vector3 and Values: the contract's channels keep their
+# schemas byte for byte, and runs with sensing off carry neither these channels nor their schemas.
+_SENSING_SCHEMA: dict[str, list[tuple[str, int, int, str]]] = {
+    # the fleet's estimate at a logged tick, beside the truth that /uuvtransport/state carries at the
+    # same log time: what the planner and the controllers were given
+    "Navigation": [
+        ("t", _F.TYPE_DOUBLE, _F.LABEL_OPTIONAL, ""),
+        ("hand", _F.TYPE_MESSAGE, _F.LABEL_REPEATED, "Vector3"),  # estimated hand points, m
+        ("body", _F.TYPE_MESSAGE, _F.LABEL_REPEATED, "Vector3"),  # estimated centres of mass, m
+        ("payload", _F.TYPE_MESSAGE, _F.LABEL_OPTIONAL, "Vector3"),  # the payload node's track, m
+        ("payload_velocity", _F.TYPE_MESSAGE, _F.LABEL_OPTIONAL, "Vector3"),
+        ("hand_velocity", _F.TYPE_MESSAGE, _F.LABEL_REPEATED, "Vector3"),
+        ("pitch", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),  # rad
+        ("heading", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),  # rad
+        ("roll", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),  # rad
+        ("position_std", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),  # the filter's own, m
+        ("heading_std", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),  # rad
+        ("payload_std", _F.TYPE_DOUBLE, _F.LABEL_OPTIONAL, ""),  # m
+        ("position_error", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),  # |estimate − truth| per vehicle, m
+        ("heading_error", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),  # wrapped estimate − truth, rad
+        ("payload_error", _F.TYPE_DOUBLE, _F.LABEL_OPTIONAL, ""),  # m
+        ("cable_tension", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),  # the load cells' readings, N ([]: none)
+        ("thrust", _F.TYPE_MESSAGE, _F.LABEL_REPEATED, "Vector3"),  # τ̄ the thrusters gave (tick mean)
+        ("energy_wh", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),  # each vehicle's thrusters so far, W·h
+    ],
+    # what one vehicle knows of every node (4 vehicles, then the payload): as last received over the
+    # acoustic links, extrapolated over its age where comms.extrapolate (its own row: its own estimate)
+    "LinkView": [
+        ("receiver", _F.TYPE_UINT32, _F.LABEL_OPTIONAL, ""),
+        ("hand", _F.TYPE_MESSAGE, _F.LABEL_REPEATED, "Vector3"),  # m, 5 nodes
+        ("age", _F.TYPE_DOUBLE, _F.LABEL_REPEATED, ""),  # s, 5 nodes
+    ],
+    "Links": [
+        ("t", _F.TYPE_DOUBLE, _F.LABEL_OPTIONAL, ""),
+        ("views", _F.TYPE_MESSAGE, _F.LABEL_REPEATED, "LinkView"),
+        ("sent", _F.TYPE_UINT64, _F.LABEL_OPTIONAL, ""),  # packets so far
+        ("delivered", _F.TYPE_UINT64, _F.LABEL_OPTIONAL, ""),  # packet-receiver pairs so far
+        ("lost", _F.TYPE_UINT64, _F.LABEL_OPTIONAL, ""),
+    ],
+}
+
+
+def _build_sensing_file() -> FileDescriptor:
+    fdp = descriptor_pb2.FileDescriptorProto(
+        name="uuvtransport_sensing.proto",
+        package=_PACKAGE,
+        syntax="proto3",
+        dependency=["uuvtransport.proto"],
+    )
+    for msg_name, fields in _SENSING_SCHEMA.items():
+        m = fdp.message_type.add(name=msg_name)
+        for num, (fname, ftype, label, tname) in enumerate(fields, start=1):
+            f = m.field.add(name=fname, number=num, type=ftype, label=label)
+            if tname:
+                f.type_name = f".{_PACKAGE}.{tname}"
+    pool = descriptor_pool.DescriptorPool()
+    base = descriptor_pb2.FileDescriptorProto()
+    _FILE.CopyToProto(base)
+    pool.Add(base)
+    pool.Add(fdp)
+    return pool.FindFileByName("uuvtransport_sensing.proto")
+
+
+_SENSING_FILE = _build_sensing_file()
+SENSING_MESSAGES: dict[str, Any] = {
+    name: message_factory.GetMessageClass(_SENSING_FILE.message_types_by_name[name])
+    for name in _SENSING_SCHEMA
+}
+
 TOPICS: dict[str, Any] = {
     "/tf": FrameTransforms,
     "/uuvtransport/state": MESSAGES["State"],
@@ -142,6 +214,11 @@ TOPICS: dict[str, Any] = {
     "/uuvtransport/obstacles": MESSAGES["Obstacles"],
     "/uuvtransport/events": Log,
     "/uuvtransport/scene": SceneUpdate,
+}
+# written only by runs with sensing, links or thrusters on (`RunLog(sensing=True)`)
+SENSING_TOPICS: dict[str, Any] = {
+    "/uuvtransport/navigation": SENSING_MESSAGES["Navigation"],
+    "/uuvtransport/links": SENSING_MESSAGES["Links"],
 }
 
 # summary figures that depend on the machine, not the run: summary.json has them, the log's `summary`
@@ -186,6 +263,12 @@ def _set_vecs(field: Any, arr: np.ndarray) -> None:
     """Write (k, 3) arr into the k Vector3 messages of a template's repeated field, in place."""
     for v, (x, y, z) in zip(field, arr.tolist(), strict=True):
         v.x, v.y, v.z = x, y, z
+
+
+def _add_vecs(field: Any, arr: np.ndarray) -> None:
+    """Append (k, 3) arr to a repeated Vector3 field as k new messages."""
+    for x, y, z in np.asarray(arr, dtype=float).reshape(-1, 3).tolist():
+        field.add(x=x, y=y, z=z)
 
 
 def _split_ns(t: float) -> tuple[int, int]:
@@ -512,6 +595,8 @@ class RunLog:
         frames: child frame names of `/tf` (uuv_1..uuv_4, payload, waypoint).
         live: also send every message to this `io.live.LiveServer` (the same topics, schemas and
             bytes), for a live view while the run goes; None: the file only.
+        sensing: also register `SENSING_TOPICS` (a run with sensing, links or thrusters on); False
+            leaves the file as the contract's topics alone.
     """
 
     def __init__(
@@ -521,6 +606,7 @@ class RunLog:
         scenario_toml: str,
         frames: Sequence[str],
         live: Any = None,
+        sensing: bool = False,
     ) -> None:
         if isinstance(path, str | Path):
             self.path: Path | None = Path(path)
@@ -533,7 +619,8 @@ class RunLog:
         )
         self._channels: dict[str, int] = {}
         self._live = live
-        for topic, cls in TOPICS.items():
+        topics = {**TOPICS, **SENSING_TOPICS} if sensing else TOPICS
+        for topic, cls in topics.items():
             schema = _descriptor_set(cls.DESCRIPTOR.file)
             sid = self._file.register_schema(name=cls.DESCRIPTOR.full_name, encoding="protobuf", data=schema)
             self._channels[topic] = self._file.register_channel(
@@ -840,6 +927,67 @@ class RunLog:
         del start
         f.maybe_close_chunk()
 
+    def navigation(
+        self,
+        t: float,
+        *,
+        hand: np.ndarray,
+        body: np.ndarray,
+        payload: np.ndarray,
+        payload_velocity: np.ndarray,
+        hand_velocity: np.ndarray,
+        pitch: np.ndarray,
+        heading: np.ndarray,
+        roll: np.ndarray,
+        position_std: np.ndarray,
+        heading_std: np.ndarray,
+        payload_std: float,
+        position_error: np.ndarray,
+        heading_error: np.ndarray,
+        payload_error: float,
+        cable_tension: np.ndarray | None,
+        thrust: np.ndarray | None,
+        energy_wh: np.ndarray | None,
+    ) -> None:
+        """`/uuvtransport/navigation`: the fleet's estimate (positions m, velocities m/s, angles rad), the
+        filter's stds, its errors against the truth, the load cells N, the thrusters' τ̄ and W·h
+        (a None field is left out)."""
+        m = SENSING_MESSAGES["Navigation"]()
+        m.t = t
+        for name, a in (("hand", hand), ("body", body), ("hand_velocity", hand_velocity)):
+            _add_vecs(getattr(m, name), a)
+        _set_vec(m.payload, np.asarray(payload))
+        _set_vec(m.payload_velocity, np.asarray(payload_velocity))
+        m.pitch[:] = np.asarray(pitch).tolist()
+        m.heading[:] = np.asarray(heading).tolist()
+        m.roll[:] = np.asarray(roll).tolist()
+        m.position_std[:] = np.asarray(position_std).tolist()
+        m.heading_std[:] = np.asarray(heading_std).tolist()
+        m.payload_std = float(payload_std)
+        m.position_error[:] = np.asarray(position_error).tolist()
+        m.heading_error[:] = np.asarray(heading_error).tolist()
+        m.payload_error = float(payload_error)
+        if cable_tension is not None:
+            m.cable_tension[:] = np.asarray(cable_tension).tolist()
+        if thrust is not None:
+            _add_vecs(m.thrust, thrust)
+        if energy_wh is not None:
+            m.energy_wh[:] = np.asarray(energy_wh).tolist()
+        self._write("/uuvtransport/navigation", t, m)
+
+    def links(
+        self, t: float, *, hand: np.ndarray, age: np.ndarray, sent: int, delivered: int, lost: int
+    ) -> None:
+        """`/uuvtransport/links`: per receiver i, hand[i] (5, 3) m, the nodes' positions as it knows them,
+        and age[i] (5,) s, how old each is; the network's packet counts so far."""
+        m = SENSING_MESSAGES["Links"](sent=int(sent), delivered=int(delivered), lost=int(lost))
+        m.t = t
+        for i in range(len(hand)):
+            v = m.views.add(receiver=i)
+            _add_vecs(v.hand, hand[i])
+            v.age[:] = np.asarray(age[i]).tolist()
+        self._write("/uuvtransport/links", t, m)
+
     def event(self, t: float, message: str, level: str = "info", name: str = "uuvtransport") -> None:
         """`/uuvtransport/events`: a `foxglove.Log` line."""
         self._write(
@@ -871,6 +1019,89 @@ class RunLog:
 
 
 @dataclass(frozen=True)
+class SensingRecord:
+    """A run's sensing channels read back (T = logged ticks with sensing; units as in the writer).
+
+    Attributes:
+        t: (T,) s. hand, body, hand_velocity: (T, 4, 3) the estimate, m and m/s. payload,
+        payload_velocity: (T, 3). pitch, heading, roll: (T, 4) rad. position_std, heading_std: (T, 4) m, rad;
+        payload_std: (T,) m. position_error, heading_error: (T, 4) m, rad (against the truth);
+        payload_error: (T,) m. cable_tension: (T, 4) N or None (no load cells). thrust: (T, 4, 3) or None
+        (no thrusters). energy_wh: (T, 4) W·h so far, or None.
+        link_t: (L,) s; link_hand: (L, 4, 5, 3) m, what each vehicle knows of each node; link_age: (L, 4, 5)
+        s; sent, delivered, lost: (L,) packet counts so far (all empty without links).
+    """
+
+    t: np.ndarray
+    hand: np.ndarray
+    body: np.ndarray
+    hand_velocity: np.ndarray
+    payload: np.ndarray
+    payload_velocity: np.ndarray
+    pitch: np.ndarray
+    heading: np.ndarray
+    roll: np.ndarray
+    position_std: np.ndarray
+    heading_std: np.ndarray
+    payload_std: np.ndarray
+    position_error: np.ndarray
+    heading_error: np.ndarray
+    payload_error: np.ndarray
+    cable_tension: np.ndarray | None
+    thrust: np.ndarray | None
+    energy_wh: np.ndarray | None
+    link_t: np.ndarray
+    link_hand: np.ndarray
+    link_age: np.ndarray
+    sent: np.ndarray
+    delivered: np.ndarray
+    lost: np.ndarray
+
+
+def _sensing_record(topics: dict[str, list[Any]]) -> SensingRecord | None:
+    nv = [p for _, p in topics.get("/uuvtransport/navigation", [])]
+    li = [p for _, p in topics.get("/uuvtransport/links", [])]
+    if not nv and not li:
+        return None
+
+    def a(rows: list[Any], fill: tuple[int, ...]) -> np.ndarray:
+        x = np.asarray(rows, dtype=float)
+        return x.reshape((len(rows), *fill)) if len(rows) else np.zeros((0, *fill))
+
+    def opt(name: str, fill: tuple[int, ...], vec: bool = False) -> np.ndarray | None:
+        if not nv or not all(len(getattr(m, name)) for m in nv):
+            return None
+        return a([_xyz(getattr(m, name)) if vec else list(getattr(m, name)) for m in nv], fill)
+
+    return SensingRecord(
+        t=np.array([m.t for m in nv]),
+        hand=a([_xyz(m.hand) for m in nv], (4, 3)),
+        body=a([_xyz(m.body) for m in nv], (4, 3)),
+        hand_velocity=a([_xyz(m.hand_velocity) for m in nv], (4, 3)),
+        payload=a([[m.payload.x, m.payload.y, m.payload.z] for m in nv], (3,)),
+        payload_velocity=a([_xyz([m.payload_velocity])[0] for m in nv], (3,)),
+        pitch=a([list(m.pitch) for m in nv], (4,)),
+        heading=a([list(m.heading) for m in nv], (4,)),
+        roll=a([list(m.roll) for m in nv], (4,)),
+        position_std=a([list(m.position_std) for m in nv], (4,)),
+        heading_std=a([list(m.heading_std) for m in nv], (4,)),
+        payload_std=np.array([m.payload_std for m in nv]),
+        position_error=a([list(m.position_error) for m in nv], (4,)),
+        heading_error=a([list(m.heading_error) for m in nv], (4,)),
+        payload_error=np.array([m.payload_error for m in nv]),
+        cable_tension=opt("cable_tension", (4,)),
+        thrust=opt("thrust", (4, 3), vec=True),
+        energy_wh=opt("energy_wh", (4,)),
+        link_t=np.array([m.t for m in li]),
+        link_hand=a([[_xyz(v.hand) for v in m.views] for m in li], (4, 5, 3)),
+        link_age=a([[list(v.age) for v in m.views] for m in li], (4, 5)),
+        sent=np.array([m.sent for m in li], dtype=np.int64),
+        delivered=np.array([m.delivered for m in li], dtype=np.int64),
+        lost=np.array([m.lost for m in li], dtype=np.int64),
+    )
+
+
+@dataclass(frozen=True)
 class RunRecord:
     """A run's log read back into arrays (T = logged ticks, k = obstacles). Units as in the writer.
 
@@ -889,6 +1120,7 @@ class RunRecord:
         obstacle_exponents: (k, 3).
         events: (time s, level name, message) in log order.
         metadata: the MCAP metadata records by name (run, scenario, summary).
+        sensing: the sensing channels (`SensingRecord`), or None for a run with sensing off.
     """
 
     t: np.ndarray
@@ -930,6 +1162,7 @@ class RunRecord:
     obstacle_exponents: np.ndarray
     events: list[tuple[float, str, str]]
     metadata: dict[str, dict[str, str]]
+    sensing: SensingRecord | None = None
 
     @property
     def summary(self) -> dict[str, Any]:
@@ -954,15 +1187,16 @@ def read_run(path: str | Path) -> RunRecord:
     from mcap.reader import make_reader
     from mcap_protobuf.decoder import DecoderFactory
 
-    topics: dict[str, list[Any]] = {k: [] for k in TOPICS}
+    every = {**TOPICS, **SENSING_TOPICS}
+    topics: dict[str, list[Any]] = {k: [] for k in every}
     factory = DecoderFactory()
     decoders: dict[int, Any] = {}
     try:
         with open(path, "rb") as f:
             reader = make_reader(f)
             meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-            for schema, channel, message in reader.iter_messages(topics=list(TOPICS), log_time_order=True):
-                want = TOPICS[channel.topic].DESCRIPTOR.full_name
+            for schema, channel, message in reader.iter_messages(topics=list(every), log_time_order=True):
+                want = every[channel.topic].DESCRIPTOR.full_name
                 if schema is None or schema.name != want:
                     got = schema.name if schema is not None else "no schema"
                     raise ValueError(f"channel {channel.topic} carries {got!r}, expected {want!r}")
@@ -1072,4 +1306,5 @@ def _record(topics: dict[str, list[Any]], meta: dict[str, dict[str, str]], path:
             for lt, p in topics["/uuvtransport/events"]
         ],
         metadata=meta,
+        sensing=_sensing_record(topics),
     )

@@ -56,6 +56,8 @@ __all__ = [
     "make_sensing",
     "merge_commands",
     "sensing_enabled",
+    "NavErrors",
+    "wrap_angle",
     "PACKET_FIELDS",
 ]
 
@@ -402,6 +404,7 @@ class Sensing:
             )
         self.thrusters = Thrusters(sc.thrusters, n, sc.sim.timestep_s) if sc.thrusters.enabled else None
         self.applied: np.ndarray | None = None  # (n, 3) mean τ̄ the thrusters gave over the last tick
+        self.errors = NavErrors(n)
 
     # --------------------------------------------------------------------------------------- per tick
 
@@ -415,12 +418,15 @@ class Sensing:
         if self.thrusters is not None:
             self.thrusters.reset()
             self.applied = np.zeros((self.n, 3))
+        self.errors = NavErrors(self.n)
+        self.errors.add(truth, est)
         return self._tick(est, nav)
 
     def observe(self, truth: Truth) -> SensingTick:
         """The estimate and each controller's view at this tick, from its true state."""
         nav = self.navigator(truth)
         est = self.maker(nav, nav.tension)
+        self.errors.add(truth, est)
         if self.links is not None:
             pos = np.vstack([est.hand_pos, est.payload_pos[None]])
             self.links.step(truth.t, self._packets(est), pos)
@@ -469,6 +475,26 @@ class Sensing:
     @property
     def energy_wh(self) -> np.ndarray | None:
         return None if self.thrusters is None else self.thrusters.energy_wh
+
+    def summary(self) -> dict[str, object]:
+        """summary.json's `sensing` figures (a key present only in runs with sensing on):
+
+        navigation: the estimate's error against the truth over every control tick and vehicle (the
+        vehicles' centres of mass, m, and headings, rad: RMS and max), and the payload track's position
+        error, m (RMS and max); links: packets sent, delivered and lost (packet-receiver pairs), or None
+        without links; thruster_energy_wh: (4,) each vehicle's thrusters' electrical energy, W·h, and
+        its total, or None without thrusters.
+        """
+        e, stats, energy = self.errors, self.link_stats, self.energy_wh
+        return {
+            "navigation_kind": self.sc.navigation.kind,
+            "navigation": e.figures(),
+            "links": None
+            if stats is None
+            else {"sent": int(stats.sent), "delivered": int(stats.delivered), "lost": int(stats.lost)},
+            "thruster_energy_wh": None if energy is None else [float(x) for x in energy],
+            "thruster_energy_total_wh": None if energy is None else float(energy.sum()),
+        }
 
     # --------------------------------------------------------------------------------------- internals
 
@@ -532,6 +558,46 @@ class Sensing:
             )
             for i in range(n)
         )
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Angles, rad, wrapped into [-π, π)."""
+    return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class NavErrors:
+    """The navigation's error against the truth, accumulated tick by tick (the summary's figures).
+
+    Position: |estimated − true centre of mass| per vehicle, m; heading: |wrapped φ̂ − φ| per vehicle,
+    rad; payload: |estimated − true node| m. RMS over every tick and vehicle, and the largest.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.count = 0
+        self.sq = np.zeros(3)  # Σ error² of position, heading, payload
+        self.max = np.zeros(3)
+
+    def add(self, truth: Truth, est: Measurement) -> np.ndarray:
+        """Add one tick; returns its (n,) position errors, m, and (n,) heading errors, rad, stacked (2, n)."""
+        pos = np.sqrt(((est.body_pos - truth.position) ** 2).sum(axis=1))
+        heading_true = np.arctan2(truth.rotation[:, 1, 0], truth.rotation[:, 0, 0])
+        head = np.abs(wrap_angle(est.phi - heading_true))
+        pay = float(np.sqrt(((est.payload_pos - truth.payload_position) ** 2).sum()))
+        self.count += 1
+        self.sq += ((pos**2).mean(), (head**2).mean(), pay**2)
+        self.max = np.maximum(self.max, (pos.max(), head.max(), pay))
+        return np.stack([pos, head])
+
+    def figures(self) -> dict[str, float | None]:
+        rms = np.sqrt(self.sq / self.count) if self.count else np.full(3, np.nan)
+        names = ("position", "heading", "payload_position")
+        units = ("m", "rad", "m")
+        out: dict[str, float | None] = {}
+        for i, (name, u) in enumerate(zip(names, units, strict=True)):
+            out[f"{name}_rms_{u}"] = float(rms[i]) if self.count else None
+            out[f"{name}_max_{u}"] = float(self.max[i]) if self.count else None
+        return out
 
 
 def make_sensing(sc: Scenario, substeps: int) -> Sensing | None:

@@ -17,12 +17,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import mujoco
+import numpy as np
 
 from uuvtransport import __version__
 from uuvtransport.config.schema import controller_additions, scenario_to_toml
 from uuvtransport.errors import OutputError, WriteFailed
 from uuvtransport.io.log import WALL_CLOCK_FIELDS, RunLog
 from uuvtransport.io.safe import AtomicFile, OutFolder
+from uuvtransport.sensing.pipeline import wrap_angle
 from uuvtransport.sim.recorder import Recorder
 from uuvtransport.sim.summary import SimResult, strict_json
 from uuvtransport.versions import versions
@@ -46,6 +48,30 @@ def write_summary(path: Path, summary: dict[str, Any]) -> None:
 def _write_summary(folder: OutFolder, name: str, summary: dict[str, Any]) -> None:
     text = json.dumps(strict_json(summary), indent=2, allow_nan=False) + "\n"
     folder.write_text(name, text)
+
+
+def log_sensing(log: RunLog, sim: Simulation, tick: Tick) -> None:
+    """A logged tick's sensing: the estimate beside the truth (`/uuvtransport/navigation`, at the same log
+    time as `/uuvtransport/state`'s truth) and, with links, each vehicle's news as received with its age
+    (`/uuvtransport/links`)."""
+    st, sensing = tick.sensing, sim.sensing
+    assert st is not None and sensing is not None
+    est, true, nav = st.estimate, tick.measurement, st.nav
+    pos_err = np.sqrt(((est.body_pos - true.body_pos) ** 2).sum(axis=1))
+    head_err = wrap_angle(est.phi - true.phi)
+    log.navigation(
+        tick.t, hand=est.hand_pos, body=est.body_pos, payload=est.payload_pos,
+        payload_velocity=est.payload_vel, hand_velocity=est.hand_vel, pitch=est.theta, heading=est.phi,
+        roll=est.roll if est.roll is not None else np.zeros(len(est.phi)), position_std=nav.position_std,
+        heading_std=nav.heading_std, payload_std=float(nav.payload_std), position_error=pos_err,
+        heading_error=head_err, payload_error=float(np.linalg.norm(est.payload_pos - true.payload_pos)),
+        cable_tension=est.cable_tension, thrust=sensing.applied, energy_wh=sensing.energy_wh,
+    )  # fmt: skip
+    if st.views is not None:
+        stats = sensing.link_stats
+        assert stats is not None
+        hand = np.stack([np.vstack([v.hand_pos, v.payload_pos[None]]) for v in st.views])
+        log.links(tick.t, hand=hand, age=st.age, sent=stats.sent, delivered=stats.delivered, lost=stats.lost)
 
 
 class McapRecorder:
@@ -127,8 +153,9 @@ class McapRecorder:
             "versions": json.dumps(versions()),
         }
         self.log = RunLog(
-            self._file.file, run_meta, scenario_to_toml(sc), Recorder.frames(sc), live=self.live
-        )
+            self._file.file, run_meta, scenario_to_toml(sc), Recorder.frames(sc), live=self.live,
+            sensing=getattr(sim, "sensing", None) is not None,
+        )  # fmt: skip
         self.recorder = Recorder(self.log, sc, tick)
         assert tick.world is not None
         self.recorder.setup(0.0, tick.world.obstacle_center)
@@ -144,6 +171,8 @@ class McapRecorder:
             log.event(e.t, e.text, e.level)
         if tick.log:
             rec.tick(tick)  # its peak_tension: the tick's log_peak_tension
+            if tick.sensing is not None:
+                log_sensing(log, sim, tick)
 
     def on_close(self, sim: Simulation, result: SimResult) -> None:
         log, file = self.log, self._file

@@ -821,6 +821,8 @@ class Simulation:
         d["controller"] = self.controller_name
         if self.controller_name != self.scenario.controller.kind:
             d["controller_additions"] = []  # a controller passed in: the scenario's kind did not run
+        if self.sensing is not None:
+            d["sensing"] = self.sensing.summary()
         return SimResult(summary=Summary.from_dict(d), trace=self._trace.freeze())
 
     def _close(self) -> None:

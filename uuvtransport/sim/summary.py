@@ -58,10 +58,18 @@ class Summary:
     controller_additions: list[str] = field(default_factory=list)
     # the versions the run used (`uuvtransport.versions`); with a default, so older summaries still load
     versions: dict[str, str] = field(default_factory=dict)
+    # with sensing, links or thrusters on (`uuvtransport.sensing`): the navigation error, the packets and
+    # the thrusters' energy (`Sensing.summary`); None, and no key in summary.json, when all are off, so
+    # that every shipped run's summary.json is what it was
+    sensing: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """The summary.json dict (key order as the fields)."""
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        """The summary.json dict (key order as the fields; `sensing` only where it is on)."""
+        return {
+            f.name: getattr(self, f.name)
+            for f in dataclasses.fields(self)
+            if not (f.name == "sensing" and self.sensing is None)
+        }
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Summary:

@@ -37,7 +37,12 @@ FIGURES: dict[str, str] = {
     "phi_hat": "adapted parameters ϕ̂ of UUV 1 (Fig. 13)",
     "disturbance": "disturbance estimate vs true value at the hand points (Fig. 14-15)",
     "tensions": "cable tensions with slack intervals shaded (not in the paper)",
+    # runs with sensing on only (`uuvtransport.sensing`); a log without it skips them silently
+    "navigation": "the fleet's estimate against the truth, seen from above and in height (not in the paper)",
+    "navigation_error": "navigation error per vehicle, position and heading, with the filter's 1σ",
+    "link_age": "age of each vehicle's news of its neighbours and the payload over the acoustic links",
 }
+SENSING_FIGURES = ("navigation", "navigation_error", "link_age")
 FORMATS = ("png", "svg", "pdf")
 _DPI = 150
 _SNAPSHOT_EVERY_S = 5.0  # formation snapshots on the trajectory figures
@@ -123,6 +128,7 @@ def _mark_time(axs: Any, marks: TimeMarks) -> None:
 def available_figures(record: RunRecord) -> dict[str, str | None]:
     """For each figure of FIGURES: None if the log has its data, else why it is skipped."""
     no_ctrl = "the log has no /uuvtransport/control messages"
+    no_nav = "the log has no /uuvtransport/navigation messages (sensing off)"
     return {
         "trajectory_3d": None,
         "trajectory_xy": None,
@@ -136,6 +142,11 @@ def available_figures(record: RunRecord) -> dict[str, str | None]:
         if record.disturbance_estimate is not None
         else "the log has no disturbance_estimate (no estimator in the law)",
         "tensions": None if len(record.tension) else "the log has no /uuvtransport/cables messages",
+        "navigation": None if record.sensing is not None and len(record.sensing.t) else no_nav,
+        "navigation_error": None if record.sensing is not None and len(record.sensing.t) else no_nav,
+        "link_age": None
+        if record.sensing is not None and len(record.sensing.link_t)
+        else "the log has no /uuvtransport/links messages (comms off)",
     }
 
 
@@ -417,6 +428,96 @@ def _fig_tensions(record: RunRecord, sc: Scenario, marks: TimeMarks) -> Any:
     return fig
 
 
+def _truth_at(record: RunRecord, t: np.ndarray) -> np.ndarray:
+    """Indices of the state messages logged at times t (the navigation's are at the same log ticks)."""
+    idx = np.searchsorted(record.t, t - 1e-9)
+    return np.clip(idx, 0, len(record.t) - 1)
+
+
+def _fig_navigation(record: RunRecord, sc: Scenario, marks: TimeMarks) -> Any:  # noqa: ARG001
+    n = record.sensing
+    assert n is not None
+    i = _truth_at(record, n.t)
+    fig = _figure(figsize=(11, 5), layout="constrained")
+    ax_xy, ax_z = fig.subplots(1, 2, width_ratios=(1, 1.4))
+    for v in range(names.N_VEHICLES):
+        c = _VEHICLE_COLORS[v]
+        ax_xy.plot(record.body[i, v, 0], record.body[i, v, 1], color=c, lw=1.2, label=f"UUV {v + 1} truth")
+        ax_xy.plot(n.body[:, v, 0], n.body[:, v, 1], color=c, lw=0.9, ls="--", label=f"UUV {v + 1} estimate")
+        ax_z.plot(n.t, record.body[i, v, 2], color=c, lw=1.2)
+        ax_z.plot(n.t, n.body[:, v, 2], color=c, lw=0.9, ls="--")
+    pc = _PAYLOAD_COLOR
+    ax_xy.plot(record.payload[i, 0], record.payload[i, 1], color=pc, lw=1.2, label="payload truth")
+    ax_xy.plot(n.payload[:, 0], n.payload[:, 1], color=_PAYLOAD_COLOR, lw=0.9, ls="--", label="payload track")
+    ax_z.plot(n.t, record.payload[i, 2], color=_PAYLOAD_COLOR, lw=1.2)
+    ax_z.plot(n.t, n.payload[:, 2], color=_PAYLOAD_COLOR, lw=0.9, ls="--")
+    ax_xy.set_aspect("equal", adjustable="datalim")
+    ax_xy.set_xlabel("x (m)")
+    ax_xy.set_ylabel("y (m)")
+    ax_xy.grid(alpha=0.3)
+    ax_xy.legend(fontsize=6, ncol=2)
+    ax_xy.set_title("estimate (dashed) against truth (solid), from above")
+    ax_z.set_xlabel("t (s)")
+    ax_z.set_ylabel("z (m)")
+    ax_z.grid(alpha=0.3)
+    ax_z.set_title("height")
+    _mark_time(ax_z, marks)
+    return fig
+
+
+def _fig_navigation_error(record: RunRecord, sc: Scenario, marks: TimeMarks) -> Any:  # noqa: ARG001
+    n = record.sensing
+    assert n is not None
+    fig = _figure(figsize=(8, 7), layout="constrained")
+    axs = fig.subplots(3, 1, sharex=True)
+    for v in range(names.N_VEHICLES):
+        c = _VEHICLE_COLORS[v]
+        axs[0].plot(n.t, n.position_error[:, v], color=c, lw=1, label=f"UUV {v + 1}")
+        axs[0].plot(n.t, n.position_std[:, v], color=c, lw=0.8, ls=":")
+        axs[1].plot(n.t, np.degrees(np.abs(n.heading_error[:, v])), color=c, lw=1)
+        axs[1].plot(n.t, np.degrees(n.heading_std[:, v]), color=c, lw=0.8, ls=":")
+    axs[2].plot(n.t, n.payload_error, color=_PAYLOAD_COLOR, lw=1, label="payload track")
+    axs[2].plot(n.t, n.payload_std, color=_PAYLOAD_COLOR, lw=0.8, ls=":", label="its 1σ")
+    axs[0].set_ylabel("|p̂ − p| (m)")
+    axs[1].set_ylabel("|φ̂ − φ| (deg)")
+    axs[2].set_ylabel("payload (m)")
+    for ax in axs:
+        ax.grid(alpha=0.3)
+    _mark_time(axs, marks)
+    axs[0].legend(ncol=4, fontsize=7)
+    axs[2].legend(fontsize=7)
+    axs[0].set_title("navigation error against the truth (dotted: the filter's own 1σ)")
+    axs[-1].set_xlabel("t (s)")
+    return fig
+
+
+def _fig_link_age(record: RunRecord, sc: Scenario, marks: TimeMarks) -> Any:  # noqa: ARG001
+    n = record.sensing
+    assert n is not None
+    fig = _figure(figsize=(8, 6), layout="constrained")
+    axs = fig.subplots(2, 1, sharex=True)
+    k = names.N_VEHICLES
+    for v in range(k):  # sender v: its age as each other vehicle knows it, averaged over them
+        others = [r for r in range(k) if r != v]
+        axs[0].plot(n.link_t, n.link_age[:, others, v].mean(axis=1), color=_VEHICLE_COLORS[v], lw=1,
+                    label=f"UUV {v + 1}")  # fmt: skip
+    axs[0].plot(n.link_t, n.link_age[:, :, k].mean(axis=1), color=_PAYLOAD_COLOR, lw=1, label="payload")
+    axs[0].set_ylabel("age (s)")
+    axs[0].set_title("age of the news of each node, mean over the vehicles that receive it")
+    axs[0].legend(ncol=5, fontsize=7)
+    sent = np.maximum(n.delivered + n.lost, 1)
+    axs[1].plot(n.link_t, n.lost, color="0.2", lw=1, label="lost")
+    axs[1].plot(n.link_t, n.delivered, color="0.6", lw=1, label="delivered")
+    axs[1].set_ylabel("packet-receiver pairs")
+    axs[1].set_title(f"packets so far ({100.0 * n.lost[-1] / sent[-1]:.1f} % lost)")
+    axs[1].legend(fontsize=7)
+    for ax in axs:
+        ax.grid(alpha=0.3)
+    _mark_time(axs, marks)
+    axs[-1].set_xlabel("t (s)")
+    return fig
+
+
 _MAKERS: dict[str, Callable[[RunRecord, Scenario, TimeMarks], Any]] = {
     "trajectory_3d": _fig_trajectory_3d,
     "trajectory_xy": _fig_trajectory_xy,
@@ -426,6 +527,9 @@ _MAKERS: dict[str, Callable[[RunRecord, Scenario, TimeMarks], Any]] = {
     "phi_hat": _fig_phi_hat,
     "disturbance": _fig_disturbance,
     "tensions": _fig_tensions,
+    "navigation": _fig_navigation,
+    "navigation_error": _fig_navigation_error,
+    "link_age": _fig_link_age,
 }
 
 
@@ -495,7 +599,7 @@ def plot(
             if only is not None and stem not in only:
                 continue
             if why is not None:
-                if verbose:
+                if verbose and not (stem in SENSING_FIGURES and record.sensing is None):
                     print(f"plot: skipped {stem}.{fmt}: {why}", file=sys.stderr)
                 continue
             fig = _MAKERS[stem](record, sc, marks)  # Agg, without pyplot: nothing to close

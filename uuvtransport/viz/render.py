@@ -37,7 +37,7 @@ from uuvtransport.viz.camera import (  # noqa: E402
 )
 from uuvtransport.viz.overlay import Overlay, latest_event  # noqa: E402
 from uuvtransport.viz.replay import record_scene  # noqa: E402
-from uuvtransport.viz.style import PAYLOAD_RGBA, tension_colors, tension_scale  # noqa: E402
+from uuvtransport.viz.style import GHOST_RGBA, PAYLOAD_RGBA, tension_colors, tension_scale  # noqa: E402
 
 __all__ = [
     "EGL_PACKAGES",
@@ -58,6 +58,7 @@ _TRAIL_POINTS = 300  # the trail and the planned path are thinned to about this 
 _TRAIL_RGBA = PAYLOAD_RGBA / 255.0
 _PLANNED_RGBA = np.array([0.55, 0.6, 1.0, 0.7])
 _HALO_RGBA = np.array([1.0, 1.0, 0.6, 0.25])
+_GHOST_RGBA = GHOST_RGBA / 255.0  # the estimated formation (sensing on), beside the true one
 _OBSTACLE_ALPHA = 0.55  # the overview's obstacles, translucent so the formation shows through
 MAX_PIXELS = 8192  # the largest width or height: 8192² RGB is 200 MB a frame (and past EGL's buffers)
 INSET_FRACTION = 0.32  # the overview's side-view inset, as a fraction of the frame's width and height
@@ -294,11 +295,18 @@ def _decorate(
     trail: np.ndarray,
     planned: np.ndarray | None,
     formation: np.ndarray | None,
+    ghost: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> None:
-    """Draw the payload's trail (k, 3), m, and for the overview the planned path and a formation marker.
+    """Draw the payload's trail (k, 3), m, and for the overview the planned path and a formation marker;
+    with `ghost` ((5, 3) estimated hand points and payload node, m; (m, 2) edges), the formation the
+    controllers believed, as thin cyan lines beside the true one.
 
     Lines are drawn a fixed number of pixels wide, so they read the same at any camera distance.
     """
+    if ghost is not None:
+        nodes, edges = ghost
+        for i, j in edges.tolist():
+            _add_polyline(scn, nodes[[i, j]], 2.0, _GHOST_RGBA)
     d = view.distance if view is not None else 10.0
     if planned is not None and len(planned) > 1:
         _add_polyline(scn, _thin(planned), 2.0, _PLANNED_RGBA)
@@ -537,7 +545,12 @@ class LogFrames:
         overview = views.camera == "overview"
         if overview:
             _fade(scn, self.scene.obstacle_geoms, _OBSTACLE_ALPHA)
-        _decorate(scn, view, trail, r.waypoint if overview else None, centres if overview else None)
+        ghost = None
+        nav = r.sensing
+        if nav is not None and len(nav.t) and len(r.edges):
+            g = int(np.clip(np.searchsorted(nav.t, r.t[min(near, len(r.t) - 1)] - 1e-9), 0, len(nav.t) - 1))
+            ghost = (np.vstack([nav.hand[g], nav.payload[g][None]]), r.edges)
+        _decorate(scn, view, trail, r.waypoint if overview else None, centres if overview else None, ghost)
         return centres, near
 
     def view_scene(self, tq: float) -> mujoco.MjvScene:
@@ -739,6 +752,7 @@ class VideoWriter:
             [model.site(names.vehicle_site(i, "hand")).id for i in range(names.N_VEHICLES)]
         )
         self._node = model.site(names.PAYLOAD_NODE_SITE).id
+        self._ghost: tuple[np.ndarray, np.ndarray] | None = None  # with sensing: the estimated formation
         self._cables = np.array([model.tendon(names.cable_tendon(i)).id for i in range(names.N_VEHICLES)])
         # the obstacles: geoms of bodies hung on the world without joints (static or mocap); the
         # vehicles and the payload are free bodies, their buoyancy bodies hang on them
@@ -852,14 +866,15 @@ class VideoWriter:
         trail = np.vstack([*self._trail, node])
         if overview:
             _fade(rd.scene, self._obstacle_geoms, _OBSTACLE_ALPHA)
-        _decorate(rd.scene, view, trail, None, data.xpos[self._bodies] if overview else None)
+        ghost = self._ghost
+        _decorate(rd.scene, view, trail, None, data.xpos[self._bodies] if overview else None, ghost)
         self._last_raw = rd.render()
         if self._inset is not None and self._inset_renderer is not None:
             side = self._side_view(data, self._inset[0] / self._inset[1], "inset")
             side.apply(self._cam)
             ird = self._inset_renderer
             ird.update_scene(data, camera=self._cam)
-            _decorate(ird.scene, side, trail, None, None)
+            _decorate(ird.scene, side, trail, None, None, ghost)
             self._last_raw = _paste_inset(self._last_raw, ird.render())
         self._t = float(data.time)
         self._last = self._compose(self._last_raw, self._t)
@@ -902,6 +917,10 @@ class VideoWriter:
             return
         for e in tick.events:  # shown on the video for a few seconds
             self.add_event(e.t, e.text, e.level)
+        st = getattr(tick, "sensing", None)
+        if st is not None:  # the estimated formation beside the true one
+            est = st.estimate
+            self._ghost = (np.vstack([est.hand_pos, est.payload_pos[None]]), np.asarray(tick.reference.edges))
         self.write_due(tick.t, self._posed(tick), tick.tension, tick.world.broken)
 
     def on_tick(

@@ -16,7 +16,7 @@ from uuvtransport.io import safe
 from uuvtransport.io.log import RunRecord, read_run
 from uuvtransport.model import names
 from uuvtransport.model.scene import Scene, build_scene, superquadric_mesh
-from uuvtransport.viz.style import PAYLOAD_RGBA, VEHICLE_RGBA, tension_colors, tension_scale
+from uuvtransport.viz.style import GHOST_RGBA, PAYLOAD_RGBA, VEHICLE_RGBA, tension_colors, tension_scale
 
 __all__ = ["TIMELINE", "replay", "record_scene", "site_world", "tension_colors"]
 
@@ -262,6 +262,30 @@ def _log_scene(rec: Any, record: RunRecord, sc: Scenario, scene: Scene) -> None:
             ).partition(np.full(nf, m)),
         )
 
+    # with sensing: the estimated formation (what the controllers believed) as a ghost beside the true one
+    nav = record.sensing
+    if nav is not None and len(nav.t) and m:
+        tn = nav.t
+        nodes = np.concatenate([nav.hand, nav.payload[:, None]], axis=1)
+        seg = np.stack([nodes[:, record.edges[:, 0]], nodes[:, record.edges[:, 1]]], axis=2)
+        n_t = len(tn)
+        rec.send_columns(
+            "world/formation_estimate",
+            indexes=[rr.TimeColumn(TIMELINE, duration=tn)],
+            columns=rr.LineStrips3D.columns(
+                strips=seg.reshape(n_t * m, 2, 3), radii=np.full(n_t * m, 0.008)
+            ).partition(np.full(n_t, m)),
+        )
+        rec.log("world/formation_estimate", rr.LineStrips3D.from_fields(colors=[GHOST_RGBA]), static=True)
+        rec.send_columns(
+            "world/formation_estimate/nodes",
+            indexes=[rr.TimeColumn(TIMELINE, duration=tn)],
+            columns=rr.Points3D.columns(
+                positions=nodes.reshape(-1, 3), radii=np.full(n_t * 5, 0.06)
+            ).partition(np.full(n_t, 5)),
+        )
+        rec.log("world/formation_estimate/nodes", rr.Points3D.from_fields(colors=[GHOST_RGBA]), static=True)
+
     # paths: the waypoint sequence the planner produced, the current waypoint, the payload's trail
     rec.log(
         "world/path/planned",
@@ -347,6 +371,20 @@ def _log_plots(rec: Any, record: RunRecord) -> None:
     if record.phi_hat is not None:
         for p in range(record.phi_hat.shape[2]):
             _series(rec, f"plots/phi_hat/phi_{p + 1}", t, record.phi_hat[:, 0, p], f"ϕ̂{p + 1}")
+    nav = record.sensing
+    if nav is not None and len(nav.t):
+        for i in range(names.N_VEHICLES):
+            col = VEHICLE_COLORS[i]
+            y = nav.position_error[:, i]
+            _series(rec, f"plots/navigation/position_error/uuv_{i + 1}", nav.t, y, f"UUV {i + 1}", col)
+            y = np.degrees(np.abs(nav.heading_error[:, i]))
+            _series(rec, f"plots/navigation/heading_error_deg/uuv_{i + 1}", nav.t, y, f"UUV {i + 1}", col)
+        _series(rec, "plots/navigation/position_error/payload", nav.t, nav.payload_error, "payload track")
+    if nav is not None and len(nav.link_t):
+        for i in range(names.N_VEHICLES):
+            others = [r for r in range(names.N_VEHICLES) if r != i]
+            y = nav.link_age[:, others, i].mean(axis=1)
+            _series(rec, f"plots/links/age/uuv_{i + 1}", nav.link_t, y, f"UUV {i + 1}", VEHICLE_COLORS[i])
     _series(rec, "plots/payload/swing_deg", t, record.swing_deg, "payload swing (deg)")
     if len(record.scale):
         _series(rec, "plots/payload/scale", t, record.scale, "formation scale s")

@@ -21,6 +21,7 @@ __all__ = [
     "BROKEN_RGBA",
     "RECONFIG_HEX",
     "EVENT_HEX",
+    "GHOST_RGBA",
     "TENSION_STOPS",
     "TENSION_RAMP",
     "tension_scale",
@@ -39,6 +40,8 @@ SLACK_RGBA = np.array([150, 150, 150, 255], dtype=np.uint8)
 BROKEN_RGBA = np.array([230, 0, 0, 255], dtype=np.uint8)
 RECONFIG_HEX = "#f2c14e"  # shading of the formation's reconfiguration windows on time plots
 EVENT_HEX = "#b03060"  # vertical markers of scenario events on time plots
+# the estimated formation (with sensing on) drawn beside the true one: a translucent cyan ghost
+GHOST_RGBA = np.array([0, 200, 230, 150], dtype=np.uint8)
 
 # The tension ramp, 0 N to the scale: a small perceptual ramp (blue, teal, yellow, red), RGB 0-255.
 TENSION_STOPS = np.array([0.0, 0.35, 0.7, 1.0])
