@@ -14,6 +14,9 @@ fails when a change makes a figure worse than its bound. The figures:
   (the initial settling from the random start is left out): `max_edge_error_after_settle_m`,
   `rms_edge_error_after_settle_m` and `sustained_tension_after_settle_n` (the largest 1 s mean
   tension of any cable: the sustained load, which a sampled snatch spike barely moves).
+- with sensing on (summary.json's `sensing`): `nav_position_rms_m`, `nav_position_max_m` and
+  `nav_heading_rms_deg` (the navigation filter's error against the truth, every control tick) and
+  `thruster_energy_wh` (the fleet's, two-sided: within 0.9-1.1 × measured ∓ 0.1 W·h).
 
 Margins (`MARGINS`): upper bounds are measured × 1.25 plus a small absolute slack; the goal
 distance may grow by 20 % of the progress made plus 0.5 m; slack-interval counts by 50 % plus 3.
@@ -100,6 +103,11 @@ MARGINS: dict[str, tuple[float, float, str]] = {
     "max_edge_error_after_settle_m": (1.25, 0.02, "m"),
     "rms_edge_error_after_settle_m": (1.25, 0.01, "m"),
     "recovery_time_s": (1.25, 1.0, "s"),
+    # cases with sensing on (summary.json's `sensing`): the navigation error against the truth
+    "nav_position_rms_m": (1.25, 0.05, "m"),
+    "nav_position_max_m": (1.25, 0.1, "m"),
+    "nav_heading_rms_deg": (1.25, 0.2, "deg"),
+    "thruster_energy_wh": (1.1, 0.1, "W·h"),  # two-sided: see LOWER_MARGINS
 }
 GOAL_PROGRESS_MARGIN = (0.2, 0.5)  # the final goal distance may grow by 20 % of the progress + 0.5 m
 # metric -> scale: the figures held from below too, lower bound = measured × scale (a move either way
@@ -108,6 +116,7 @@ LOWER_MARGINS: dict[str, float] = {
     "sustained_tension_after_settle_n": 0.97,
     "peak_tension_n": 0.8,
     "snatch_peak_n": 0.8,
+    "thruster_energy_wh": 0.9,
 }
 
 
@@ -179,6 +188,15 @@ def measure(sc: Scenario, settle_s: float, out_dir: str | Path) -> dict[str, Any
     }
     for k, e in enumerate(s["events"]):
         m[f"recovery_time_s.{k + 1}_{e['type']}"] = e["recovery_time_s"]
+    sens = s.get("sensing")
+    if sens is not None:  # present only in runs with sensing on: their navigation and energy figures
+        nav = sens["navigation"]
+        if sc.navigation.kind == "filter":
+            m["nav_position_rms_m"] = float(nav["position_rms_m"])
+            m["nav_position_max_m"] = float(nav["position_max_m"])
+            m["nav_heading_rms_deg"] = math.degrees(float(nav["heading_rms_rad"]))
+        if sens["thruster_energy_total_wh"] is not None:
+            m["thruster_energy_wh"] = float(sens["thruster_energy_total_wh"])
     m["_summary"] = s
     return m
 
