@@ -12,7 +12,7 @@ import pytest
 
 from uuvtransport.analysis import RECONFIG_GRACE_S
 from uuvtransport.io.log import RunRecord, read_run
-from uuvtransport.viz.plot import FIGURES, available_figures, make_figure, plot, time_marks
+from uuvtransport.viz.plot import FIGURES, SENSING_FIGURES, available_figures, make_figure, plot, time_marks
 
 DURATION_S = 14.0  # longer than analysis.SETTLE_HOLD_S: the zoomed panel follows the settled errors
 EVENT_AT_S = 2.0
@@ -58,7 +58,8 @@ def _vlines(ax, gid: str) -> list[float]:
 def test_all_figures_written_when_the_log_has_their_data(runs, tmp_path):
     out = tmp_path / "figs"
     paths = plot(runs["adaptive"], out, verbose=False)
-    assert [p.stem for p in paths] == list(FIGURES)
+    # a run with sensing off has no navigation or links to draw
+    assert [p.stem for p in paths] == [f for f in FIGURES if f not in SENSING_FIGURES]
     for p in paths:
         assert p.parent == out and p.suffix == ".png"
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -188,14 +189,16 @@ def test_figures_without_data_are_skipped_and_reported(runs, tmp_path, capsys):
     record = read_run(runs["baseline"])
     why = available_figures(record)
     absent = {k for k, v in why.items() if v is not None}
-    # the baseline PD law has no NN weights, parameters or disturbance estimate
-    assert absent == {"nn_weights", "phi_hat", "disturbance"}
+    # the baseline PD law has no NN weights, parameters or disturbance estimate; sensing is off
+    assert absent == {"nn_weights", "phi_hat", "disturbance", *SENSING_FIGURES}
     paths = plot(runs["baseline"], tmp_path, verbose=True)
     assert {p.stem for p in paths} == set(FIGURES) - absent
     assert not any((tmp_path / f"{k}.png").exists() for k in absent)
     err = capsys.readouterr().err
-    for k in absent:
+    for k in absent - set(SENSING_FIGURES):
         assert f"skipped {k}.png" in err
+    # a run with sensing off is not told, figure by figure, that it has none
+    assert not any(f"skipped {k}" in err for k in SENSING_FIGURES)
     with pytest.raises(ValueError, match="nn_weights"):
         make_figure(record, "nn_weights")
 

@@ -12,7 +12,8 @@ Columns of results.parquet, in order:
 - every scalar figure of `Summary` under its own name (`settling_time_s`, `rms_edge_error_m`,
   `max_cable_tension_n`, ...; null where the figure does not exist), except one an axis already names;
 - the lists as JSON text (`cables`, `events`, `cable_breaks`), the versions the run used as JSON text
-  (`versions`: {distribution: version}, as summary.json), and counts and roll-ups of the lists:
+  (`versions`: {distribution: version}, as summary.json), the sensing's figures as JSON text
+  (`sensing`: summary.json's key; null for a run with sensing off), and counts and roll-ups of the lists:
   `n_cable_breaks`, `n_events`, `events_recovered` (every event's `recovery_time_s` is set; null
   without events), `max_recovery_time_s`.
 """
@@ -39,7 +40,7 @@ __all__ = ["RETRY_STATUSES", "Wal", "read_wal", "row_of", "write_parquet", "read
 
 # a run that ended this way is run again by a resumed sweep (it says nothing about the scenario)
 RETRY_STATUSES = ("interrupted", "failed")
-SUMMARY_LISTS = ("cable_breaks", "cables", "events", "versions")
+SUMMARY_LISTS = ("cable_breaks", "cables", "events", "versions", "sensing")
 _SUMMARY_FIELDS = [f.name for f in dataclasses.fields(Summary)]
 
 
