@@ -30,6 +30,9 @@ def per_tick_us(scenario: str, overrides: dict, duration: float) -> float:
     """CPU µs per control tick of a `duration` s run (less a one-tick run's: building the scene)."""
     sc = load_scenario(scenario, {**overrides, "duration_s": duration})
     one = load_scenario(scenario, {**overrides, "duration_s": 1.0 / sc.sim.control_rate_hz})
+    # untimed first: loading the kernels this case binds (once per process) is not a tick's cost, and
+    # would otherwise be subtracted from the timed run with the one-tick run's
+    Simulation(one, trace=False).run()
     c0 = time.process_time()
     Simulation(one, trace=False).run()
     c1 = time.process_time()
