@@ -154,3 +154,70 @@ def test_realistic_single_lift_turns_everything_on_and_runs_headless(tmp_path, c
     assert r.code == 0, r.err
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert s["sensing"]["navigation_kind"] == "filter" and s["sensing"]["links"]["sent"] > 0
+
+
+def test_a_users_python_controller_gets_the_estimate_not_the_truth():
+    """A controller passed in is called with the fleet's estimate (the filter's), never MuJoCo's state:
+    each Measurement it saw is the Tick's `sensing.estimate`, and differs from the Tick's truth."""
+    from uuvtransport.control.interface import BaselinePD
+    from uuvtransport.sim.build import vehicle_design
+    from uuvtransport.sim.simulation import Simulation
+
+    sc = load_scenario("single_lift", overrides={"duration_s": 1.0, "navigation.kind": "filter"})
+    seen = []
+
+    class Mine:
+        law = BaselinePD(vehicle_design(sc))
+
+        def reset(self, seed):
+            seen.clear()
+
+        def __call__(self, meas, ref, dt):
+            seen.append(meas)
+            return self.law(meas, ref, dt)
+
+    sim = Simulation(sc, controller=Mine())
+    ticks = [sim.reset()]
+    while not ticks[-1].done:
+        ticks.append(sim.step())
+    assert len(seen) == len(ticks) - 1  # every tick but the final one asked it
+    for meas, tick in zip(seen, ticks, strict=False):
+        np.testing.assert_array_equal(meas.body_pos, tick.sensing.estimate.body_pos)
+        np.testing.assert_array_equal(meas.phi, tick.sensing.estimate.phi)
+        assert np.linalg.norm(meas.body_pos - tick.measurement.body_pos, axis=1).min() > 1e-6
+
+
+class _Capture:
+    """A stand-in for a Rerun recording: the entity paths and what was sent to each."""
+
+    def __init__(self):
+        self.sent: dict[str, list] = {}
+
+    def send_columns(self, path, indexes, columns):
+        self.sent.setdefault(path, []).append(columns)
+
+    def log(self, path, *args, **kw):
+        self.sent.setdefault(path, []).append(args)
+
+
+def test_replay_and_video_draw_the_estimated_formation_as_a_ghost(sensed, tmp_path):
+    """Rerun gets `world/formation_estimate` (one strip per edge per logged tick, from the estimate's
+    channel) and the video's scene gains one line per edge in the ghost's colour; a log with sensing off
+    gets neither."""
+    from uuvtransport.viz.render import _GHOST_RGBA, LogFrames
+    from uuvtransport.viz.replay import _log_scene, record_scene
+
+    _, rec, _, path = sensed
+    off = tmp_path / "off"
+    run(load_scenario("single_lift", overrides={"duration_s": 1.0}), off, progress=False)
+    for log, ghost in ((path, True), (off / "run.mcap", False)):
+        record = read_run(log)
+        sc, scene = record_scene(record, log)
+        cap = _Capture()
+        _log_scene(cap, record, sc, scene)
+        assert ("world/formation_estimate" in cap.sent) is ghost
+        frames = LogFrames(log, width=64, height=48, overlays=False, inset=False)
+        scn = frames.view_scene(float(record.t[len(record.t) // 2]))
+        rgba = np.array([scn.geoms[i].rgba for i in range(scn.ngeom)])
+        n_ghost = int(np.all(np.isclose(rgba, _GHOST_RGBA.astype(np.float32)), axis=1).sum())
+        assert n_ghost == (len(record.edges) if ghost else 0)
