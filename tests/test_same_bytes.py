@@ -35,6 +35,18 @@ def test_two_runs_with_the_same_seed_write_byte_identical_logs(tmp_path, cli):
     assert logged == {k: v for k, v in summary.items() if k not in WALL_CLOCK_FIELDS}
 
 
+def test_two_runs_with_sensing_on_write_byte_identical_logs(tmp_path, cli):
+    """Every part of the sensing on (realistic_single_lift): its noise, dropouts, losses and the filter
+    are seeded from the run's seed, so its channels are the same bytes run to run too."""
+    for name in ("a", "b"):
+        (tmp_path / name).mkdir()
+        r = cli("run", "realistic_single_lift", "--duration", "1.5", "--out", "o", cwd=tmp_path / name)
+        assert r.code == 0, r.err
+    a, b = (tmp_path / n / "o" / "run.mcap" for n in ("a", "b"))
+    assert a.read_bytes() == b.read_bytes()
+    assert b"/uuvtransport/navigation" in a.read_bytes() and b"/uuvtransport/links" in a.read_bytes()
+
+
 def test_replay_of_a_state_only_log_prints_no_rerun_warning(tmp_path, cli):
     from uuvtransport.config.schema import load_scenario, scenario_to_toml
     from uuvtransport.io.log import RunLog
