@@ -11,8 +11,9 @@ from uuvtransport.control.interface import Measurement
 from uuvtransport.kernels import bind
 from uuvtransport.kernels.measure import MeasureBuffers, MeasureIds, MjArrays, measure_kernel
 from uuvtransport.model.scene import Scene
+from uuvtransport.sensing.state import Truth
 
-__all__ = ["Measurer", "mj_arrays", "measure_ids", "measure_buffers"]
+__all__ = ["Measurer", "MotionPath", "mj_arrays", "measure_ids", "measure_buffers"]
 
 
 def mj_arrays(data: mujoco.MjData) -> MjArrays:
@@ -79,3 +80,67 @@ class Measurer:
             payload_vel=out.payload_vel,
             roll=out.roll,
         )
+
+
+class MotionPath:
+    """The vehicles' rotations and velocities at each physics step of a control tick, for the IMU's
+    samples (the World fills it after each step, `Measurer.truth` hands it over).
+
+    Args:
+        scene: the compiled scene.
+        substeps: physics steps per control tick.
+
+    Attributes:
+        rot: (substeps + 1, k, 3, 3) body-to-world rotations; row 0 the last tick's, row j + 1 after step j.
+        vel: (substeps + 1, k, 3) linear velocities, m/s, world frame.
+    """
+
+    def __init__(self, scene: Scene, substeps: int) -> None:
+        self.bodies = np.ascontiguousarray(scene.vehicle_bodies, dtype=np.int64)
+        dofs = np.ascontiguousarray(scene.vehicle_dof, dtype=np.int64)
+        k = len(self.bodies)
+        self.lin = (dofs[:, None] + np.arange(3)[None, :]).ravel()
+        self.rot = np.zeros((substeps + 1, k, 3, 3))
+        self.vel = np.zeros((substeps + 1, k, 3))
+        self.recorded = False
+
+    def record(self, data: mujoco.MjData, j: int) -> None:
+        """After physics step j (0-based) of the tick: the vehicles' rotations and velocities."""
+        self.rot[j + 1] = data.xmat[self.bodies].reshape(-1, 3, 3)
+        self.vel[j + 1] = data.qvel[self.lin].reshape(-1, 3)
+        self.recorded = True
+
+
+def truth(
+    data: mujoco.MjData, meas: Measurement, tension: np.ndarray, ids: MeasureIds, path: MotionPath | None
+) -> Truth:
+    """The sensing's true state (`sensing.state.Truth`), beside this tick's true measurement `meas`.
+
+    Positions and rotations of the vehicles' bodies (their origins are their centres of mass), their
+    free joints' velocities (linear in the world frame, angular in the body frame), the payload node as
+    `meas` has it, the cables' tensions (4,) N; with `path`, the tick's motion step by step (its first
+    point the last tick's, its last this one's), and `path` restarted at this tick.
+    """
+    b, dofs = ids.vehicle_bodies, ids.vehicle_dofs
+    qvel = data.qvel.reshape(-1)
+    lin = np.stack([qvel[dofs + i] for i in range(3)], axis=1)
+    ang = np.stack([qvel[dofs + 3 + i] for i in range(3)], axis=1)
+    rot = data.xmat[b].reshape(-1, 3, 3).copy()
+    rp = vp = None
+    if path is not None:
+        if path.recorded:
+            rp, vp = path.rot.copy(), path.vel.copy()
+        path.rot[0], path.vel[0] = rot, lin
+        path.recorded = False
+    return Truth(
+        t=meas.t,
+        position=data.xpos[b].copy(),
+        velocity=lin,
+        rotation=rot,
+        angular_velocity=ang,
+        payload_position=np.array(meas.payload_pos, dtype=float),
+        payload_velocity=np.array(meas.payload_vel, dtype=float),
+        tension=np.array(tension, dtype=float),
+        rotation_path=rp,
+        velocity_path=vp,
+    )

@@ -57,6 +57,7 @@ from uuvtransport.kernels.tick import (
     run_tick,
 )
 from uuvtransport.model.scene import Scene
+from uuvtransport.sensing.pipeline import Sensing, make_sensing
 from uuvtransport.sim.build import initial_state, make_controller, make_planner
 from uuvtransport.sim.faults import describe
 from uuvtransport.sim.live import (
@@ -67,7 +68,7 @@ from uuvtransport.sim.live import (
     slack_events,
     summary_dict,
 )
-from uuvtransport.sim.measure import Measurer, measure_ids
+from uuvtransport.sim.measure import Measurer, MotionPath, measure_ids, truth
 from uuvtransport.sim.summary import SimResult, Summary, TraceBuffer
 from uuvtransport.sim.tick import LogEvent, RowSource, Tick, WorldState
 from uuvtransport.sim.world import RUNAWAY_SPEED, World
@@ -266,6 +267,7 @@ class Simulation:
         warm_up()  # every kernel loaded before the first tick (a run's wall time excludes compiling)
         self.controller: Controller = controller if controller is not None else make_controller(sc)
         self.controller_name = sc.controller.kind if controller is None else type(controller).__name__
+        self._own_controller = controller is None
         self._own_planner = planner is None
         self.planner: Planner = planner if planner is not None else make_planner(sc)
         self.observers: list[Observer] = list(observers)
@@ -345,6 +347,14 @@ class Simulation:
         self.controller.reset(self.seed)
         scene = w.scene
         self.measure = Measurer(scene, sc.vehicle.hand_offset_m)
+        # sensing, links and thrusters (uuvtransport.sensing): None when all are off (the exact-state loop)
+        self.sensing: Sensing | None = make_sensing(sc, sc.substeps)
+        self._path: MotionPath | None = None
+        if self.sensing is not None:  # with links, one controller per vehicle, each on its own view
+            own = (lambda: make_controller(sc)) if self._own_controller else None
+            self._controllers = self.sensing.controllers(self.controller, self.seed, make=own)
+            if self.sensing.wants_paths:
+                self._path = MotionPath(scene, sc.substeps)
         self._limits = limits = np.array(
             [sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm]
         )
@@ -372,7 +382,8 @@ class Simulation:
         assert w is not None
         ctrl, planner = self.controller, self.planner
         self.__dict__.pop("_args", None)  # a former run's, packed anew below
-        self._compiled = _compiled_planner(planner) and _compiled_controller(ctrl)
+        # with sensing the parts run as Python objects on the estimate (`_observe_parts`)
+        self._compiled = self.sensing is None and _compiled_planner(planner) and _compiled_controller(ctrl)
         hidden = ctrl.law.nn_hidden if self._compiled else 1  # type: ignore[attr-defined]
         self._edges = np.ascontiguousarray(planner.edges if self._compiled else EDGES, dtype=np.int64)  # type: ignore[attr-defined]
         self.layout = lay = TickLayout(len(self._edges), hidden, w.model.nq, len(sc.obstacles))
@@ -498,7 +509,10 @@ class Simulation:
         else:
             u = np.clip(tau_bar, -self._limits, self._limits)
             w.set_thrust(u * w.thrust_gain[:, None])
-        vmax, nwarn = w.step(tick.t + self.dt)
+        if self.sensing is None:
+            vmax, nwarn = w.step(tick.t + self.dt)
+        else:  # thrusters: what they give, step by step; the IMU: the vehicles' motion at each step
+            vmax, nwarn = w.step(tick.t + self.dt, self.sensing.thrust(w.thrust()), self._path)
         # A bad acceleration, position, velocity or control makes MuJoCo reset the state silently;
         # NaN or runaway speeds mean the same.
         if nwarn or not math.isfinite(vmax) or vmax > RUNAWAY_SPEED:
@@ -635,10 +649,19 @@ class Simulation:
         self._measure(row, lay.offsets, t, w.mj, self._mids, self._L)
         src = RowSource(row.copy(), lay, self._edges)  # a copy: the parts may keep what they are given
         meas = src.measurement()
-        ref = self.planner(t, self.dt, meas.payload_pos)
-        if self._any_broken:
-            ref = dataclasses.replace(ref, tethered=~w.broken)
-        cmd = self.controller(meas, ref, self.dt)
+        sens = self.sensing
+        if sens is None:
+            ref = self.planner(t, self.dt, meas.payload_pos)
+            if self._any_broken:
+                ref = dataclasses.replace(ref, tethered=~w.broken)
+            cmd = self.controller(meas, ref, self.dt)
+        else:  # the planner and the controllers get the estimate; the tick's measurement stays the truth
+            true = truth(w.data, meas, w.data.sensordata[w.ids.cable_sensors], self._mids, self._path)
+            st = sens.reset(true, self.seed) if k == 0 else sens.observe(true)
+            ref = self.planner(t, self.dt, st.estimate.payload_pos)
+            if self._any_broken:
+                ref = dataclasses.replace(ref, tethered=~w.broken)
+            cmd = sens.command(self._controllers, st, ref, self.dt)
         self._faults(t)
         w.track_obstacles(t)
         v = self._views
@@ -665,8 +688,10 @@ class Simulation:
         if degraded:
             # a degraded or failed thruster: what is logged and applied is what it gives
             cmd = dataclasses.replace(cmd, tau_bar=cmd.tau_bar * w.thrust_gain[:, None])
-        given = {"measurement": meas, "reference": ref, "command": cmd}
-        if _first_nonfinite(meas, ref, cmd):
+        given: dict[str, Any] = {"measurement": meas, "reference": ref, "command": cmd}
+        if sens is not None:
+            given["sensing"] = st
+        if _first_nonfinite(meas if sens is None else st.estimate, ref, cmd):
             if k:
                 self._record_peak()  # the physics that led here (post_tick does it on every other tick)
             return F_NONFINITE, given
@@ -688,7 +713,8 @@ class Simulation:
         meas = given.get("measurement") or src.measurement()
         ref = given.get("reference") or src.reference()
         cmd = given.get("command") or src.command()
-        bad = _first_nonfinite(meas, ref, cmd) or "value overflow"
+        st = given.get("sensing")
+        bad = _first_nonfinite(meas if st is None else st.estimate, ref, cmd) or "value overflow"
         why = f"non-finite {bad} at t = {t:.3f} s"
         self._events.event(t, why, "error")
         tension = w.data.sensordata[w.ids.cable_sensors].copy()
@@ -696,7 +722,7 @@ class Simulation:
             index=k, t=t, measurement=meas, reference=ref, command=cmd, tension=tension,
             peak_tension=w.peak.copy(), status="diverged", reason=why, done=True,
             events=self._events.take(t), log=False, world=src.world(),
-            log_peak_tension=np.maximum(np.maximum(w.log_peak, w.peak), tension),
+            log_peak_tension=np.maximum(np.maximum(w.log_peak, w.peak), tension), sensing=st,
         )  # fmt: skip
 
     def _contacts(self, t: float, check_clearance: bool) -> None:
@@ -795,6 +821,8 @@ class Simulation:
         d["controller"] = self.controller_name
         if self.controller_name != self.scenario.controller.kind:
             d["controller_additions"] = []  # a controller passed in: the scenario's kind did not run
+        if self.sensing is not None:
+            d["sensing"] = self.sensing.summary()
         return SimResult(summary=Summary.from_dict(d), trace=self._trace.freeze())
 
     def _close(self) -> None:

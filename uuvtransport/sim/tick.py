@@ -9,12 +9,15 @@ any other: `dataclasses.replace`, `==` and `repr` read every field.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from uuvtransport.control.interface import ALL_VEHICLES, Command, Measurement, Reference
 from uuvtransport.kernels.tick import TickLayout
+
+if TYPE_CHECKING:
+    from uuvtransport.sensing.pipeline import SensingTick
 
 __all__ = ["LogEvent", "WorldState", "Tick", "RowSource", "w_hat_norm"]
 
@@ -138,6 +141,7 @@ _LAZY = {
     "tension": lambda s: s.get("tension"),
     "peak_tension": lambda s: s.get("peak_tension"),
     "log_peak_tension": lambda s: s.get("log_peak_tension"),
+    "sensing": lambda s: None,  # the exact-state loop's ticks: no sensing
 }
 
 
@@ -167,6 +171,9 @@ class Tick:
             draw (None on a Tick made by hand).
         log_peak_tension: (4,) the largest tension over every physics step since the previous logged
             tick, this tick's included, N (the log's `peak_tension`; None on a Tick made by hand).
+        sensing: with sensing, links or thrusters on (`uuvtransport.sensing`), what they made of the
+            tick: the fleet's estimate (which the planner and the controllers got; `measurement` stays
+            the truth, for observers), each vehicle's view with links; None when all are off.
     """
 
     index: int
@@ -184,6 +191,7 @@ class Tick:
     # default factories leave no class attribute, so a Tick made from a row finds them in __getattr__
     world: WorldState | None = field(default_factory=_none)
     log_peak_tension: np.ndarray | None = field(default_factory=_none)
+    sensing: SensingTick | None = field(default_factory=_none)
 
     @classmethod
     def from_row(

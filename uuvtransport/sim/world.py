@@ -34,7 +34,7 @@ from uuvtransport.model.scene import CHILD_MASS, GRAVITY, InitialState, Scene, b
 from uuvtransport.sim import cable_line, physics
 from uuvtransport.sim.build import obstacle_field
 from uuvtransport.sim.faults import Schedule
-from uuvtransport.sim.measure import mj_arrays
+from uuvtransport.sim.measure import MotionPath, mj_arrays
 
 __all__ = ["World", "FATAL_WARNINGS", "RUNAWAY_SPEED"]
 
@@ -150,6 +150,10 @@ class World:
 
     # ------------------------------------------------------------------------------- writes
 
+    def thrust(self) -> np.ndarray:
+        """(4, 3) the actuator inputs `set_thrust` wrote last (a copy)."""
+        return self.data.ctrl[self.act].reshape(-1, 3).copy()
+
     def set_thrust(self, tau_bar: np.ndarray) -> None:
         """The vehicles' actuator inputs (4, 3) (surge N, pitch N·m, yaw N·m) for the next physics."""
         self.data.ctrl[self.act] = tau_bar.ravel()
@@ -194,9 +198,15 @@ class World:
             self.obstacle_center[:] = self.obstacles.centers(t)
             self.obstacle_velocity[:] = self.obstacles.velocities(t)
 
-    def step(self, t_next: float) -> tuple[float, int]:
+    def step(
+        self, t_next: float, given: np.ndarray | None = None, path: MotionPath | None = None
+    ) -> tuple[float, int]:
         """One control tick's physics: the moving obstacles to where they are at t_next, then `substeps`
         staged steps, each step's cable tensions into `peak` (the snatch loads between control ticks).
+
+        With sensing (`uuvtransport.sensing`): `given` (substeps, 4, 3), the τ̄ the thrusters give at each
+        physics step, written into `ctrl` before it (None: `ctrl` as `set_thrust` left it); `path`, the
+        vehicles' motion recorded after each step for the IMU (`sim.measure.MotionPath`).
 
         Returns:
             (max |qvel|, m/s or rad/s; the MuJoCo warnings since the last step after which MuJoCo reset
@@ -206,9 +216,19 @@ class World:
         peak, step, track = self.peak, self._physics_step, self._track
         sens, sensors = self.data.sensordata, self._sensors
         peak[:] = 0.0
-        for _ in range(self.substeps):
-            step()
-            track(peak, sens, sensors)
+        if given is None and path is None:
+            for _ in range(self.substeps):
+                step()
+                track(peak, sens, sensors)
+        else:
+            ctrl, act, data = self.data.ctrl, self.act, self.data
+            for j in range(self.substeps):
+                if given is not None:
+                    ctrl[act] = given[j].ravel()
+                step()
+                track(peak, sens, sensors)
+                if path is not None:
+                    path.record(data, j)
         vmax, fatal = self._after(self.data.qvel, self.warnings, self._fatal)
         nwarn, self.fatal_seen = fatal - self.fatal_seen, fatal
         return vmax, nwarn
