@@ -59,6 +59,36 @@ def test_parallel_api_test_passes():
     parallel_api_test(ug.parallel_env("single_lift", duration_s=0.5), num_cycles=50)
 
 
+def test_with_links_each_agent_sees_what_its_links_received():
+    """With the realistic sensing an agent's edge rows are its own view, not the truth: the other
+    ends' positions it was sent, each as old as the link made it. Independent of the env's code: the
+    ages are bounded below by the link's latency plus a packet's airtime from the scenario's
+    [comms] keys, and the positions differ from the truth the simulation logs."""
+    from pettingzoo.test import parallel_api_test
+
+    par = ug.parallel_env("realistic_single_lift", duration_s=6.0)
+    parallel_api_test(ug.parallel_env("realistic_single_lift", duration_s=0.5), num_cycles=10)
+    obs, _ = par.reset(seed=3)
+    assert par.observation_space("uuv_1").shape == (24 + 6 * 4,)
+    assert par.observation_space("uuv_2").shape == (24 + 6 * 3,)
+    comms = par.scenario.comms
+    floor = comms.latency_s + 8 * comms.packet_bytes / comms.bitrate_bps
+    for _ in range(100):  # 5 s: every link has delivered
+        obs, *_ = par.step({a: np.zeros(3) for a in par.agents})
+    tick = par.episode.tick
+    for i, ag in enumerate(AGENTS):
+        rows = obs[ag][24:].reshape(-1, 6)
+        ages = rows[:, 5]
+        others = [int(e) for e in EDGES[agent_edges(i)].ravel() if e != i]
+        vehicle_ends = [k for k, o in enumerate(others) if o < 4]
+        assert (ages[vehicle_ends] >= floor - 1e-9).all(), (ag, ages, floor)
+        np.testing.assert_allclose(np.linalg.norm(rows[:, :3], axis=1) - rows[:, 3], rows[:, 4], atol=1e-12)
+        truth = np.vstack([tick.measurement.hand_pos, tick.measurement.payload_pos])
+        seen = rows[:, :3] + obs[ag][:3]
+        assert not np.allclose(seen, truth[others], atol=1e-6)
+    par.close()
+
+
 def test_spaces_are_the_actuator_limits(single_lift):
     env = ug.make("single_lift", duration_s=0.5)
     lim = np.array(

@@ -15,11 +15,19 @@ Agents `uuv_1` … `uuv_4`. Each acts with its own τ̄_i, a (3,) `Box` within t
     payload node relative to the hand point (3) m and its velocity (3) m/s
     waypoint relative to the payload node (3) m and its velocity (3) m/s
     per edge of the graph at this vehicle (`agent_edges`), in `formation.EDGES` order:
-        the other end relative to the hand point (3) m, the desired length (1) m, the error (1) m
+        the other end relative to the hand point (3) m, the desired length (1) m, the error (1) m,
+        and with acoustic links on (`[comms]`) the age of the other end's news (1) s
 
-Vehicles 1 and 3 have four edges (44 values), vehicles 2 and 4 three (39). Rewards: `agent_rewards`,
-whose sum is the dm_env environment's `formation_reward`. Every agent's episode ends together, as
-the run does (see `uuvtransport.gym.core`).
+Vehicles 1 and 3 have four edges (44 values, 48 with links), vehicles 2 and 4 three (39, 42).
+
+With the sensing on (`uuvtransport.sensing`: `navigation.kind = "filter"`, `[comms]`, `[thrusters]`)
+an agent sees what its vehicle knows, not the truth: its own row from its navigation filter, its
+neighbours' and the payload's as its links last received them (`SensingTick.views[i]`, extrapolated
+over their age; without links, the fleet's estimate), and its own tension as its load cell reads it
+(the true tension where the scenario has no load cell). `state()` and the infos stay the truth.
+
+Rewards: `agent_rewards`, whose sum is the dm_env environment's `formation_reward`. Every agent's
+episode ends together, as the run does (see `uuvtransport.gym.core`).
 """
 
 from __future__ import annotations
@@ -32,7 +40,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from uuvtransport.config.schema import Scenario
-from uuvtransport.control.interface import N_VEHICLES
+from uuvtransport.control.interface import N_VEHICLES, Measurement
 from uuvtransport.guidance.formation import EDGES
 from uuvtransport.gym.core import Episode, scenario_of
 from uuvtransport.gym.rewards import AgentRewardFn, agent_rewards
@@ -80,10 +88,12 @@ class TransportParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
         self._edges = [agent_edges(i) for i in range(N_VEHICLES)]
+        self._links = bool(sc.comms.enabled)  # each edge row gains its other end's age
+        per_edge = 6 if self._links else 5
         lim = self.episode.limits.astype(np.float64)
         self._action_spaces = {a: spaces.Box(-lim, lim, dtype=np.float64) for a in AGENTS}
         self._observation_spaces = {
-            a: spaces.Box(-np.inf, np.inf, shape=(_OWN + 5 * len(self._edges[i]),), dtype=np.float64)
+            a: spaces.Box(-np.inf, np.inf, shape=(_OWN + per_edge * len(self._edges[i]),), dtype=np.float64)
             for i, a in enumerate(AGENTS)
         }
         self._rng = np.random.default_rng()
@@ -99,22 +109,35 @@ class TransportParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
     def action_space(self, agent: str) -> spaces.Box:
         return self._action_spaces[agent]
 
+    def _known(self, tick: Tick, i: int) -> tuple[Measurement, float]:
+        """What vehicle i knows at this tick: its Measurement and its own cable tension, N."""
+        st = tick.sensing
+        if st is None:
+            return tick.measurement, float(tick.tension[i])
+        m = st.views[i] if st.views is not None else st.estimate
+        cell = m.cable_tension
+        return m, float(cell[i] if cell is not None else tick.tension[i])
+
     def _observe(self, tick: Tick) -> dict[str, np.ndarray]:
-        m, ref = tick.measurement, tick.reference
-        nodes = np.vstack([m.hand_pos, m.payload_pos])
-        actual = np.linalg.norm(nodes[EDGES[:, 0]] - nodes[EDGES[:, 1]], axis=1)
-        err = actual - ref.d
+        ref = tick.reference
         out = {}
         for i, a in enumerate(AGENTS):
+            m, tension = self._known(tick, i)
+            nodes = np.vstack([m.hand_pos, m.payload_pos])
             own = np.concatenate([
-                m.hand_pos[i], m.hand_vel[i], [m.theta[i], m.phi[i]], m.eta[i], [tick.tension[i]],
+                m.hand_pos[i], m.hand_vel[i], [m.theta[i], m.phi[i]], m.eta[i], [tension],
                 m.payload_pos - m.hand_pos[i], m.payload_vel,
                 ref.waypoint - m.payload_pos, ref.waypoint_vel,
             ])  # fmt: skip
             rows = []
             for e in self._edges[i]:
                 other = EDGES[e, 1] if EDGES[e, 0] == i else EDGES[e, 0]
-                rows.append(np.concatenate([nodes[other] - m.hand_pos[i], [ref.d[e], err[e]]]))
+                err = float(np.linalg.norm(nodes[EDGES[e, 0]] - nodes[EDGES[e, 1]])) - ref.d[e]
+                row = [nodes[other] - m.hand_pos[i], [ref.d[e], err]]
+                if self._links:
+                    assert tick.sensing is not None
+                    row.append([tick.sensing.age[i, other]])
+                rows.append(np.concatenate(row))
             out[a] = np.concatenate([own, *rows]).astype(np.float64)
         return out
 
