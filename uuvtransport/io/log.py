@@ -850,7 +850,7 @@ class RunLog:
                 rgba): obstacle surfaces.
         """
         stamp = _stamp(t)
-        entities: list[dict[str, Any]] = []
+        entities: list[Any] = []  # dicts: protobuf builds the SceneEntity messages (its stubs want messages)
         for frame, eid, size, rgba in ellipsoids:
             sx, sy, sz = (float(v) for v in size)
             entities.append({
