@@ -29,7 +29,8 @@ KINDS: dict[str, str] = {
     **dict.fromkeys(
         ("test_adaptive_nn", "test_added_mass", "test_analysis", "test_cable", "test_cable_law",
          "test_config", "test_events", "test_formation", "test_guidance", "test_layering", "test_physics",
-         "test_planner", "test_versions", "test_world_readouts", "test_docs_prose"),
+         "test_planner", "test_versions", "test_world_readouts", "test_docs_prose", "test_comms",
+         "test_navigation", "test_sensors", "test_thrusters"),
         "unit",
     ),
     **dict.fromkeys(("test_blas", "test_kernels_control", "test_log_fast", "test_tick"), "kernels"),
@@ -37,7 +38,8 @@ KINDS: dict[str, str] = {
         ("test_api_inputs", "test_bad_input", "test_benchmarks", "test_cli", "test_crosscheck",
          "test_examples", "test_gym", "test_hostile", "test_live", "test_plot", "test_render",
          "test_replay", "test_run", "test_run_endings", "test_safe_writes", "test_same_bytes",
-         "test_signals", "test_simulation", "test_sweep", "test_sweep_bounds", "test_validate"),
+         "test_signals", "test_simulation", "test_sweep", "test_sweep_bounds", "test_validate",
+         "test_sensing_outputs", "test_sensing_sim"),
         "contract",
     ),
     **dict.fromkeys(

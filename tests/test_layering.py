@@ -19,7 +19,7 @@ PKG = Path(__file__).resolve().parent.parent / "uuvtransport"
 SIMULATOR = {"mujoco", "dm_control", "dm_env"}
 LOG = {"mcap", "mcap_protobuf", "foxglove_schemas_protobuf", "foxglove", "rerun"}
 # the rooms that must stay plain numpy: the planner, formation, controllers, their kernels, the config
-PURE = ("kernels", "reference", "control", "guidance", "config")
+PURE = ("kernels", "reference", "control", "guidance", "config", "sensing")
 # the rooms on the bottom floor: they import no other room
 LEAVES = ("kernels", "reference", "paths", "fleet", "errors", "versions", "signals", "analysis")
 # room -> the rooms it may import (a room always may import itself and `uuvtransport.__version__`)
@@ -30,6 +30,8 @@ ROOMS: dict[str, set[str]] = {
     # guidance takes parts (sim/build.py makes them from a scenario): no config
     "guidance": {"kernels", "reference", "control", "fleet", "errors"},
     "model": {"config", "paths", "kernels", "fleet"},
+    # sensors, navigation filters, acoustic links and thrusters: plain numpy on the controllers' interface
+    "sensing": {"config", "fleet", "kernels", "control"},
     # io/wire.py compiles the log's encoder with numba itself (io may not import the kernels)
     "io": {"config", "model", "fleet", "errors", "signals"},
     "sim": {
@@ -45,6 +47,7 @@ ROOMS: dict[str, set[str]] = {
         "model",
         "io",
         "versions",
+        "sensing",
     },
     # `uuvtransport validate`: the physics against closed forms and other codes, above the simulation
     "validation": {"config", "paths", "fleet", "errors", "io", "model", "reference", "sim"},

@@ -96,6 +96,14 @@ class Measurement:
         payload_vel: (3,) payload node velocity, m/s.
         roll: (4,) roll about e1, rad: the angle from the roll-free frame's e3 to the body's y
             axis (method.md §1); None where a plant has no roll (the paper's model).
+        cable_tension: (4,) the cables' load-cell readings, N, or None where the rig has none (the
+            default: the exact state and no load cells, `navigation.kind = "ideal"`).
+        age: (5,) how old what this measurement says of each node is, s (0: as of t), or None where
+            every node is as of t. With acoustic links (`comms.enabled`) a vehicle's own row is fresh
+            and its neighbours' and the payload's rows are as last received, extrapolated over their age.
+
+    With `navigation.kind = "filter"` every quantity is an estimate (docs/model.md, "Sensing, links and
+    thrusters"); the truth goes to the observers only (`Tick.measurement`).
     """
 
     t: float
@@ -108,6 +116,8 @@ class Measurement:
     payload_pos: np.ndarray
     payload_vel: np.ndarray
     roll: np.ndarray | None = None
+    cable_tension: np.ndarray | None = None
+    age: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -369,7 +369,7 @@ def build_spec(sc: Scenario, initial: InitialState | None = None) -> mujoco.MjSp
     )
 
     L = sc.vehicle.hand_offset_m
-    limits = (sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm)
+    limits = sc.vehicle.limits
     m_vehicle, m_payload = trimmed_masses(sc)
     for i in range(names.N_VEHICLES):
         # attaching moves the child out of its spec: parse a fresh copy for each vehicle

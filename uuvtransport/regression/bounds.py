@@ -42,6 +42,11 @@ MARGINS: dict[str, tuple[float, float, str]] = {
     "max_edge_error_after_settle_m": (1.25, 0.02, "m"),
     "rms_edge_error_after_settle_m": (1.25, 0.01, "m"),
     "recovery_time_s": (1.25, 1.0, "s"),
+    # cases with sensing on (summary.json's `sensing`): the navigation error against the truth
+    "nav_position_rms_m": (1.25, 0.05, "m"),
+    "nav_position_max_m": (1.25, 0.1, "m"),
+    "nav_heading_rms_deg": (1.25, 0.2, "deg"),
+    "thruster_energy_wh": (1.1, 0.1, "W·h"),  # two-sided: see LOWER_MARGINS
 }
 GOAL_PROGRESS_MARGIN = (0.2, 0.5)  # the final goal distance may grow by 20 % of the progress + 0.5 m
 # metric -> scale: the figures held from below too, lower bound = measured × scale (a move either way
@@ -50,6 +55,7 @@ LOWER_MARGINS: dict[str, float] = {
     "sustained_tension_after_settle_n": 0.97,
     "peak_tension_n": 0.8,
     "snatch_peak_n": 0.8,
+    "thruster_energy_wh": 0.9,
 }
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +53,15 @@ def measure(sc: Scenario, settle_s: float, out_dir: str | Path) -> dict[str, Any
     }
     for k, e in enumerate(s["events"]):
         m[f"recovery_time_s.{k + 1}_{e['type']}"] = e["recovery_time_s"]
+    sens = s.get("sensing")
+    if sens is not None:  # present only in runs with sensing on: their navigation and energy figures
+        nav = sens["navigation"]
+        if sc.navigation.kind == "filter":
+            m["nav_position_rms_m"] = float(nav["position_rms_m"])
+            m["nav_position_max_m"] = float(nav["position_max_m"])
+            m["nav_heading_rms_deg"] = math.degrees(float(nav["heading_rms_rad"]))
+        if sens["thruster_energy_total_wh"] is not None:
+            m["thruster_energy_wh"] = float(sens["thruster_energy_total_wh"])
     m["_summary"] = s
     return m
 

@@ -14,6 +14,9 @@ fails when a change makes a figure worse than its bound. The figures:
   (the initial settling from the random start is left out): `max_edge_error_after_settle_m`,
   `rms_edge_error_after_settle_m` and `sustained_tension_after_settle_n` (the largest 1 s mean
   tension of any cable: the sustained load, which a sampled snatch spike barely moves).
+- with sensing on (summary.json's `sensing`): `nav_position_rms_m`, `nav_position_max_m` and
+  `nav_heading_rms_deg` (the navigation filter's error against the truth, every control tick) and
+  `thruster_energy_wh` (the fleet's, two-sided: within 0.9-1.1 × measured ∓ 0.1 W·h).
 
 Margins (`MARGINS`): upper bounds are measured × 1.25 plus a small absolute slack; the goal
 distance may grow by 20 % of the progress made plus 0.5 m; slack-interval counts by 50 % plus 3.

@@ -81,8 +81,8 @@ def vehicle_design(sc: Scenario) -> VehicleDesign:
 
 
 def actuator_limits(sc: Scenario) -> np.ndarray:
-    """(3,) the actuator limits τ̄_max (surge N, pitch N·m, yaw N·m): the design model's, the one copy."""
-    return vehicle_design(sc).limits
+    """(3,) the actuator limits τ̄_max (surge N, pitch N·m, yaw N·m) as an array (`VehicleConfig.limits`)."""
+    return np.array(sc.vehicle.limits)
 
 
 def make_controller(sc: Scenario) -> Controller:

@@ -11,7 +11,7 @@ import numpy as np
 
 from uuvtransport.model import names
 from uuvtransport.viz.camera import MIN_DISTANCE_M, VIEWS, View
-from uuvtransport.viz.style import PAYLOAD_RGBA, tension_colors
+from uuvtransport.viz.style import GHOST_RGBA, PAYLOAD_RGBA, tension_colors
 
 SLACK_N = 1e-6  # below this a cable carries no load (the sim's SLACK_TENSION_N, sim/live.py)
 MAX_GEOM = 10000  # mujoco.Renderer's default scene size; the trail and path use a few hundred
@@ -19,6 +19,7 @@ TRAIL_POINTS = 300  # the trail and the planned path are thinned to about this m
 TRAIL_RGBA = PAYLOAD_RGBA / 255.0
 PLANNED_RGBA = np.array([0.55, 0.6, 1.0, 0.7])
 HALO_RGBA = np.array([1.0, 1.0, 0.6, 0.25])
+GHOST_RGBA_F = GHOST_RGBA / 255.0  # the estimated formation (sensing on), beside the true one
 OBSTACLE_ALPHA = 0.55  # the overview's obstacles, translucent so the formation shows through
 INSET_FRACTION = 0.32  # the overview's side-view inset, as a fraction of the frame's width and height
 
@@ -134,11 +135,18 @@ def decorate(
     trail: np.ndarray,
     planned: np.ndarray | None,
     formation: np.ndarray | None,
+    ghost: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> None:
-    """Draw the payload's trail (k, 3), m, and for the overview the planned path and a formation marker.
+    """Draw the payload's trail (k, 3), m, and for the overview the planned path and a formation marker;
+    with `ghost` ((5, 3) estimated hand points and payload node, m; (m, 2) edges), the formation the
+    controllers believed, as thin cyan lines beside the true one.
 
     Lines are drawn a fixed number of pixels wide, so they read the same at any camera distance.
     """
+    if ghost is not None:
+        nodes, edges = ghost
+        for i, j in edges.tolist():
+            add_polyline(scn, nodes[[i, j]], 2.0, GHOST_RGBA_F)
     d = view.distance if view is not None else 10.0
     if planned is not None and len(planned) > 1:
         add_polyline(scn, thin(planned), 2.0, PLANNED_RGBA)

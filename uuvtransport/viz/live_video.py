@@ -110,6 +110,7 @@ class VideoWriter:
             [model.site(names.vehicle_site(i, "hand")).id for i in range(names.N_VEHICLES)]
         )
         self._node = model.site(names.PAYLOAD_NODE_SITE).id
+        self._ghost: tuple[np.ndarray, np.ndarray] | None = None  # with sensing: the estimated formation
         self._cables = np.array([model.tendon(names.cable_tendon(i)).id for i in range(names.N_VEHICLES)])
         # the obstacles: geoms of bodies hung on the world without joints (static or mocap); the
         # vehicles and the payload are free bodies, their buoyancy bodies hang on them
@@ -223,14 +224,15 @@ class VideoWriter:
         trail = np.vstack([*self._trail, node])
         if overview:
             fade(rd.scene, self._obstacle_geoms, OBSTACLE_ALPHA)
-        decorate(rd.scene, view, trail, None, data.xpos[self._bodies] if overview else None)
+        ghost = self._ghost
+        decorate(rd.scene, view, trail, None, data.xpos[self._bodies] if overview else None, ghost)
         self._last_raw = rd.render()
         if self._inset is not None and self._inset_renderer is not None:
             side = self._side_view(data, self._inset[0] / self._inset[1], "inset")
             side.apply(self._cam)
             ird = self._inset_renderer
             ird.update_scene(data, camera=self._cam)
-            decorate(ird.scene, side, trail, None, None)
+            decorate(ird.scene, side, trail, None, None, ghost)
             self._last_raw = paste_inset(self._last_raw, ird.render())
         self._t = float(data.time)
         self._last = self._compose(self._last_raw, self._t)
@@ -273,6 +275,10 @@ class VideoWriter:
             return
         for e in tick.events:  # shown on the video for a few seconds
             self.add_event(e.t, e.text, e.level)
+        st = getattr(tick, "sensing", None)
+        if st is not None:  # the estimated formation beside the true one
+            est = st.estimate
+            self._ghost = (np.vstack([est.hand_pos, est.payload_pos[None]]), np.asarray(tick.reference.edges))
         self.write_due(tick.t, self._posed(tick), tick.tension, tick.world.broken)
 
     def on_tick(

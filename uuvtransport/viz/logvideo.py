@@ -267,7 +267,12 @@ class LogFrames:
         overview = views.camera == "overview"
         if overview:
             fade(scn, self.scene.obstacle_geoms, OBSTACLE_ALPHA)
-        decorate(scn, view, trail, r.waypoint if overview else None, centres if overview else None)
+        ghost = None
+        nav = r.sensing
+        if nav is not None and len(nav.t) and len(r.edges):
+            g = int(np.clip(np.searchsorted(nav.t, r.t[min(near, len(r.t) - 1)] - 1e-9), 0, len(nav.t) - 1))
+            ghost = (np.vstack([nav.hand[g], nav.payload[g][None]]), r.edges)
+        decorate(scn, view, trail, r.waypoint if overview else None, centres if overview else None, ghost)
         return centres, near
 
     def view_scene(self, tq: float) -> mujoco.MjvScene:
