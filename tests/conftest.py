@@ -55,7 +55,8 @@ KINDS: dict[str, str] = {
 _WARM_UP = """
 import tempfile
 from uuvtransport import load_scenario, run
-for name, extra in (("single_lift", {}), ("dynamic_obstacles", {}), ("single_lift", {"cable.segments": 4})):
+for name, extra in (("single_lift", {}), ("dynamic_obstacles", {}), ("single_lift", {"cable.segments": 4}),
+                    ("realistic_single_lift", {})):  # the last: sensing, links and thrusters on
     sc = load_scenario(name, overrides={"duration_s": 0.3, **extra})
     with tempfile.TemporaryDirectory(prefix="uuvtransport-warm-") as out:
         run(sc, out, progress=False)

@@ -394,6 +394,7 @@ def test_update_bounds_refuses_an_installed_package(tmp_path, capsys, monkeypatc
     assert rc == 2 and len(err) == 1 and "installed package" in err[0], err
 
 
+@pytest.mark.slow  # two hour-long cases; the default suite's test_signals stops regression's workers too
 def test_ctrl_c_during_regression_is_one_line_and_exit_130(tmp_path):
     # two cases long enough (an hour simulated) that Ctrl-C surely lands while both workers run
     cases = tmp_path / "cases"

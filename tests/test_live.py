@@ -240,10 +240,11 @@ def test_rerun_stream_reaches_a_running_rerun_server(cli, tmp_path):
             time.sleep(0.3)
     finally:
         server.send_signal(signal.SIGINT)
-        try:
-            server.wait(timeout=30)
+        try:  # what it received is on disk (the file stopped growing): it need not be waited for long
+            server.wait(timeout=5)
         except subprocess.TimeoutExpired:
             server.kill()
+            server.wait(timeout=30)
     rows: dict[str, int] = {}
     for chunk in RrdReader(rrd).stream().collect().stream():
         rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows

@@ -153,7 +153,10 @@ def _start_far_run(tmp_path: Path, settle_s: float) -> tuple[subprocess.Popen, P
     return p, out
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
+# seed 0 in the default suite; the other moments the second signal lands at, with the slow runs
+@pytest.mark.parametrize(
+    "seed", [0, pytest.param(1, marks=pytest.mark.slow), pytest.param(2, marks=pytest.mark.slow)]
+)
 def test_a_second_sigint_while_closing_still_leaves_a_whole_log(tmp_path, seed):
     p, out = _start_far_run(tmp_path, settle_s=0.5)
     p.send_signal(signal.SIGINT)

@@ -150,7 +150,12 @@ def _check_sweep_kept(out: Path, short: int, long_: int) -> None:
 
 
 @pytest.mark.parametrize(
-    ("sig", "second"), [(signal.SIGINT, None), (signal.SIGTERM, None), (signal.SIGHUP, signal.SIGINT)]
+    ("sig", "second"),
+    [  # SIGHUP then SIGINT in the default suite; each signal alone (a run's own tests cover them) slow
+        pytest.param(signal.SIGINT, None, marks=pytest.mark.slow),
+        pytest.param(signal.SIGTERM, None, marks=pytest.mark.slow),
+        (signal.SIGHUP, signal.SIGINT),
+    ],
 )
 def test_sweep_with_one_worker_stops_on_a_signal_and_keeps_what_finished(tmp_path, sig, second):
     """`sweep --workers 1` used to swallow Ctrl-C (the run in flight ended `interrupted`, the rest ran,
@@ -170,7 +175,9 @@ def test_sweep_with_one_worker_stops_on_a_signal_and_keeps_what_finished(tmp_pat
     _check_sweep_kept(out, short=2, long_=1)
 
 
-@pytest.mark.parametrize(("sig", "group"), [(signal.SIGINT, True), (signal.SIGTERM, False)])
+@pytest.mark.parametrize(
+    ("sig", "group"), [(signal.SIGINT, True), pytest.param(signal.SIGTERM, False, marks=pytest.mark.slow)]
+)
 def test_sweep_with_two_workers_stops_the_same_way(tmp_path, sig, group):
     """Ctrl-C (the whole group) or SIGTERM to the parent alone, followed by a second one: the runs
     in flight in both workers end whole, the finished one is kept, the workers are gone."""
