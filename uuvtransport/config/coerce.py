@@ -99,18 +99,18 @@ def _convert(tp: Any, value: Any, file: str, key: str) -> Any:
             raise ScenarioError(file, key, f"expected true or false, got {_short(value)}")
         return value
     if origin is tuple:
-        args = typing.get_args(tp)
+        items = typing.get_args(tp)
         if not isinstance(value, list | tuple):
             raise ScenarioError(file, key, f"expected an array, got {_short(value)}")
-        if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_convert(args[0], v, file, f"{key}[{i}]") for i, v in enumerate(value))
-        if len(value) != len(args):
-            raise ScenarioError(file, key, f"expected an array of {len(args)} numbers, got {_short(value)}")
+        if len(items) == 2 and items[1] is Ellipsis:
+            return tuple(_convert(items[0], v, file, f"{key}[{i}]") for i, v in enumerate(value))
+        if len(value) != len(items):
+            raise ScenarioError(file, key, f"expected an array of {len(items)} numbers, got {_short(value)}")
         return tuple(
-            _convert(a, v, file, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True))
+            _convert(a, v, file, f"{key}[{i}]") for i, (a, v) in enumerate(zip(items, value, strict=True))
         )
     if dataclasses.is_dataclass(tp):
-        return _build(tp, value, file, key)
+        return _build(typing.cast(type, tp), value, file, key)
     raise TypeError(f"unsupported field type {tp!r}")  # a programming error, not bad input
 
 

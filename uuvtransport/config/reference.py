@@ -96,7 +96,7 @@ def reference_markdown() -> str:
             if f.metadata.get("internal") or "unit" not in f.metadata:
                 continue
             m = f.metadata
-            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc,operator]
             rng = ""
             if m.get("choices"):
                 rng = " | ".join(m["choices"])
