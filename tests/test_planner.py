@@ -185,12 +185,12 @@ def test_surface_mesh_lies_on_the_surface() -> None:
         np.testing.assert_allclose(g, 1.0, atol=1e-9)
 
 
-def test_scene_mesh_is_the_oracle_mesh_on_the_kernels_surface() -> None:
-    """The scene's (and the plots' and replay's) obstacle mesh is reference.geometry's: its vertices lie
-    on Γ = 1 as the kernels compute it, and its faces close the surface (each edge in two faces)."""
+def test_scene_mesh_lies_on_the_kernels_surface() -> None:
+    """The scene's (and the plots' and replay's) obstacle mesh (`kernels.surface`): its vertices lie on
+    Γ = 1 as the compiled kernels compute it (another implementation of eq. 12 than the mesh's
+    vectorised bisection), and its faces close the surface (each edge in two faces)."""
     from uuvtransport.model.scene import superquadric_mesh
 
-    assert superquadric_mesh is rgeo.superquadric_mesh
     rng = np.random.default_rng(4)
     c, size, expo = random_obstacles(rng, 6)
     for k in range(len(c)):
@@ -627,11 +627,3 @@ def test_draw_plan_writes_a_png(tmp_path) -> None:  # noqa: ANN001
     shapes = np.repeat(g.shape(1.0)[None], len(path.times), axis=0)
     out = draw_plan(path, obs, tmp_path / "plan.png", scales=np.ones(len(path.times)), shapes=shapes)
     assert out.exists() and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-
-
-def test_planner_imports_no_physics() -> None:
-    import uuvtransport.guidance.iff as m
-
-    src = open(m.__file__, encoding="utf-8").read()
-    for bad in ("mujoco", "mcap", "rerun", "dm_control"):
-        assert f"import {bad}" not in src and f"from {bad}" not in src

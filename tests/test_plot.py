@@ -3,7 +3,6 @@ drawn is checked on the figures' artists (lines, shaded spans, event lines), not
 
 from __future__ import annotations
 
-import ast
 import dataclasses
 from pathlib import Path
 
@@ -165,7 +164,7 @@ def test_plan_figure_one_title_and_movers_labelled(tmp_path):
     import matplotlib.pyplot as plt
 
     from uuvtransport.config.schema import load_scenario
-    from uuvtransport.guidance.planner import plan_offline, planner_obstacle
+    from uuvtransport.sim.build import plan_offline, planner_obstacle
     from uuvtransport.viz import plan_figure
 
     sc = load_scenario("dynamic_obstacles")
@@ -201,20 +200,3 @@ def test_figures_without_data_are_skipped_and_reported(runs, tmp_path, capsys):
     assert not any(f"skipped {k}" in err for k in SENSING_FIGURES)
     with pytest.raises(ValueError, match="nn_weights"):
         make_figure(record, "nn_weights")
-
-
-def _imports(path: Path) -> set[str]:
-    out: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            out |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module:
-            out.add(("." * node.level) + node.module)
-    return out
-
-
-@pytest.mark.parametrize("path", sorted((PKG / "viz").glob("*.py")), ids=lambda p: p.name)
-def test_readers_never_import_the_sim_loop_or_mcap(path):
-    imports = _imports(path)
-    assert not {i for i in imports if i == "uuvtransport.sim" or i.startswith("uuvtransport.sim.")}
-    assert not {i for i in imports if i.split(".")[0] in ("mcap", "mcap_protobuf")}

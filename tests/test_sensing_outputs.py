@@ -204,7 +204,8 @@ def test_replay_and_video_draw_the_estimated_formation_as_a_ghost(sensed, tmp_pa
     """Rerun gets `world/formation_estimate` (one strip per edge per logged tick, from the estimate's
     channel) and the video's scene gains one line per edge in the ghost's colour; a log with sensing off
     gets neither."""
-    from uuvtransport.viz.render import _GHOST_RGBA, LogFrames
+    from uuvtransport.viz.decor import GHOST_RGBA_F as _GHOST_RGBA
+    from uuvtransport.viz.render import LogFrames
     from uuvtransport.viz.replay import _log_scene, record_scene
 
     _, rec, _, path = sensed

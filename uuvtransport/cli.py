@@ -13,6 +13,9 @@ import os
 # and less CPU (a 200 s run: 22 % less CPU, issue 23), and the kernels' matrices are a few dozen
 # entries. Set here, before numpy loads OpenBLAS; a user's own OPENBLAS_NUM_THREADS wins.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# MuJoCo picks its OpenGL backend from MUJOCO_GL when `mujoco` is first imported: off-screen EGL for
+# render and run --video, before anything imports mujoco (viz/gl.py); a user's own choice wins
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse  # noqa: E402
 import math  # noqa: E402
@@ -27,6 +30,7 @@ from uuvtransport.config.outputs import check_out_dir, check_out_file  # noqa: E
 from uuvtransport.config.schema import Scenario, ScenarioError, check_value, load_scenario  # noqa: E402
 from uuvtransport.errors import OutputError, PlanningError, WriteFailed  # noqa: E402
 from uuvtransport.io import safe  # noqa: E402
+from uuvtransport.regression import command as regression_command  # noqa: E402
 
 __all__ = ["main"]
 
@@ -53,9 +57,15 @@ class _Version(argparse.Action):
 
 
 class _Parser(argparse.ArgumentParser):
+    """One line on a bad argument, no usage dump: bad arguments are bad input like any other.
+    `error_prefix`: the line's prefix (default `uuvtransport`)."""
+
+    def __init__(self, *args: Any, error_prefix: str = "uuvtransport", **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._error_prefix = error_prefix
+
     def error(self, message: str) -> NoReturn:
-        # one line, no usage dump: bad arguments are bad input like any other
-        self.exit(2, f"uuvtransport: error: {message}\n")
+        self.exit(2, f"{self._error_prefix}: error: {message}\n")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -315,7 +325,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
 def _cmd_plan(args: argparse.Namespace) -> int:
     check_out_file(args.output, "--output")
     sc = load_scenario(args.scenario)
-    from uuvtransport.guidance.planner import plan_offline
+    from uuvtransport.sim.build import plan_offline
     from uuvtransport.viz.plan_figure import draw_plan
 
     # the offline plan keeps every waypoint: bound it (a far goal grew ~60 MiB/s)
@@ -346,6 +356,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         f"scale down to {scales.min():.2f}; wrote {out}"
     )
     return 0
+
+
+def _cmd_regression(args: argparse.Namespace) -> int:
+    from uuvtransport.regression.suite import run as run_regression
+
+    return run_regression(args)
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
@@ -423,7 +439,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     if args.md_file is not None:
         check_out_file(args.md_file, "--md")
     if args.crosscheck:
-        from uuvtransport.sim import crosscheck
+        from uuvtransport.validation import crosscheck
 
         lacking = crosscheck.missing()
         if lacking:
@@ -433,7 +449,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return 2
-    from uuvtransport.sim.validate import main as validate_main
+    from uuvtransport.validation.command import main as validate_main
 
     return validate_main(
         fast=args.fast, json_path=args.json, md_path=args.md_file, crosscheck=args.crosscheck
@@ -448,7 +464,7 @@ def _log_path(value: str) -> str:
 
 
 def _planner_obstacles(sc):  # noqa: ANN001, ANN202 - small adapter
-    from uuvtransport.guidance.planner import planner_obstacle
+    from uuvtransport.sim.build import planner_obstacle
 
     return [planner_obstacle(o) for o in sc.obstacles]
 
@@ -498,11 +514,6 @@ def _stopped_status(exc: BaseException) -> int:
 
 def _main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["regression"]:
-        # the suite has its own options (uuvtransport.regression.suite); hand them over whole
-        from uuvtransport.regression.suite import main as regression_main
-
-        return int(regression_main(argv[1:]))
     parser = _Parser(prog="uuvtransport", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action=_Version)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -567,7 +578,14 @@ def _main(argv: list[str] | None = None) -> int:
     p.add_argument("--format", choices=("png", "svg", "pdf"), default="png", help="file format (default png)")
     p.set_defaults(func=_cmd_plot)
 
-    sub.add_parser("regression", help="the cable-tension regression suite (see uuvtransport regression -h)")
+    p = sub.add_parser(
+        "regression",
+        help="the cable-tension regression suite (see uuvtransport regression -h)",
+        description=regression_command.DESCRIPTION,
+        error_prefix=regression_command.PROG,  # its own messages, as when it ran on its own
+    )
+    regression_command.add_arguments(p)
+    p.set_defaults(func=_cmd_regression, report_extra=p.error)
 
     p = sub.add_parser(
         "sweep", help="many runs from a sweep file (grid, Monte Carlo) into DIR/results.parquet"
@@ -607,7 +625,9 @@ def _main(argv: list[str] | None = None) -> int:
     )
     p.set_defaults(func=_cmd_validate)
 
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # as parse_args says it, by the subcommand that has its own prefix
+        getattr(args, "report_extra", parser.error)(f"unrecognized arguments: {' '.join(extra)}")
     args.argv = argv  # the run records its own command line, called in-process or not
     try:
         if hasattr(args, "mcap"):

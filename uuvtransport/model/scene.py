@@ -16,9 +16,9 @@ from numpy.typing import ArrayLike
 
 from uuvtransport.config.schema import CableConfig, ObstacleConfig, Scenario, trimmed_masses
 from uuvtransport.fleet import GRAVITY_M_S2, HULL_VOLUME_M3, PAYLOAD_VOLUME_M3
+from uuvtransport.kernels.surface import superquadric_mesh  # the one Γ = 1 mesh: scene, plots, replay
 from uuvtransport.model import names
 from uuvtransport.paths import resource_path
-from uuvtransport.reference.geometry import superquadric_mesh  # the one Γ = 1 mesh: scene, plots, replay
 
 __all__ = [
     "GRAVITY",
@@ -369,7 +369,7 @@ def build_spec(sc: Scenario, initial: InitialState | None = None) -> mujoco.MjSp
     )
 
     L = sc.vehicle.hand_offset_m
-    limits = (sc.vehicle.max_surge_n, sc.vehicle.max_pitch_nm, sc.vehicle.max_yaw_nm)
+    limits = sc.vehicle.limits
     m_vehicle, m_payload = trimmed_masses(sc)
     for i in range(names.N_VEHICLES):
         # attaching moves the child out of its spec: parse a fresh copy for each vehicle
