@@ -30,7 +30,7 @@ KINDS: dict[str, str] = {
         ("test_adaptive_nn", "test_added_mass", "test_analysis", "test_cable", "test_cable_law",
          "test_config", "test_events", "test_formation", "test_guidance", "test_layering", "test_physics",
          "test_planner", "test_versions", "test_world_readouts", "test_docs_prose", "test_comms",
-         "test_navigation", "test_sensors", "test_thrusters"),
+         "test_navigation", "test_sensors", "test_thrusters", "test_types"),
         "unit",
     ),
     **dict.fromkeys(("test_blas", "test_kernels_control", "test_log_fast", "test_tick"), "kernels"),
