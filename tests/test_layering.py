@@ -28,7 +28,7 @@ ROOMS: dict[str, set[str]] = {
     "config": {"paths", "fleet"},
     "control": {"kernels", "config", "fleet"},
     # guidance takes parts (sim/build.py makes them from a scenario): no config
-    "guidance": {"kernels", "reference", "control", "fleet", "errors"},
+    "guidance": {"kernels", "control", "fleet", "errors"},
     "model": {"config", "paths", "kernels", "fleet"},
     # sensors, navigation filters, acoustic links and thrusters: plain numpy on the controllers' interface
     "sensing": {"config", "fleet", "kernels", "control"},

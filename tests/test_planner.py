@@ -41,6 +41,24 @@ SHAPES = {
 }
 
 
+def oracle_weights(pl: IFFPlanner, p: np.ndarray, t: float = 0.0) -> np.ndarray:
+    """The normalised weights ω_k (eq. 18) at p (3,) m, (K,): the readable oracle on the planner's field."""
+    f = pl.field
+    if not len(f):
+        return np.zeros(0)
+    return rguid.weights(np.asarray(p, dtype=float), f.centers(t), f.size, f.expo)
+
+
+def oracle_modulation_matrix(pl: IFFPlanner, p: np.ndarray, t: float = 0.0) -> np.ndarray:
+    """H̄ = Σ ω_k H_k (eq. 19, 24) at p (3,) m, time t s, (3, 3): the oracle on the planner's field."""
+    f, p = pl.field, np.asarray(p, dtype=float)
+    if not len(f):
+        return np.eye(3)
+    c = f.centers(t)
+    hk = rguid.modulation_matrices(p, c, f.size, f.expo, f.rho0, f.sigma0, pl.goal, pl.reactivity_floor)
+    return np.einsum("k,kij->ij", rguid.weights(p, c, f.size, f.expo), hk)
+
+
 def paper_obstacles(rho0: float = 1.0, sigma0: float = 1.0) -> list[Obstacle]:
     """A sphere, a cylinder, a cone-like and a box-like obstacle on the line (0,0,0) -> (50,50,30)."""
     return [
@@ -91,7 +109,9 @@ def test_gamma_classifies_inside_surface_outside(expo: tuple[float, float, float
     np.testing.assert_allclose(ob.gamma(surf), 1.0, atol=1e-9)
     assert np.all(ob.gamma(c + dirs * (0.97 * lam)[:, None]) < 1.0)
     assert np.all(ob.gamma(c + dirs * (1.03 * lam)[:, None]) > 1.0)
-    assert float(ob.gamma(c)) == 0.0
+    # 0 at the centre, but for the kernel's floor on |r| before its log (1e-150: keeps |r|^(2e-1)
+    # finite), which leaves 3·1e-150^(2e) there
+    assert 0.0 <= float(ob.gamma(c)) <= 3.0 * 1e-150 ** (2.0 * min(expo)) * (1 + 1e-9)
     # The axis extremes lie on the surface: Γ(c ± a e_x) = 1.
     for i in range(3):
         e = np.zeros(3)
@@ -278,17 +298,17 @@ def test_weights_sum_to_one_and_favour_the_nearest() -> None:
     pl = IFFPlanner(GOAL, paper_obstacles())
     rng = np.random.default_rng(3)
     for p in rng.uniform(-5, 55, size=(50, 3)):
-        w = pl.weights(p)
+        w = oracle_weights(pl, p)
         assert math.isclose(float(w.sum()), 1.0) and np.all(w >= 0)
     p = np.array([10.0, 10.0, 10.5])  # just above the sphere
-    assert int(np.argmax(pl.weights(p))) == 0
-    assert IFFPlanner(GOAL, paper_obstacles()[:1]).weights(p).tolist() == [1.0]
+    assert int(np.argmax(oracle_weights(pl, p))) == 0
+    assert oracle_weights(IFFPlanner(GOAL, paper_obstacles()[:1]), p).tolist() == [1.0]
 
 
 def test_modulation_matrix_reproduces_flow() -> None:
     pl = IFFPlanner(GOAL, paper_obstacles())
     p = np.array([12.0, 5.0, 3.0])
-    np.testing.assert_allclose(pl.modulation_matrix(p) @ pl.sink(p), pl.flow(p), atol=1e-12)
+    np.testing.assert_allclose(oracle_modulation_matrix(pl, p) @ pl.sink(p), pl.flow(p), atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(pl.sink(p)), pl.speed)
 
 
@@ -361,9 +381,9 @@ def test_modulation_matrix_and_weights_reproduce_the_kernels_flow_with_moving_ob
     for _ in range(50):
         p, t = rng.uniform([-5, -5, -5], [55, 55, 35]), rng.uniform(0, 100)
         v_obs = rguid.obstacle_velocity(p, f.centers(t), f.size, f.expo, f.lam, f.velocities(t))
-        ub = pl.modulation_matrix(p, t) @ (pl.sink(p) - v_obs) + v_obs  # eq. 26
+        ub = oracle_modulation_matrix(pl, p, t) @ (pl.sink(p) - v_obs) + v_obs  # eq. 26
         np.testing.assert_allclose(ub, pl.flow(p, t), atol=1e-12)
-        assert math.isclose(float(pl.weights(p, t).sum()), 1.0)
+        assert math.isclose(float(oracle_weights(pl, p, t).sum()), 1.0)
 
 
 def test_step_kernel_is_the_waiting_flow_step_away_from_surfaces() -> None:

@@ -67,8 +67,6 @@ from uuvtransport.kernels.flow import (
 )
 from uuvtransport.kernels.flow import wait_factor as _wait_factor
 from uuvtransport.kernels.surface import superquadric_grid
-from uuvtransport.reference import geometry as _ref_geometry
-from uuvtransport.reference import guidance as _ref
 
 __all__ = [
     "PlanningError",
@@ -268,14 +266,30 @@ class Obstacle:
     def _rel(self, p: np.ndarray, t: float) -> np.ndarray:
         return np.asarray(p, dtype=float) - self.position(t)
 
+    def _kernel_view(self, p: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """p as (k, 3) points and this obstacle as the kernels take a field of one: centre (1, 3) m,
+        1/size (1, 3) 1/m, w = 2e (1, 3)."""
+        pts = np.ascontiguousarray(np.atleast_2d(np.asarray(p, dtype=float)))
+        inv = 1.0 / np.asarray(self.size, dtype=float)[None]
+        w = 2.0 * np.asarray(self.exponents, dtype=float)[None]
+        return pts, np.ascontiguousarray(self.position(t)[None]), inv, w
+
     def gamma(self, p: np.ndarray, t: float = 0.0) -> np.ndarray:
         """Γ (eq. 12) at p, (k, 3) or (3,) m -> (k,) or (): > 1 outside, 1 on the surface, < 1 inside
-        (the readable `reference.geometry.gamma`)."""
-        return _ref_geometry.gamma(self._rel(p, t), np.asarray(self.size), np.asarray(self.exponents))
+        (`kernels.geometry.field_gamma`, the planner's own; `reference.geometry.gamma` is its oracle)."""
+        pts, c, inv, w = self._kernel_view(p, t)
+        g = _geometry.field_gamma(pts, c, inv, w, _TINY)[:, 0]
+        return g if np.ndim(p) == 2 else g[0]
 
     def gradient(self, p: np.ndarray, t: float = 0.0) -> np.ndarray:
-        """∇Γ = n_k (eq. 20) at p, (k, 3) or (3,) m -> same shape, 1/m (`reference.geometry.gradient`)."""
-        return _ref_geometry.gradient(self._rel(p, t), np.asarray(self.size), np.asarray(self.exponents))
+        """∇Γ = n_k (eq. 20) at p, (k, 3) or (3,) m -> same shape, 1/m (`kernels.geometry.gamma_grad`;
+        `reference.geometry.gradient` is its oracle)."""
+        pts, c, inv, w = self._kernel_view(p, t)
+        out = np.empty_like(pts)
+        ar, lar = np.empty(3), np.empty(3)
+        for m in range(len(pts)):
+            _geometry.gamma_grad(pts[m], c[0], inv[0], w[0], _TINY, ar, lar, out[m])
+        return out if np.ndim(p) == 2 else out[0]
 
     def surface_distance(self, p: np.ndarray, t: float = 0.0) -> np.ndarray:
         """Signed distance from p to the Γ = 1 surface along the ray from the centre, m.
@@ -283,11 +297,11 @@ class Obstacle:
         Exact for spheres (|p - c| - R); for other shapes the distance to where
         the centre ray crosses the surface (≥ the Euclidean distance outside a
         convex obstacle). Negative inside. p: (k, 3) or (3,) -> (k,) or ()
-        (`reference.geometry.surface_distance`).
+        (`kernels.geometry.field_surface_distance`; `reference.geometry.surface_distance` is its oracle).
         """
-        return _ref_geometry.surface_distance(
-            self._rel(p, t), np.asarray(self.size), np.asarray(self.exponents)
-        )
+        pts, c, inv, w = self._kernel_view(p, t)
+        d = _geometry.field_surface_distance(pts, c, inv, w, _TINY, _RAY_ITERATIONS)[:, 0]
+        return d if np.ndim(p) == 2 else d[0]
 
     def inflated(self, margin_m: float) -> Obstacle:
         """A copy with each semi-axis grown by `margin_m` (m); the name is kept."""
@@ -552,10 +566,6 @@ class IFFPlanner:
 
     # -- the flow ---------------------------------------------------------
 
-    def _oracle_args(self, t: float) -> tuple[np.ndarray, ...]:
-        f = self.field
-        return f.centers(t), f.size, f.expo, f.rho0, f.sigma0
-
     def sink(self, p: np.ndarray) -> np.ndarray:
         """Initial flow u(p) = -C0 (p - p_g) / |p - p_g| (eq. 14), (3,) m/s; zero at the goal."""
         return sink(np.asarray(p, dtype=float), self.goal, self.speed, self.arrival_radius_m)
@@ -570,22 +580,6 @@ class IFFPlanner:
         flow_kernel(p, c, f.velocities(t), f.arrays, self._params, float(np.linalg.norm(p - self.goal)),
                     self.sink(p), out)  # fmt: skip
         return out.ubar
-
-    def modulation_matrix(self, p: np.ndarray, t: float = 0.0) -> np.ndarray:
-        """H̄ = Σ ω_k H_k (eq. 19, 24) at p (3,) m, time t s, (3, 3) (`reference.guidance`)."""
-        p = np.asarray(p, dtype=float)
-        if not len(self.field):
-            return np.eye(3)
-        c, size, expo, rho0, sigma0 = self._oracle_args(t)
-        hk = _ref.modulation_matrices(p, c, size, expo, rho0, sigma0, self.goal, self.reactivity_floor)
-        return np.einsum("k,kij->ij", _ref.weights(p, c, size, expo), hk)
-
-    def weights(self, p: np.ndarray, t: float = 0.0) -> np.ndarray:
-        """The normalised weights ω_k (eq. 18) at p (3,) m, (K,) (`reference.guidance`)."""
-        if not len(self.field):
-            return np.zeros(0)
-        c, size, expo, _, _ = self._oracle_args(t)
-        return _ref.weights(np.asarray(p, dtype=float), c, size, expo)
 
     # -- the guarded step ---------------------------------------------------
 
