@@ -118,14 +118,22 @@ _SCHEMA: dict[str, list[tuple[str, int, int, str]]] = {
 }
 
 
-def _build_file() -> FileDescriptor:
-    fdp = descriptor_pb2.FileDescriptorProto(name="uuvtransport.proto", package=_PACKAGE, syntax="proto3")
-    for msg_name, fields in _SCHEMA.items():
+def _add_messages(
+    fdp: descriptor_pb2.FileDescriptorProto, schema: dict[str, list[tuple[str, int, int, str]]]
+) -> None:
+    """Add `schema`'s messages (name -> [(field, type, label, message type or "")], numbered in order)
+    to the file descriptor."""
+    for msg_name, fields in schema.items():
         m = fdp.message_type.add(name=msg_name)
         for num, (fname, ftype, label, tname) in enumerate(fields, start=1):
             f = m.field.add(name=fname, number=num, type=ftype, label=label)
             if tname:
                 f.type_name = f".{_PACKAGE}.{tname}"
+
+
+def _build_file() -> FileDescriptor:
+    fdp = descriptor_pb2.FileDescriptorProto(name="uuvtransport.proto", package=_PACKAGE, syntax="proto3")
+    _add_messages(fdp, _SCHEMA)
     pool = descriptor_pool.DescriptorPool()
     return pool.Add(fdp) and pool.FindFileByName("uuvtransport.proto")
 
@@ -185,12 +193,7 @@ def _build_sensing_file() -> FileDescriptor:
         syntax="proto3",
         dependency=["uuvtransport.proto"],
     )
-    for msg_name, fields in _SENSING_SCHEMA.items():
-        m = fdp.message_type.add(name=msg_name)
-        for num, (fname, ftype, label, tname) in enumerate(fields, start=1):
-            f = m.field.add(name=fname, number=num, type=ftype, label=label)
-            if tname:
-                f.type_name = f".{_PACKAGE}.{tname}"
+    _add_messages(fdp, _SENSING_SCHEMA)
     pool = descriptor_pool.DescriptorPool()
     base = descriptor_pb2.FileDescriptorProto()
     _FILE.CopyToProto(base)

@@ -355,7 +355,51 @@ def _exclusive(folder: OutFolder, name: str, make: Callable[[str], Any]) -> tupl
     raise OutputError(f"{folder.path}: cannot make a temporary file for {name} ({_TRIES} names taken)")
 
 
-class AtomicFile:
+class _Pending:
+    """What AtomicFile and PrivatePath share: commit once, whole or not at all, under `shielded`;
+    discard once; a context manager that commits on a normal exit and discards on an exception.
+    A subclass sets `final` and `_done = False` and gives `_commit` and `_remove`."""
+
+    final: Path
+    _done: bool
+
+    def commit(self) -> Path:
+        """Put the file in place (see the subclass); the final path.
+
+        Raises:
+            WriteFailed: the data could not be put in place whole (what was written is removed).
+        """
+        if self._done:
+            return self.final
+        with shielded():  # put in place whole, or removed: never cut in two by a stop signal
+            return self._commit()
+
+    def _commit(self) -> Path:
+        raise NotImplementedError
+
+    def _remove(self) -> None:
+        raise NotImplementedError
+
+    @property
+    def done(self) -> bool:
+        """Whether it was committed or discarded."""
+        return self._done
+
+    def discard(self) -> None:
+        """Remove what was written; the final name stays as it was."""
+        if not self._done:
+            self._done = True
+            with shielded():
+                self._remove()
+
+    def __exit__(self, exc_type: Any, *rest: object) -> None:
+        if exc_type is None:
+            self.commit()
+        else:
+            self.discard()
+
+
+class AtomicFile(_Pending):
     """A file written to a new exclusive temporary and renamed into place when whole.
 
     A context manager: the body writes to it (it is a binary file object); a normal exit commits,
@@ -379,18 +423,8 @@ class AtomicFile:
     def write(self, data: bytes) -> int:
         return self.file.write(data)
 
-    def commit(self) -> Path:
-        """Flush, fsync and rename over the final name, then fsync the folder; the final path.
-
-        Raises:
-            WriteFailed: the data could not be written whole (the temporary is removed).
-        """
-        if self._done:
-            return self.final
-        with shielded():  # put in place whole, or removed: never cut in two by a stop signal
-            return self._commit()
-
     def _commit(self) -> Path:
+        """Flush, fsync and rename over the final name, then fsync the folder."""
         self._done = True
         try:
             self.file.flush()
@@ -410,19 +444,8 @@ class AtomicFile:
             self.folder.sync()
         return self.final
 
-    @property
-    def done(self) -> bool:
-        """Whether it was committed or discarded."""
-        return self._done
-
-    def discard(self) -> None:
-        """Remove the temporary; the final name stays as it was."""
-        if not self._done:
-            self._done = True
-            with shielded():
-                self._remove()
-
     def _remove(self) -> None:
+        """Close and remove the temporary."""
         with contextlib.suppress(OSError):
             self.file.close()
         self.folder.unlink(self._tmp)
@@ -430,14 +453,8 @@ class AtomicFile:
     def __enter__(self) -> IO[bytes]:
         return self.file
 
-    def __exit__(self, exc_type: Any, *rest: object) -> None:
-        if exc_type is None:
-            self.commit()
-        else:
-            self.discard()
 
-
-class PrivatePath:
+class PrivatePath(_Pending):
     """A path for a writer that opens files by name (ffmpeg, Rerun): `.NAME.<random>.partial/NAME`.
 
     The private folder is new (made with `mkdir`, which never follows or reuses what is there) and
@@ -455,18 +472,9 @@ class PrivatePath:
         self.final = folder.path / name
         self._done = False
 
-    def commit(self) -> Path:
-        """Put the written file in place (fsynced); the final path.
-
-        Raises:
-            WriteFailed: the writer left no regular file at `path`.
-        """
-        if self._done:
-            return self.final
-        with shielded():
-            return self._commit()
-
     def _commit(self) -> Path:
+        """Put the written file in place (fsynced); WriteFailed where the writer left no regular file
+        at `path`."""
         self._done = True
         try:
             dfd = os.open(self._dir, _DIR_FLAGS | os.O_NOFOLLOW, dir_fd=self.folder.fd)
@@ -497,31 +505,14 @@ class PrivatePath:
             self.folder.sync()
         return self.final
 
-    @property
-    def done(self) -> bool:
-        """Whether it was committed or discarded."""
-        return self._done
-
-    def discard(self) -> None:
-        """Remove the private folder and what the writer left in it; the final name stays as it was."""
-        if not self._done:
-            self._done = True
-            with shielded():
-                self._remove()
-
     def _remove(self) -> None:
+        """Remove the private folder and what the writer left in it."""
         with contextlib.suppress(OSError):
             # the private folder is ours alone (0700, a fresh name): removing what is in it is safe
             shutil.rmtree(self._dir, dir_fd=self.folder.fd)
 
     def __enter__(self) -> Path:
         return self.path
-
-    def __exit__(self, exc_type: Any, *rest: object) -> None:
-        if exc_type is None:
-            self.commit()
-        else:
-            self.discard()
 
 
 # ------------------------------------------------------------------------- single output files
